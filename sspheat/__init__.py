@@ -1,0 +1,36 @@
+"""sspheat: SSPH collocation for 2D steady heat conduction, Karamanli & Mugan (2012).
+
+The data flow, one module a step: :mod:`~sspheat.nodes` (particles) ->
+:mod:`~sspheat.stencils` (neighbours) -> :mod:`~sspheat.basis` (SSPH weights
+and sparse operators, with the kernels of :mod:`~sspheat.kernels`) ->
+:mod:`~sspheat.collocation` (PDE and boundary rows, solved by
+:mod:`~sspheat.solvers`) -> :mod:`~sspheat.norms` (error norms).
+:mod:`~sspheat.problems` holds the paper's examples and more.
+
+Examples
+--------
+>>> import sspheat
+>>> nodes = sspheat.uniform_grid(nx=17, ny=37, a=1.0, b=2.0)
+>>> problem = sspheat.problems.example3(a=1.0, b=2.0)
+>>> sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
+...                             kernel="rsgf", support_factor=2.0)
+>>> err = sspheat.l2_error_percent(sol.temperature, problem.exact(*nodes.points.T))
+>>> bool(err < 1e-3)
+True
+"""
+
+from . import kernels, problems
+from .basis import SSPHOperators, StencilError, ssph_operators
+from .collocation import Solution, solve_poisson
+from .kernels import Kernel, revised_gauss, revised_super_gauss
+from .nodes import NodeSet, perturbed_grid, uniform_grid
+from .norms import l2_error_percent, max_error
+from .problems import Problem
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Kernel", "NodeSet", "Problem", "SSPHOperators", "Solution", "StencilError",
+    "kernels", "l2_error_percent", "max_error", "perturbed_grid", "problems",
+    "revised_gauss", "revised_super_gauss", "solve_poisson", "ssph_operators", "uniform_grid",
+]

@@ -1,0 +1,81 @@
+"""Input checks shared by the public functions.
+
+Every check raises before any heavy work, with a message that names the
+argument, what is wrong with it and what to do instead.
+"""
+
+import numbers
+
+import numpy as np
+
+
+def as_points(points, name="points"):
+    """Return ``points`` as a finite float array of shape (K, 2)."""
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers of shape (K, 2); "
+                        f"could not convert it ({exc})") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (K, 2) (one x, y pair per row), "
+                         f"got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty: pass at least one point")
+    check_finite(arr, name)
+    return arr
+
+
+def check_finite(arr, name):
+    """Raise if ``arr`` holds NaN or infinite values, naming the first one."""
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        first = np.argwhere(bad)[0]
+        raise ValueError(f"{name} contains {int(bad.sum())} NaN or infinite value(s), "
+                         f"the first at index {tuple(int(i) for i in first)}; "
+                         "all values must be finite")
+
+
+def positive_number(value, name):
+    """Return ``value`` as a float, raising unless it is a finite number > 0."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a positive number, got {value!r}")
+    value = float(value)
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def integer_at_least(value, minimum, name):
+    """Return ``value`` as an int, raising unless it is an integer >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+    return int(value)
+
+
+def one_of(value, choices, name):
+    """Return ``value`` if it is one of ``choices``, else raise naming them."""
+    if value not in choices:
+        listed = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"unknown {name} {value!r}; choose one of {listed}")
+    return value
+
+
+def field_values(values, n, name):
+    """Return ``values`` as a finite float array of shape (n,)."""
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), one value per point, "
+                         f"got shape {arr.shape}")
+    check_finite(arr, name)
+    return arr
+
+
+def evaluate_field(function, x, y, name):
+    """Call ``function(x, y)`` and return a finite array with one value per point."""
+    if not callable(function):
+        raise TypeError(f"{name} must be a callable f(x, y), got {type(function).__name__}")
+    return field_values(function(x, y), x.size, f"{name}(x, y)")

@@ -1,0 +1,293 @@
+"""SSPH basis: weights that map nodal values to estimates of a function and its derivatives.
+
+For an evaluation point x with particles j in its support, SSPH fits the
+Taylor polynomial ``f(xi) = P(xi - x) Q(x)`` in the weighted least-squares
+sense of Eqs. (5)-(8): ``C Q = D F`` with ``C = sum_j W_j P_j^T P_j`` and
+``D = [W_j P_j^T]``. The estimate of a derivative with Taylor index r is row r
+of ``K = C^-1 D``; because C is symmetric, row ``c^T K`` equals
+``W_j P_j . z`` with ``z = C^-1 c``, one small solve per point and operator.
+
+Offsets are scaled by the smoothing length h before P is formed (which
+leaves K unchanged in exact arithmetic and keeps C well conditioned); the
+derivative of order (a, b) is then ``a! b! Q_(a,b) / h^(a+b)``.
+
+Examples
+--------
+>>> import numpy as np, sspheat
+>>> nodes = sspheat.uniform_grid(9, 9)
+>>> ops = sspheat.ssph_operators(nodes, nodes.points[~nodes.boundary], derivatives=("laplacian",))
+>>> f = nodes.points[:, 0] ** 2 + 3 * nodes.points[:, 1] ** 2
+>>> np.allclose(ops["laplacian"] @ f, 8.0)
+True
+"""
+
+from dataclasses import dataclass, field
+from math import factorial
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from ._validation import as_points, integer_at_least, one_of, positive_number
+from .kernels import CUTOFF, get_kernel
+from .nodes import NodeSet
+from .stencils import find_stencils
+
+NAMED_DERIVATIVES = {
+    "value": {(0, 0): 1.0},
+    "dx": {(1, 0): 1.0},
+    "dy": {(0, 1): 1.0},
+    "dxx": {(2, 0): 1.0},
+    "dyy": {(0, 2): 1.0},
+    "dxy": {(1, 1): 1.0},
+    "laplacian": {(2, 0): 1.0, (0, 2): 1.0},
+}
+"""Operators by name, as linear combinations of partial derivatives (a, b) = d^(a+b)/dx^a dy^b."""
+
+STENCIL_POLICIES = ("raise", "grow")
+GROWTH_FACTOR = 1.1
+"""Factor by which ``stencil_policy="grow"`` enlarges an unsound support at each step."""
+MAX_GROWTH = 10.0
+"""A support is never grown beyond this multiple of its initial radius."""
+CHUNK = 32768
+"""Points processed at once: bounds the memory of the batched small matrices."""
+
+
+def taylor_exponents(order):
+    """Exponents (a, b) of the 2D Taylor terms ``dx^a dy^b`` up to total degree ``order``.
+
+    >>> taylor_exponents(2)
+    [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
+    """
+    return [(m - b, b) for m in range(order + 1) for b in range(m + 1)]
+
+
+class StencilError(ValueError):
+    """A particle's support holds too few particles, or they give an ill-conditioned C.
+
+    Attributes
+    ----------
+    index : int
+        The evaluation point (row of the operator) whose stencil failed.
+    point : tuple of float
+        Its coordinates.
+    neighbours : int
+        How many particles had a positive weight in its support.
+    sufficient_support_factor : float or None
+        A support factor that gives this point a sound stencil, if one was found.
+    """
+
+    def __init__(self, message, index, point, neighbours, sufficient_support_factor):
+        super().__init__(message)
+        self.index = index
+        self.point = point
+        self.neighbours = neighbours
+        self.sufficient_support_factor = sufficient_support_factor
+
+
+@dataclass(frozen=True, eq=False)
+class SSPHOperators:
+    """Sparse SSPH operators at a set of evaluation points.
+
+    ``ops[name]`` is a sparse matrix of shape (n_points, n_nodes): applied to
+    nodal values it gives the SSPH estimate of that derivative at each point.
+
+    Attributes
+    ----------
+    matrices : dict
+        Operator name (or exponent tuple (a, b)) to CSR matrix.
+    points : ndarray, shape (n, 2)
+        The evaluation points.
+    support_radius : ndarray, shape (n,)
+        Support radius used at each point, after any growth.
+    grown : ndarray of int
+        Indices of the points whose support was grown (``stencil_policy="grow"``).
+    kernel, support_factor, order
+        As passed to :func:`ssph_operators`.
+    """
+
+    matrices: dict
+    points: np.ndarray
+    support_radius: np.ndarray
+    grown: np.ndarray
+    kernel: object
+    support_factor: float
+    order: int
+    timings: dict = field(default_factory=dict)
+
+    def __getitem__(self, name):
+        try:
+            return self.matrices[name]
+        except KeyError:
+            raise KeyError(f"operator {name!r} was not built; built: "
+                           f"{', '.join(map(repr, self.matrices))}") from None
+
+
+def _resolve_derivatives(derivatives, order):
+    combos = {}
+    for d in derivatives:
+        if isinstance(d, str):
+            if d not in NAMED_DERIVATIVES:
+                raise ValueError(f"unknown derivative {d!r}; choose from "
+                                 f"{', '.join(map(repr, NAMED_DERIVATIVES))} or give an "
+                                 "exponent pair (a, b) for d^(a+b)/dx^a dy^b")
+            combos[d] = NAMED_DERIVATIVES[d]
+        else:
+            a, b = (int(v) for v in d)
+            combos[(a, b)] = {(a, b): 1.0}
+    for name, combo in combos.items():
+        too_high = [e for e in combo if sum(e) > order]
+        if too_high:
+            raise ValueError(f"derivative {name!r} needs Taylor order {sum(too_high[0])}, "
+                             f"but order={order}; raise order")
+    return combos
+
+
+def _right_hand_sides(combos, exponents, h):
+    """Per point, the vectors c with ``c . Q`` = each requested derivative: shape (n, T, R)."""
+    rhs = np.zeros((h.size, len(exponents), len(combos)))
+    for r, combo in enumerate(combos.values()):
+        for (a, b), coeff in combo.items():
+            t = exponents.index((a, b))
+            rhs[:, t, r] = coeff * factorial(a) * factorial(b) / h ** (a + b)
+    return rhs
+
+
+def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
+    """SSPH weights of a batch of points.
+
+    Returns (sound, neighbours, inside, weights, positive): ``weights`` has
+    shape (n, k, R) and is valid only for the rows where ``sound`` is True.
+    """
+    stencil = find_stencils(tree, points, radius)
+    h = radius / CUTOFF
+    scaled = stencil.offsets / h[:, None, None]
+    w = np.where(stencil.inside, shape(np.hypot(scaled[..., 0], scaled[..., 1])), 0.0)
+    powers = np.array(exponents)
+    P = np.prod(scaled[:, :, None, :] ** powers[None, None, :, :], axis=-1)
+    C = np.einsum("nk,nki,nkj->nij", w, P, P)
+    positive = (w > 0).sum(axis=1)
+    eig = np.linalg.eigvalsh(C)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rcond = eig[:, 0] / eig[:, -1]
+    sound = (positive >= len(exponents)) & (rcond > min_rcond)
+    weights = np.zeros(w.shape + (rhs_of(h).shape[-1],))
+    if sound.any():
+        z = np.linalg.solve(C[sound], rhs_of(h[sound]))
+        weights[sound] = w[sound, :, None] * np.einsum("nkt,ntr->nkr", P[sound], z)
+    return sound, stencil.neighbours, stencil.inside, weights, positive
+
+
+def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
+                   kernel="rsgf", support_factor=2.0, order=2, stencil_policy="raise",
+                   min_rcond=1e-10):
+    """Build sparse SSPH operators that map nodal values to estimates at ``points``.
+
+    Parameters
+    ----------
+    nodes : NodeSet
+        The particles carrying the values.
+    points : array_like, shape (n, 2), optional
+        Where to estimate; the particles themselves by default. The smoothing
+        length at a point that is not a particle is that of its nearest particle.
+    derivatives : sequence
+        Names from :data:`NAMED_DERIVATIVES` and/or exponent pairs (a, b).
+    kernel : str, Kernel or callable
+        See :func:`sspheat.kernels.get_kernel`.
+    support_factor : float
+        d of the paper: support radius in units of the spacing Delta
+        (``h = d Delta / 2``); d = 2 is the paper's h = Delta.
+    order : int
+        Order of the Taylor expansion (2 in the paper: 6 terms).
+    stencil_policy : {"raise", "grow"}
+        What to do when a point has fewer positive weights than Taylor terms,
+        or ``C`` has a reciprocal condition number below ``min_rcond``:
+        raise :class:`StencilError`, or enlarge that point's support by
+        ``GROWTH_FACTOR`` until it is sound (``result.grown`` lists them).
+    min_rcond : float
+        Smallest accepted ratio of the extreme eigenvalues of the scaled C.
+
+    Returns
+    -------
+    SSPHOperators
+    """
+    if not isinstance(nodes, NodeSet):
+        raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}; "
+                        "build one with sspheat.NodeSet(points, boundary) or sspheat.uniform_grid")
+    kernel = get_kernel(kernel)
+    support_factor = positive_number(support_factor, "support_factor")
+    order = integer_at_least(order, 1, "order")
+    one_of(stencil_policy, STENCIL_POLICIES, "stencil_policy")
+    combos = _resolve_derivatives(derivatives, order)
+    exponents = taylor_exponents(order)
+
+    tree = cKDTree(nodes.points)
+    if points is None:
+        points, spacing = nodes.points, nodes.spacing
+    else:
+        points = as_points(points, "points")
+        spacing = nodes.spacing[tree.query(points, workers=-1)[1]]
+    radius = support_factor * spacing
+
+    def rhs_of(h):
+        return _right_hand_sides(combos, exponents, h)
+
+    def weights_of(idx, r):
+        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond)
+
+    rows, cols, vals = [], [], []
+    grown = np.zeros(len(points), dtype=bool)
+    pending = np.arange(len(points))
+    while pending.size:
+        unsound = []
+        for start in range(0, pending.size, CHUNK):
+            idx = pending[start:start + CHUNK]
+            sound, nbrs, inside, w, positive = weights_of(idx, radius[idx])
+            keep = inside & sound[:, None]
+            rows.append(np.broadcast_to(idx[:, None], keep.shape)[keep])
+            cols.append(nbrs[keep])
+            vals.append(w[keep])
+            if not sound.all():
+                if stencil_policy == "raise":
+                    bad = int(np.flatnonzero(~sound)[0])
+                    raise _stencil_error(int(idx[bad]), points, radius, spacing, support_factor,
+                                         int(positive[bad]), len(exponents), weights_of)
+                unsound.append(idx[~sound])
+        pending = np.concatenate(unsound) if unsound else pending[:0]
+        if pending.size:
+            grown[pending] = True
+            radius[pending] *= GROWTH_FACTOR
+            too_far = radius[pending] > MAX_GROWTH * support_factor * spacing[pending]
+            if too_far.any():
+                i = int(pending[np.flatnonzero(too_far)[0]])
+                raise StencilError(
+                    f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) has no sound SSPH "
+                    f"stencil even with its support grown {MAX_GROWTH:g}-fold; check for "
+                    "collinear or isolated particles near it", i, tuple(points[i]), 0, None)
+
+    rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
+    shape = (len(points), len(nodes))
+    matrices = {name: sp.csr_matrix((vals[:, r], (rows, cols)), shape=shape)
+                for r, name in enumerate(combos)}
+    return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
+                         support_factor, order)
+
+
+def _stencil_error(i, points, radius, spacing, support_factor, positive, n_terms, weights_of):
+    """A StencilError for point i that says how large a support would do."""
+    sufficient = None
+    trial = radius[i]
+    while trial <= MAX_GROWTH * radius[i]:
+        trial *= GROWTH_FACTOR
+        if weights_of(np.array([i]), np.array([trial]))[0][0]:
+            sufficient = trial / spacing[i]
+            break
+    hint = (f"support_factor >= {sufficient:.3g} would suffice for it"
+            if sufficient is not None else "no support up to 10x larger suffices")
+    x, y = points[i]
+    return StencilError(
+        f"point {i} at ({x:.6g}, {y:.6g}) has {positive} particle(s) with positive weight in its "
+        f"support of radius {radius[i]:.4g} (support_factor {support_factor:g} x spacing "
+        f"{spacing[i]:.4g}), or they lie so that C is singular; a {n_terms}-term SSPH fit "
+        f"needs at least {n_terms} in general position. {hint}; or pass stencil_policy='grow' "
+        "to grow unsound supports automatically.", i, (float(x), float(y)), positive, sufficient)

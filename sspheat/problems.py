@@ -1,0 +1,228 @@
+"""Dirichlet problems for the Poisson equation Txx + Tyy = p on [0, a] x [0, b].
+
+The paper's three examples, read as in ``shared/paper/NOTES.md``, and
+problems it never tried: smooth ones that are not separable (so that finite
+elements on tensor grids are not nodally exact) and ones with a non-smooth
+source, to test the paper's claim 5. Each is a :class:`Problem`; users build
+their own the same way.
+
+Examples
+--------
+>>> import numpy as np
+>>> from sspheat import problems
+>>> p = problems.example3()
+>>> x, y = np.array([0.5]), np.array([1.0])
+>>> bool(np.allclose(p.source(x, y), p.exact(x, y)))   # T = p = e^x + e^y
+True
+>>> mine = problems.Problem(name="mine", source=lambda x, y: 4.0 + 0 * x,
+...                         exact=lambda x, y: x**2 + y**2, a=1.0, b=1.0)
+>>> float(mine.dirichlet(np.array([1.0]), np.array([0.0]))[0])   # defaults to exact
+1.0
+"""
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from ._validation import positive_number
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A Dirichlet problem ``Txx + Tyy = source`` on the rectangle [0, a] x [0, b].
+
+    Parameters
+    ----------
+    name : str
+    source : callable
+        ``source(x, y)`` -> p, vectorised over arrays.
+    exact : callable, optional
+        The exact solution, if known (needed for error norms).
+    dirichlet : callable, optional
+        Boundary temperature ``T_bar(x, y)``; the exact solution by default.
+    a, b : float
+        Width and height of the domain.
+    smooth : bool
+        Whether source and solution are smooth (C-infinity) in the closed domain.
+    """
+
+    name: str
+    source: Callable
+    exact: Optional[Callable] = None
+    dirichlet: Optional[Callable] = None
+    a: float = 1.0
+    b: float = 1.0
+    smooth: bool = True
+
+    def __post_init__(self):
+        positive_number(self.a, "a")
+        positive_number(self.b, "b")
+        for name in ("source", "exact", "dirichlet"):
+            value = getattr(self, name)
+            if value is not None and not callable(value):
+                raise TypeError(f"{name} must be a callable f(x, y), got {type(value).__name__}")
+        if self.dirichlet is None:
+            if self.exact is None:
+                raise ValueError(f"problem {self.name!r} needs dirichlet data, or an exact "
+                                 "solution to take it from")
+            object.__setattr__(self, "dirichlet", self.exact)
+
+
+def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
+    """Example 1: Laplace's equation, T = 0 on three edges and T0 on y = b.
+
+    The exact solution, Eq. (17), is the Fourier series ::
+
+        T / T0 = sum over odd n of 4/(n pi) sin(n pi x/a) sinh(n pi y/a) / sinh(n pi b/a)
+
+    summed per point until the tail bound of :func:`example1_series` is below
+    ``tol * T0``. On the boundary the exact value is the prescribed one, not
+    the (Gibbs-oscillating) series; the corners (0, b) and (a, b) take the
+    side edges' value 0.
+    """
+    T0 = float(T0)
+    edge = 1e-12 * max(a, b)
+
+    def dirichlet(x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        hot = (np.abs(y - b) <= edge) & (x > edge) & (x < a - edge)
+        return np.where(hot, T0, 0.0)
+
+    def exact(x, y):
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        on_boundary = (x <= edge) | (x >= a - edge) | (y <= edge) | (y >= b - edge)
+        inner = ~on_boundary
+        T = dirichlet(x, y).astype(float)
+        T[inner] = T0 * example1_series(x[inner], y[inner], a, b, tol)
+        return T
+
+    return Problem("example1", lambda x, y: np.zeros(np.broadcast(x, y).shape), exact,
+                   dirichlet, a, b, smooth=False)
+
+
+def example1_series(x, y, a, b, tol=1e-10, block=64):
+    """T / T0 of Example 1 at interior points, truncated by a per-point tail bound.
+
+    With ``q = exp(-pi (b - y) / a)`` every term is bounded by
+    ``4 q^n / (n pi (1 - exp(-2 pi b / a)))``, so the tail from the odd index
+    N on is at most ``4 q^N / (N pi (1 - q^2) (1 - exp(-2 pi b / a)))``. Each
+    point sums terms until that bound is below ``tol``. The ratio of sinh is
+    evaluated in exponential form, so no term overflows.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if np.any((y >= b) | (y < 0)):
+        raise ValueError("example1_series is for points with 0 <= y < b; on y = b the series "
+                         "does not converge (the prescribed value holds there)")
+    scale = 1.0 / (1.0 - np.exp(-2.0 * np.pi * b / a))
+    q = np.exp(-np.pi * (b - y) / a)
+
+    def tail(n):
+        return 4.0 * scale * q**n / (n * np.pi * (1.0 - q**2))
+
+    # smallest odd N with tail(N) <= tol, found by bisection on the monotone bound
+    lo, hi = np.ones_like(y), np.ones_like(y)
+    while np.any(tail(hi) > tol):
+        hi = np.where(tail(hi) > tol, 2 * hi + 1, hi)
+    while np.any(hi - lo > 2):
+        mid = 2 * np.floor((lo + hi) / 4) + 1
+        ok = tail(mid) <= tol
+        hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
+    n_terms = hi.astype(np.int64)
+
+    total = np.zeros_like(y)
+    for start in range(1, int(n_terms.max()) + 1, 2 * block):
+        active = np.flatnonzero(n_terms > start)
+        n = np.arange(start, start + 2 * block, 2)[None, :]
+        xa, ya = x[active, None], y[active, None]
+        ratio = np.exp(n * np.pi * (ya - b) / a) * (1 - np.exp(-2 * n * np.pi * ya / a)) \
+            / (1 - np.exp(-2 * n * np.pi * b / a))
+        terms = 4.0 / (n * np.pi) * np.sin(n * np.pi * xa / a) * ratio
+        terms[n >= n_terms[active, None]] = 0.0
+        total[active] += terms.sum(axis=1)
+    return total
+
+
+def example2(a=1.0, b=2.0):
+    """Example 2: p = x^3 + y^3, T = (x^5 + y^5) / 20 (separable)."""
+    return Problem("example2", lambda x, y: x**3 + y**3, lambda x, y: (x**5 + y**5) / 20.0,
+                   None, a, b)
+
+
+def example3(a=1.0, b=2.0):
+    """Example 3: p = e^x + e^y, T = e^x + e^y (separable)."""
+    return Problem("example3", lambda x, y: np.exp(x) + np.exp(y),
+                   lambda x, y: np.exp(x) + np.exp(y), None, a, b)
+
+
+def exp_xy(a=1.0, b=2.0):
+    """A smooth, non-separable problem: T = e^(xy), p = (x^2 + y^2) e^(xy)."""
+    return Problem("exp_xy", lambda x, y: (x**2 + y**2) * np.exp(x * y),
+                   lambda x, y: np.exp(x * y), None, a, b)
+
+
+def sin_sinh(a=1.0, b=2.0):
+    """A smooth, non-separable harmonic problem: T = sin(pi x/a) sinh(pi y/a) / sinh(pi b/a)."""
+    k = np.pi / a
+    return Problem("sin_sinh", lambda x, y: np.zeros(np.broadcast(x, y).shape),
+                   lambda x, y: np.sin(k * x) * np.sinh(k * y) / np.sinh(k * b), None, a, b)
+
+
+def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
+    """A non-smooth source on a disc centred in the domain, with a closed-form solution.
+
+    With ``r`` the distance to the centre (a/2, b/2) and ``rho = radius``:
+
+    - ``kind="jump"``: p = 1 for r < rho, 0 outside (p jumps across the circle);
+      T = r^2/4 inside, ``rho^2/4 + rho^2/2 ln(r/rho)`` outside.
+    - ``kind="kink"``: p = max(rho - r, 0) (p is continuous with a kink);
+      T = rho r^2/4 - r^3/9 inside, ``5 rho^3/36 + rho^3/6 ln(r/rho)`` outside.
+
+    Both T are C1 across the circle and solve (r T')'/r = p exactly.
+    """
+    rho = positive_number(radius, "radius")
+    if rho >= min(a, b) / 2:
+        raise ValueError(f"radius must be below min(a, b)/2 = {min(a, b) / 2:g} so the disc "
+                         f"stays inside the domain, got {rho:g}")
+
+    def r_of(x, y):
+        return np.hypot(np.asarray(x, float) - a / 2, np.asarray(y, float) - b / 2)
+
+    if kind == "jump":
+        def source(x, y):
+            return np.where(r_of(x, y) < rho, 1.0, 0.0)
+
+        def exact(x, y):
+            r = r_of(x, y)
+            outside = rho**2 / 4 + rho**2 / 2 * np.log(np.maximum(r, rho) / rho)
+            return np.where(r < rho, r**2 / 4, outside)
+    elif kind == "kink":
+        def source(x, y):
+            return np.maximum(rho - r_of(x, y), 0.0)
+
+        def exact(x, y):
+            r = r_of(x, y)
+            outside = 5 * rho**3 / 36 + rho**3 / 6 * np.log(np.maximum(r, rho) / rho)
+            return np.where(r < rho, rho * r**2 / 4 - r**3 / 9, outside)
+    else:
+        raise ValueError(f"unknown kind {kind!r}; choose 'jump' or 'kink'")
+    return Problem(f"disc_{kind}", source, exact, None, a, b, smooth=False)
+
+
+CATALOGUE = {
+    "example1": example1,
+    "example2": example2,
+    "example3": example3,
+    "exp_xy": exp_xy,
+    "sin_sinh": sin_sinh,
+    "disc_jump": lambda a=1.0, b=2.0: disc_source(a, b, kind="jump"),
+    "disc_kink": lambda a=1.0, b=2.0: disc_source(a, b, kind="kink"),
+}
+"""Every built-in problem by name, each a factory of (a, b)."""
+
+
+def get_problem(name, a=1.0, b=2.0):
+    """A built-in problem by name (see :data:`CATALOGUE`)."""
+    if name not in CATALOGUE:
+        raise ValueError(f"unknown problem {name!r}; choose one of {', '.join(CATALOGUE)}")
+    return CATALOGUE[name](a=a, b=b)

@@ -1,0 +1,66 @@
+"""Sparse linear solvers for the collocation system.
+
+``"direct"`` is SuperLU through :func:`scipy.sparse.linalg.spsolve`;
+``"amg"`` is GMRES preconditioned by a pyamg Ruge-Stueben hierarchy (the SSPH
+collocation matrix is not symmetric, so CG does not apply); ``"auto"`` picks
+the direct solver below ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ._validation import one_of, positive_number
+
+SOLVERS = ("direct", "amg", "auto")
+AUTO_DIRECT_LIMIT = 100_000
+"""Size above which ``solver="auto"`` switches from SuperLU to AMG (see reports/performance.md)."""
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """How a linear system was solved: the solver, its iterations and final relative residual."""
+
+    solver: str
+    iterations: int
+    residual: float
+
+
+def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
+    """Solve ``A x = rhs``; return ``(x, SolveInfo)``.
+
+    Parameters
+    ----------
+    A : sparse matrix, shape (n, n)
+    rhs : ndarray, shape (n,)
+    solver : {"direct", "amg", "auto"}
+    rtol : float
+        Relative residual the AMG solver must reach; it raises if it does not.
+    maxiter : int
+        Largest number of AMG-preconditioned GMRES iterations.
+    """
+    one_of(solver, SOLVERS, "solver")
+    rtol = positive_number(rtol, "rtol")
+    if solver == "auto":
+        solver = "direct" if A.shape[0] <= AUTO_DIRECT_LIMIT else "amg"
+    A = A.tocsr()
+    norm_rhs = np.linalg.norm(rhs) or 1.0
+    if solver == "direct":
+        x = spla.spsolve(A.tocsc(), rhs)
+        residual = np.linalg.norm(A @ x - rhs) / norm_rhs
+        if not np.all(np.isfinite(x)):
+            raise np.linalg.LinAlgError("the collocation matrix is singular: the direct solve "
+                                        "returned non-finite values")
+        return x, SolveInfo("direct", 0, float(residual))
+    import pyamg  # imported here: only large systems need it
+
+    residuals = []
+    hierarchy = pyamg.ruge_stuben_solver(A, max_coarse=500)
+    x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="gmres", residuals=residuals)
+    residual = np.linalg.norm(A @ x - rhs) / norm_rhs
+    if not residual <= 10 * rtol:
+        raise RuntimeError(f"AMG-preconditioned GMRES reached a relative residual of "
+                           f"{residual:.3g} after {len(residuals) - 1} iterations, short of "
+                           f"rtol={rtol:g}; use solver='direct' or raise maxiter")
+    return x, SolveInfo("amg", len(residuals) - 1, float(residual))
