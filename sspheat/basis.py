@@ -63,12 +63,13 @@ def taylor_exponents(order):
 
 
 class StencilError(ValueError):
-    """A particle's support holds too few particles, or they give an ill-conditioned C.
+    """A point's support holds too few particles, or they give an ill-conditioned C.
 
     Attributes
     ----------
     index : int
-        The evaluation point (row of the operator) whose stencil failed.
+        The point whose stencil failed: a row of the operator, or a node index
+        when raised by :func:`sspheat.solve_poisson`.
     point : tuple of float
         Its coordinates.
     neighbours : int
@@ -77,12 +78,17 @@ class StencilError(ValueError):
         A support factor that gives this point a sound stencil, if one was found.
     """
 
-    def __init__(self, message, index, point, neighbours, sufficient_support_factor):
-        super().__init__(message)
-        self.index = index
-        self.point = point
-        self.neighbours = neighbours
-        self.sufficient_support_factor = sufficient_support_factor
+    def __init__(self, index, point, neighbours, sufficient_support_factor, detail,
+                 what="evaluation point"):
+        self.index, self.point, self.neighbours = index, point, neighbours
+        self.sufficient_support_factor, self.detail, self.what = (
+            sufficient_support_factor, detail, what)
+        super().__init__(f"{what} {index} at ({point[0]:.6g}, {point[1]:.6g}) {detail}")
+
+    def relabel(self, index, what):
+        """The same error, naming the point by another index (e.g. its node number)."""
+        return StencilError(index, self.point, self.neighbours, self.sufficient_support_factor,
+                            self.detail, what)
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,9 +267,9 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
             if too_far.any():
                 i = int(pending[np.flatnonzero(too_far)[0]])
                 raise StencilError(
-                    f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) has no sound SSPH "
-                    f"stencil even with its support grown {MAX_GROWTH:g}-fold; check for "
-                    "collinear or isolated particles near it", i, tuple(points[i]), 0, None)
+                    i, tuple(points[i]), 0, None,
+                    f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold; "
+                    "check for collinear or isolated particles near it")
 
     rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
     shape = (len(points), len(nodes))
@@ -284,10 +290,10 @@ def _stencil_error(i, points, radius, spacing, support_factor, positive, n_terms
             break
     hint = (f"support_factor >= {sufficient:.3g} would suffice for it"
             if sufficient is not None else "no support up to 10x larger suffices")
-    x, y = points[i]
     return StencilError(
-        f"point {i} at ({x:.6g}, {y:.6g}) has {positive} particle(s) with positive weight in its "
-        f"support of radius {radius[i]:.4g} (support_factor {support_factor:g} x spacing "
-        f"{spacing[i]:.4g}), or they lie so that C is singular; a {n_terms}-term SSPH fit "
-        f"needs at least {n_terms} in general position. {hint}; or pass stencil_policy='grow' "
-        "to grow unsound supports automatically.", i, (float(x), float(y)), positive, sufficient)
+        i, tuple(float(v) for v in points[i]), positive, sufficient,
+        f"has {positive} particle(s) with positive weight in its support of radius "
+        f"{radius[i]:.4g} (support_factor {support_factor:g} x spacing {spacing[i]:.4g}), or "
+        f"they lie so that C is singular; a {n_terms}-term SSPH fit needs at least {n_terms} in "
+        f"general position. {hint}; or pass stencil_policy='grow' to grow unsound supports "
+        "automatically.")

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._validation import as_points, evaluate_field, one_of
-from .basis import ssph_operators
+from .basis import StencilError, ssph_operators
 from .nodes import NodeSet
 from .solvers import solve_linear
 
@@ -79,6 +79,14 @@ class Solution:
         return np.column_stack([ops["dx"] @ self.temperature, ops["dy"] @ self.temperature])
 
 
+def _node_operators(nodes, index, derivative, settings):
+    """SSPH operator rows at the nodes ``index``; a StencilError names the node."""
+    try:
+        return ssph_operators(nodes, nodes.points[index], derivatives=(derivative,), **settings)
+    except StencilError as error:
+        raise error.relabel(int(index[error.index]), "node") from None
+
+
 def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0, order=2,
                   boundary_rows="nodal", stencil_policy="raise", solver="auto", rtol=1e-10):
     """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
@@ -111,11 +119,9 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
                     stencil_policy=stencil_policy)
 
     start = time.perf_counter()
-    laplacian = ssph_operators(nodes, nodes.points[interior], derivatives=("laplacian",),
-                               **settings)
+    laplacian = _node_operators(nodes, interior, "laplacian", settings)
     if boundary_rows == "ssph":
-        edge_rows = ssph_operators(nodes, nodes.points[edge], derivatives=("value",),
-                                   **settings)
+        edge_rows = _node_operators(nodes, edge, "value", settings)
         edge_matrix, edge_grown = edge_rows["value"], edge[edge_rows.grown]
     else:
         edge_matrix = sp.csr_matrix((np.ones(edge.size), (np.arange(edge.size), edge)),

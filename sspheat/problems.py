@@ -111,6 +111,8 @@ def example1_series(x, y, a, b, tol=1e-10, block=64):
     evaluated in exponential form, so no term overflows.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
+    if y.size == 0:
+        return np.zeros_like(y)
     if np.any((y >= b) | (y < 0)):
         raise ValueError("example1_series is for points with 0 <= y < b; on y = b the series "
                          "does not converge (the prescribed value holds there)")

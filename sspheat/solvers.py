@@ -1,9 +1,12 @@
 """Sparse linear solvers for the collocation system.
 
 ``"direct"`` is SuperLU through :func:`scipy.sparse.linalg.spsolve`;
-``"amg"`` is GMRES preconditioned by a pyamg Ruge-Stueben hierarchy (the SSPH
-collocation matrix is not symmetric, so CG does not apply); ``"auto"`` picks
-the direct solver below ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
+``"amg"`` is BiCGStab preconditioned by a pyamg smoothed-aggregation hierarchy
+built for non-symmetric matrices (the SSPH collocation matrix is not
+symmetric, so CG does not apply; on it, Ruge-Stueben coarsening with GMRES or
+BiCGStab diverged in our trials on 257x513 and 501x1001 grids, while this
+combination took 8-9 iterations to 1e-10); ``"auto"`` picks the direct
+solver up to ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
 """
 
 from dataclasses import dataclass
@@ -38,7 +41,7 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
     rtol : float
         Relative residual the AMG solver must reach; it raises if it does not.
     maxiter : int
-        Largest number of AMG-preconditioned GMRES iterations.
+        Largest number of AMG-preconditioned BiCGStab iterations.
     """
     one_of(solver, SOLVERS, "solver")
     rtol = positive_number(rtol, "rtol")
@@ -56,11 +59,13 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
     import pyamg  # imported here: only large systems need it
 
     residuals = []
-    hierarchy = pyamg.ruge_stuben_solver(A, max_coarse=500)
-    x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="gmres", residuals=residuals)
+    hierarchy = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+    with np.errstate(all="ignore"):   # a breakdown shows as a residual check failure below
+        x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="bicgstab",
+                            residuals=residuals)
     residual = np.linalg.norm(A @ x - rhs) / norm_rhs
     if not residual <= 10 * rtol:
-        raise RuntimeError(f"AMG-preconditioned GMRES reached a relative residual of "
+        raise RuntimeError(f"AMG-preconditioned BiCGStab reached a relative residual of "
                            f"{residual:.3g} after {len(residuals) - 1} iterations, short of "
                            f"rtol={rtol:g}; use solver='direct' or raise maxiter")
     return x, SolveInfo("amg", len(residuals) - 1, float(residual))

@@ -1,0 +1,104 @@
+"""Every public entry point rejects bad input with a message that says what is wrong."""
+
+import numpy as np
+import pytest
+
+import sspheat
+
+NODES = sspheat.uniform_grid(5, 10, 1.0, 2.0)
+EX3 = sspheat.problems.example3()
+
+
+@pytest.mark.parametrize("points, match", [
+    ([[0.0, 0.0], [np.nan, 1.0]], "NaN or infinite"),
+    ([[0.0, 0.0], [np.inf, 1.0]], "NaN or infinite"),
+    (np.zeros((4, 3)), r"shape \(K, 2\)"),
+    (np.zeros(4), r"shape \(K, 2\)"),
+    ([[0.0, 0.0]], "at least two points"),
+    ([["a", "b"], [1, 2]], "array of numbers"),
+])
+def test_nodeset_rejects_bad_points(points, match):
+    n = len(points) if np.ndim(points) else 1
+    with pytest.raises((ValueError, TypeError), match=match):
+        sspheat.NodeSet(points, np.zeros(n, bool))
+
+
+def test_nodeset_rejects_duplicate_nodes_naming_them():
+    pts = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.5], [1.0, 0.0]]
+    with pytest.raises(ValueError, match=r"duplicate nodes: points 1 and 3 are both at \(1, 0\)"):
+        sspheat.NodeSet(pts, [True, True, False, True])
+
+
+def test_nodeset_rejects_boundary_mask_of_wrong_length():
+    with pytest.raises(ValueError, match=r"one entry per point, shape \(3,\)"):
+        sspheat.NodeSet([[0, 0], [1, 0], [0, 1]], [True, False])
+
+
+def test_nodeset_is_immutable():
+    with pytest.raises(ValueError):
+        NODES.points[0, 0] = 5.0
+    with pytest.raises(AttributeError):
+        NODES.points = np.zeros((2, 2))
+
+
+@pytest.mark.parametrize("kw, error, match", [
+    (dict(nx=2, ny=10), ValueError, "nx must be at least 3"),
+    (dict(nx=5, ny=1), ValueError, "ny must be at least 3"),
+    (dict(nx=5.5, ny=10), TypeError, "nx must be an integer"),
+    (dict(nx=5, ny=10, a=0.0), ValueError, "a must be a finite number > 0"),
+    (dict(nx=5, ny=10, b=-1.0), ValueError, "b must be a finite number > 0"),
+])
+def test_uniform_grid_rejects_bad_sizes(kw, error, match):
+    with pytest.raises(error, match=match):
+        sspheat.uniform_grid(**kw)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(kernel="gauss"), "unknown kernel 'gauss'"),
+    (dict(support_factor=0.0), "support_factor must be a finite number > 0"),
+    (dict(support_factor=-2.0), "support_factor must be a finite number > 0"),
+    (dict(stencil_policy="shrink"), "unknown stencil_policy 'shrink'"),
+    (dict(solver="cholesky"), "unknown solver 'cholesky'"),
+    (dict(boundary_rows="weak"), "unknown boundary_rows 'weak'"),
+])
+def test_solve_poisson_rejects_bad_options(kw, match):
+    with pytest.raises(ValueError, match=match):
+        sspheat.solve_poisson(NODES, EX3.source, EX3.dirichlet, **kw)
+
+
+@pytest.mark.parametrize("source, match", [
+    (lambda x, y: np.full_like(x, np.nan), r"source\(x, y\) contains"),
+    (lambda x, y: np.zeros(3), r"source\(x, y\) must have shape \(24,\)"),
+    (3.0, "source must be a callable"),
+])
+def test_solve_poisson_rejects_bad_source(source, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        sspheat.solve_poisson(NODES, source, EX3.dirichlet)
+
+
+def test_solve_poisson_needs_a_nodeset():
+    with pytest.raises(TypeError, match="sspheat.NodeSet"):
+        sspheat.solve_poisson(NODES.points, EX3.source, EX3.dirichlet)
+
+
+def test_operators_reject_unknown_derivative_and_too_high_order():
+    with pytest.raises(ValueError, match="unknown derivative 'dz'"):
+        sspheat.ssph_operators(NODES, derivatives=("dz",))
+    with pytest.raises(ValueError, match="needs Taylor order 3"):
+        sspheat.ssph_operators(NODES, derivatives=((3, 0),))
+
+
+def test_evaluate_rejects_bad_points():
+    sol = sspheat.solve_poisson(NODES, EX3.source, EX3.dirichlet)
+    with pytest.raises(ValueError, match=r"xy must have shape \(K, 2\)"):
+        sol.evaluate(np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("num, exact, match", [
+    (np.ones(3), np.ones(4), "same length"),
+    (np.ones(3), np.zeros(3), "undefined"),
+    (np.array([1.0, np.nan]), np.ones(2), "NaN"),
+])
+def test_norms_reject_bad_input(num, exact, match):
+    with pytest.raises(ValueError, match=match):
+        sspheat.l2_error_percent(num, exact)

@@ -1,0 +1,108 @@
+"""Consistency of the SSPH basis: quadratics are reproduced exactly."""
+
+import numpy as np
+import pytest
+
+import sspheat
+from sspheat import kernels
+
+NAMES = ("value", "dx", "dy", "dxx", "dyy", "dxy", "laplacian")
+
+
+def random_quadratic(rng):
+    c = rng.normal(size=6)
+
+    def f(x, y):
+        return c[0] + c[1] * x + c[2] * y + c[3] * x**2 + c[4] * y**2 + c[5] * x * y
+
+    def derivatives(x, y):
+        return {"value": f(x, y), "dx": c[1] + 2 * c[3] * x + c[5] * y,
+                "dy": c[2] + 2 * c[4] * y + c[5] * x, "dxx": 2 * c[3] + 0 * x,
+                "dyy": 2 * c[4] + 0 * x, "dxy": c[5] + 0 * x, "laplacian": 2 * (c[3] + c[4]) + 0 * x}
+
+    return f, derivatives
+
+
+def assert_reproduces(ops, f, derivatives, nodes, rtol=1e-9):
+    values = f(*nodes.points.T)
+    exact = derivatives(*ops.points.T)
+    for name in NAMES:
+        scale = max(np.abs(exact[name]).max(), 1.0)
+        np.testing.assert_allclose(ops[name] @ values, exact[name], rtol=rtol, atol=rtol * scale,
+                                   err_msg=name)
+
+
+@pytest.mark.parametrize("kernel", sorted(kernels.BUILTIN))
+@pytest.mark.parametrize("fraction", [0.0, 0.1])
+def test_quadratics_are_reproduced_at_interior_nodes(kernel, fraction, rng):
+    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=fraction, seed=7)
+    ops = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], kernel=kernel)
+    assert ops.grown.size == 0
+    for _ in range(3):
+        assert_reproduces(ops, *random_quadratic(rng), nodes)
+
+
+def test_quadratics_are_reproduced_at_arbitrary_points(rng):
+    nodes = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    points = rng.uniform([0.2, 0.2], [0.8, 1.8], size=(200, 2))
+    ops = sspheat.ssph_operators(nodes, points)
+    assert_reproduces(ops, *random_quadratic(rng), nodes)
+
+
+def test_higher_order_reproduces_cubics(rng):
+    nodes = sspheat.uniform_grid(13, 13)
+    ops = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], order=3,
+                                 support_factor=3.0, derivatives=("laplacian", (3, 0)),
+                                 stencil_policy="grow")
+    c = rng.normal(size=4)
+    x, y = nodes.points.T
+    f = c[0] * x**3 + c[1] * x**2 * y + c[2] * x * y**2 + c[3] * y**3
+    xi, yi = ops.points.T
+    np.testing.assert_allclose(ops["laplacian"] @ f, (6 * c[0] + 2 * c[2]) * xi
+                               + (2 * c[1] + 6 * c[3]) * yi, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(ops[(3, 0)] @ f, 6 * c[0], rtol=1e-7)
+
+
+def test_operator_rows_are_sparse_and_local():
+    nodes = sspheat.uniform_grid(17, 37, 1.0, 2.0)
+    ops = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], derivatives=("laplacian",))
+    # d = 2 with dx > dy: the 9-point stencil (second neighbours sit on the support's edge)
+    assert set(np.diff(ops["laplacian"].indptr)) == {9}
+
+
+def test_boundary_stencil_raises_with_particle_and_sufficient_support():
+    nodes = sspheat.uniform_grid(5, 10, 1.0, 2.0)
+    with pytest.raises(sspheat.StencilError) as info:
+        sspheat.ssph_operators(nodes, derivatives=("value",))
+    error = info.value
+    assert error.index == 0 and error.point == (0.0, 0.0)
+    assert error.neighbours == 4
+    assert "stencil_policy='grow'" in str(error) and "support_factor >=" in str(error)
+    # the suggested support really is enough for that particle
+    sspheat.ssph_operators(nodes, nodes.points[:1], support_factor=error.sufficient_support_factor)
+
+
+def test_grow_policy_grows_only_unsound_stencils_and_keeps_consistency(rng):
+    nodes = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    ops = sspheat.ssph_operators(nodes, stencil_policy="grow")
+    assert set(ops.grown) == set(np.flatnonzero(nodes.boundary))
+    assert np.all(ops.support_radius[nodes.interior] == 2.0 * nodes.spacing[nodes.interior])
+    assert_reproduces(ops, *random_quadratic(rng), nodes)
+
+
+def test_heavily_perturbed_nodes_need_growth():
+    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1)
+    with pytest.raises(sspheat.StencilError, match="particle"):
+        sspheat.ssph_operators(nodes, nodes.points[nodes.interior])
+    ops = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], stencil_policy="grow")
+    assert 0 < ops.grown.size < nodes.interior.size
+
+
+def test_weights_do_not_depend_on_kernel_normalisation():
+    nodes = sspheat.perturbed_grid(9, 9, fraction=0.2, seed=3)
+    base = kernels.BUILTIN["rsgf"]
+    scaled = kernels.Kernel("x", lambda q: 7.0 * base.shape(q), 1.0)
+    pts = nodes.points[nodes.interior]
+    a = sspheat.ssph_operators(nodes, pts, kernel=base, derivatives=("dxx",))["dxx"]
+    b = sspheat.ssph_operators(nodes, pts, kernel=scaled, derivatives=("dxx",))["dxx"]
+    np.testing.assert_allclose(a.toarray(), b.toarray(), rtol=1e-10, atol=1e-8)

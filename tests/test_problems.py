@@ -1,0 +1,92 @@
+import numpy as np
+import pytest
+
+from sspheat import problems
+
+
+def laplacian_fd(f, x, y, step=1e-3):
+    return (f(x + step, y) + f(x - step, y) + f(x, y + step) + f(x, y - step) - 4 * f(x, y)) / step**2
+
+
+def test_example1_boundary_values_and_corners():
+    p = problems.example1(a=1.0, b=2.0, T0=100.0)
+    x = np.linspace(0, 1, 11)
+    assert np.all(p.exact(x, 0 * x) == 0) and np.all(p.exact(0 * x, 2 * x) == 0)
+    assert np.all(p.exact(1 + 0 * x, 2 * x) == 0)
+    top = p.exact(x, 2 + 0 * x)
+    assert top[0] == 0 and top[-1] == 0 and np.all(top[1:-1] == 100.0)
+    assert np.array_equal(p.dirichlet(x, 2 + 0 * x), top)
+
+
+def test_example1_series_is_harmonic_in_the_interior(rng):
+    # tight tail tolerance: the 5-point difference divides the series error by step^2
+    p = problems.example1(tol=1e-14)
+    x, y = rng.uniform([0.1, 0.1], [0.9, 1.8], size=(50, 2)).T
+    # FD truncation, step^2/12 times the fourth derivative, is below about 7e-4 here at step 3e-4
+    assert np.max(np.abs(laplacian_fd(p.exact, x, y, step=3e-4))) < 2e-3   # FD truncation ~ step^2 T''''
+
+
+def test_example1_series_approaches_boundary_values():
+    p = problems.example1()
+    eps = 1e-4
+    assert p.exact(np.array([0.5]), np.array([2 - eps]))[0] == pytest.approx(100.0, abs=0.05)
+    assert abs(p.exact(np.array([eps]), np.array([1.0]))[0]) < 0.05
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-10])
+def test_example1_tail_bound_holds_against_many_more_terms(tol):
+    x = np.array([0.3, 0.5, 0.9, 0.01])
+    y = np.array([1.9, 1.99, 1.0, 1.999])
+    truncated = problems.example1_series(x, y, 1.0, 2.0, tol=tol)
+    reference = problems.example1_series(x, y, 1.0, 2.0, tol=1e-15)
+    assert np.max(np.abs(truncated - reference)) <= tol
+    # and the reference is not just the same truncation
+    n = np.arange(1, 400001, 2)[:, None]
+    brute = np.sum(4 / (n * np.pi) * np.sin(n * np.pi * x) * np.exp(n * np.pi * (y - 2))
+                   * (1 - np.exp(-2 * n * np.pi * y)) / (1 - np.exp(-4 * n * np.pi)), axis=0)
+    np.testing.assert_allclose(reference, brute, atol=1e-12)
+
+
+def test_example1_does_not_overflow_near_the_hot_edge():
+    value = problems.example1_series(np.array([0.5]), np.array([2 - 1e-7]), 1.0, 2.0, tol=1e-4)
+    assert np.isfinite(value).all()
+
+
+@pytest.mark.parametrize("name", sorted(set(problems.CATALOGUE) - {"example1"}))
+def test_exact_solutions_solve_the_equation(name, rng):
+    p = problems.get_problem(name)
+    if p.smooth:
+        x, y = rng.uniform([0.1, 0.1], [0.9, 1.9], size=(40, 2)).T
+    else:   # stay away from the circle where the source jumps and from example1's edges
+        x, y = rng.uniform([0.1, 0.1], [0.9, 1.9], size=(400, 2)).T
+        r = np.hypot(x - 0.5, y - 1.0)
+        keep = np.abs(r - 0.3) > 0.01
+        x, y = x[keep], y[keep]
+    np.testing.assert_allclose(laplacian_fd(p.exact, x, y), p.source(x, y), atol=2e-3)
+
+
+@pytest.mark.parametrize("kind", ["jump", "kink"])
+def test_disc_source_solution_is_continuously_differentiable_across_the_circle(kind):
+    p = problems.disc_source(kind=kind)
+    r = np.array([0.3 - 1e-7, 0.3 + 1e-7])
+    x, y = 0.5 + r, np.full(2, 1.0)
+    t = p.exact(x, y)
+    assert abs(t[1] - t[0]) < 1e-6
+    slope = (p.exact(x + 1e-6, y) - p.exact(x - 1e-6, y)) / 2e-6
+    assert abs(slope[1] - slope[0]) < 1e-5
+
+
+def test_problem_without_dirichlet_or_exact_is_rejected():
+    with pytest.raises(ValueError, match="needs dirichlet data"):
+        problems.Problem("p", source=lambda x, y: x)
+
+
+@pytest.mark.parametrize("a, b", [(0.0, 1.0), (1.0, -2.0), (float("nan"), 1.0)])
+def test_problem_domain_must_be_positive(a, b):
+    with pytest.raises(ValueError, match="must be a finite number > 0"):
+        problems.example3(a=a, b=b)
+
+
+def test_unknown_problem_name():
+    with pytest.raises(ValueError, match="unknown problem 'example4'.*example1"):
+        problems.get_problem("example4")
