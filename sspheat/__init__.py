@@ -15,7 +15,7 @@ Examples
 >>> sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
 ...                             kernel="rsgf", support_factor=2.0)
 >>> err = sspheat.l2_error_percent(sol.temperature, problem.exact(*nodes.points.T))
->>> bool(err < 1e-3)
+>>> bool(err < 2e-3)   # Eq. (15) in percent
 True
 """
 

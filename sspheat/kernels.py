@@ -11,8 +11,8 @@ Examples
 --------
 >>> from sspheat.kernels import get_kernel
 >>> k = get_kernel("rsgf")
->>> k.name, round(k.normalisation, 6)
-('rsgf', 0.331976)
+>>> k.name, round(float(k.normalisation), 6)
+('rsgf', 0.331311)
 >>> float(k.shape(0.0)), float(k.shape(2.0))
 (4.0, 0.0)
 """

@@ -41,6 +41,9 @@ class Problem:
         The exact solution, if known (needed for error norms).
     dirichlet : callable, optional
         Boundary temperature ``T_bar(x, y)``; the exact solution by default.
+    gradient : callable, optional
+        ``gradient(x, y)`` -> (dT/dx, dT/dy) of the exact solution, for
+        H1-seminorm errors; None where unknown or where T is not in H1.
     a, b : float
         Width and height of the domain.
     smooth : bool
@@ -51,6 +54,7 @@ class Problem:
     source: Callable
     exact: Optional[Callable] = None
     dirichlet: Optional[Callable] = None
+    gradient: Optional[Callable] = None
     a: float = 1.0
     b: float = 1.0
     smooth: bool = True
@@ -58,7 +62,7 @@ class Problem:
     def __post_init__(self):
         positive_number(self.a, "a")
         positive_number(self.b, "b")
-        for name in ("source", "exact", "dirichlet"):
+        for name in ("source", "exact", "dirichlet", "gradient"):
             value = getattr(self, name)
             if value is not None and not callable(value):
                 raise TypeError(f"{name} must be a callable f(x, y), got {type(value).__name__}")
@@ -79,7 +83,8 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
     summed per point until the tail bound of :func:`example1_series` is below
     ``tol * T0``. On the boundary the exact value is the prescribed one, not
     the (Gibbs-oscillating) series; the corners (0, b) and (a, b) take the
-    side edges' value 0.
+    side edges' value 0. The exact solution is not in H1 (the boundary data
+    jump at the two top corners), so the problem has no ``gradient``.
     """
     T0 = float(T0)
     edge = 1e-12 * max(a, b)
@@ -98,7 +103,7 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
         return T
 
     return Problem("example1", lambda x, y: np.zeros(np.broadcast(x, y).shape), exact,
-                   dirichlet, a, b, smooth=False)
+                   dirichlet, None, a, b, smooth=False)
 
 
 def example1_series(x, y, a, b, tol=1e-10, block=64):
@@ -148,26 +153,31 @@ def example1_series(x, y, a, b, tol=1e-10, block=64):
 def example2(a=1.0, b=2.0):
     """Example 2: p = x^3 + y^3, T = (x^5 + y^5) / 20 (separable)."""
     return Problem("example2", lambda x, y: x**3 + y**3, lambda x, y: (x**5 + y**5) / 20.0,
-                   None, a, b)
+                   None, lambda x, y: (x**4 / 4.0, y**4 / 4.0), a, b)
 
 
 def example3(a=1.0, b=2.0):
     """Example 3: p = e^x + e^y, T = e^x + e^y (separable)."""
     return Problem("example3", lambda x, y: np.exp(x) + np.exp(y),
-                   lambda x, y: np.exp(x) + np.exp(y), None, a, b)
+                   lambda x, y: np.exp(x) + np.exp(y), None, lambda x, y: (np.exp(x), np.exp(y)),
+                   a, b)
 
 
 def exp_xy(a=1.0, b=2.0):
     """A smooth, non-separable problem: T = e^(xy), p = (x^2 + y^2) e^(xy)."""
     return Problem("exp_xy", lambda x, y: (x**2 + y**2) * np.exp(x * y),
-                   lambda x, y: np.exp(x * y), None, a, b)
+                   lambda x, y: np.exp(x * y), None,
+                   lambda x, y: (y * np.exp(x * y), x * np.exp(x * y)), a, b)
 
 
 def sin_sinh(a=1.0, b=2.0):
     """A smooth, non-separable harmonic problem: T = sin(pi x/a) sinh(pi y/a) / sinh(pi b/a)."""
     k = np.pi / a
+    s = np.sinh(k * b)
     return Problem("sin_sinh", lambda x, y: np.zeros(np.broadcast(x, y).shape),
-                   lambda x, y: np.sin(k * x) * np.sinh(k * y) / np.sinh(k * b), None, a, b)
+                   lambda x, y: np.sin(k * x) * np.sinh(k * y) / s, None,
+                   lambda x, y: (k * np.cos(k * x) * np.sinh(k * y) / s,
+                                 k * np.sin(k * x) * np.cosh(k * y) / s), a, b)
 
 
 def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
@@ -190,6 +200,13 @@ def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
     def r_of(x, y):
         return np.hypot(np.asarray(x, float) - a / 2, np.asarray(y, float) - b / 2)
 
+    def gradient_from(dT_over_r):
+        # grad T = T'(r) (x - xc, y - yc) / r
+        def gradient(x, y):
+            g = dT_over_r(r_of(x, y))
+            return g * (np.asarray(x, float) - a / 2), g * (np.asarray(y, float) - b / 2)
+        return gradient
+
     if kind == "jump":
         def source(x, y):
             return np.where(r_of(x, y) < rho, 1.0, 0.0)
@@ -198,6 +215,8 @@ def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
             r = r_of(x, y)
             outside = rho**2 / 4 + rho**2 / 2 * np.log(np.maximum(r, rho) / rho)
             return np.where(r < rho, r**2 / 4, outside)
+
+        gradient = gradient_from(lambda r: np.where(r < rho, 0.5, rho**2 / (2 * np.maximum(r, rho)**2)))
     elif kind == "kink":
         def source(x, y):
             return np.maximum(rho - r_of(x, y), 0.0)
@@ -206,9 +225,12 @@ def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
             r = r_of(x, y)
             outside = 5 * rho**3 / 36 + rho**3 / 6 * np.log(np.maximum(r, rho) / rho)
             return np.where(r < rho, rho * r**2 / 4 - r**3 / 9, outside)
+
+        gradient = gradient_from(lambda r: np.where(r < rho, rho / 2 - r / 3,
+                                                    rho**3 / (6 * np.maximum(r, rho)**2)))
     else:
         raise ValueError(f"unknown kind {kind!r}; choose 'jump' or 'kink'")
-    return Problem(f"disc_{kind}", source, exact, None, a, b, smooth=False)
+    return Problem(f"disc_{kind}", source, exact, None, gradient, a, b, smooth=False)
 
 
 CATALOGUE = {

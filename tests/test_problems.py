@@ -90,3 +90,13 @@ def test_problem_domain_must_be_positive(a, b):
 def test_unknown_problem_name():
     with pytest.raises(ValueError, match="unknown problem 'example4'.*example1"):
         problems.get_problem("example4")
+
+
+@pytest.mark.parametrize("name", sorted(set(problems.CATALOGUE) - {"example1"}))
+def test_gradients_match_finite_differences_of_exact(name, rng):
+    p = problems.get_problem(name)
+    x, y = rng.uniform([0.05, 0.05], [0.95, 1.95], size=(100, 2)).T
+    step = 1e-6
+    gx, gy = p.gradient(x, y)
+    np.testing.assert_allclose(gx, (p.exact(x + step, y) - p.exact(x - step, y)) / (2 * step), atol=1e-6)
+    np.testing.assert_allclose(gy, (p.exact(x, y + step) - p.exact(x, y - step)) / (2 * step), atol=1e-6)
