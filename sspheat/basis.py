@@ -159,6 +159,17 @@ def _right_hand_sides(combos, exponents, h):
     return rhs
 
 
+def _taylor_terms(offsets, exponents):
+    """P: the Taylor terms dx^a dy^b of each offset, shape offsets.shape[:-1] + (T,)."""
+    order = max(a + b for a, b in exponents)
+    dx = [np.ones(offsets.shape[:-1])]
+    dy = [np.ones(offsets.shape[:-1])]
+    for _ in range(order):
+        dx.append(dx[-1] * offsets[..., 0])
+        dy.append(dy[-1] * offsets[..., 1])
+    return np.stack([dx[a] * dy[b] for a, b in exponents], axis=-1)
+
+
 def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
     """SSPH weights of a batch of points.
 
@@ -169,9 +180,8 @@ def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
     h = radius / CUTOFF
     scaled = stencil.offsets / h[:, None, None]
     w = np.where(stencil.inside, shape(np.hypot(scaled[..., 0], scaled[..., 1])), 0.0)
-    powers = np.array(exponents)
-    P = np.prod(scaled[:, :, None, :] ** powers[None, None, :, :], axis=-1)
-    C = np.einsum("nk,nki,nkj->nij", w, P, P)
+    P = _taylor_terms(scaled, exponents)
+    C = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
     positive = (w > 0).sum(axis=1)
     eig = np.linalg.eigvalsh(C)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -180,7 +190,7 @@ def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
     weights = np.zeros(w.shape + (rhs_of(h).shape[-1],))
     if sound.any():
         z = np.linalg.solve(C[sound], rhs_of(h[sound]))
-        weights[sound] = w[sound, :, None] * np.einsum("nkt,ntr->nkr", P[sound], z)
+        weights[sound] = w[sound, :, None] * np.matmul(P[sound], z)
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
 
