@@ -24,10 +24,11 @@ class StudyArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def study_parser(name, description):
+def study_parser(name, description, writes_reports=True):
     parser = StudyArgumentParser(prog=f"python -m studies.{name}", description=description)
-    parser.add_argument("--out", default=str(DEFAULT_OUT),
-                        help="folder for the reports (default: reports/ of the repository)")
+    if writes_reports:
+        parser.add_argument("--out", default=str(DEFAULT_OUT),
+                            help="folder for the reports (default: reports/ of the repository)")
     return parser
 
 

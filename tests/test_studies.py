@@ -1,0 +1,73 @@
+"""The study command lines: small end-to-end runs and their errors."""
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from studies import convergence
+from studies._common import REPO
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", *args], cwd=REPO, capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--grids", "5by10"], "malformed grid '5by10'"),
+    (["--grids", "2x10"], "at least 3 nodes"),
+    (["--problems", "example9"], "unknown problem 'example9'"),
+    (["--methods", "fem-P3"], "unknown method 'fem-P3'"),
+    (["--jobs", "0"], "--jobs must be at least 1"),
+    (["--quick", "--grids", "5x10"], "not both"),
+    (["--out", "/proc/forbidden"], "cannot write to --out"),
+])
+def test_convergence_rejects_bad_arguments_in_one_line(args, message):
+    result = run("studies.convergence", *args)
+    assert result.returncode == 2
+    assert result.stdout == "" and len(result.stderr.strip().splitlines()) == 1
+    assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_support_sweep_rejects_a_coarse_step():
+    result = run("studies.support_sweep", "--step", "0.5")
+    assert result.returncode == 2 and "--step must be in" in result.stderr
+
+
+def test_claims_needs_the_studies_first(tmp_path):
+    result = run("studies.claims", "--out", str(tmp_path))
+    assert result.returncode == 2 and "run python -m studies.convergence" in result.stderr
+
+
+def test_small_end_to_end_run_writes_all_reports(tmp_path):
+    out = str(tmp_path)
+    result = run("studies.convergence", "--grids", "5x10,9x18,17x37", "--problems",
+                 "example3,sin_sinh,exp_xy,disc_kink", "--methods", "ssph-rsgf,ssph-rgf,fem-P1",
+                 "--out", out)
+    assert result.returncode == 0, result.stderr
+    frame = pd.read_csv(tmp_path / "convergence.csv")
+    assert list(frame.columns) == convergence.COLUMNS and len(frame) == 4 * 3 * 3
+    assert (tmp_path / "figures" / "convergence_exp_xy.png").stat().st_size > 10_000
+    text = (tmp_path / "convergence.md").read_text()
+    assert "python -m studies.convergence --grids 5x10,9x18,17x37" in text and "git commit" in text
+
+    result = run("studies.support_sweep", "--grids", "5x10,9x18", "--problems", "example3",
+                 "--timing-grid", "9x18", "--out", out)
+    assert result.returncode == 0, result.stderr
+    sweep = pd.read_csv(tmp_path / "support_sweep.csv")
+    assert set(sweep.status) == {"ok", "too few neighbours"}   # d = 1.5 fails on 5x10
+    assert len(sweep.support_factor.unique()) == 26
+
+    result = run("studies.claims", "--out", out)
+    assert result.returncode == 0, result.stderr
+    claims = (tmp_path / "claims.md").read_text()
+    assert claims.count("**Verdict:") == 5
+
+
+def test_results_do_not_depend_on_jobs():
+    args = (["example3", "exp_xy"], ["ssph-rsgf", "fem-P2"], [(5, 10), (9, 18)])
+    serial = convergence.run_study(*args, jobs=1)
+    parallel = convergence.run_study(*args, jobs=2)
+    cols = ["problem", "method", "variant", "nx", "l2_nodal_percent", "l2_continuous", "h1_seminorm"]
+    pd.testing.assert_frame_equal(serial[cols], parallel[cols])
