@@ -26,7 +26,6 @@ from math import factorial
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from ._validation import as_points, integer_at_least, one_of, positive_number
 from .kernels import CUTOFF, get_kernel
@@ -170,7 +169,33 @@ def _taylor_terms(offsets, exponents):
     return np.stack([dx[a] * dy[b] for a, b in exponents], axis=-1)
 
 
-def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
+def _numpy_weights(scaled, w, exponents, rhs, min_rcond):
+    """Batched numpy reference of :func:`sspheat._compiled.ssph_weights` (same returns)."""
+    P = _taylor_terms(scaled, exponents)
+    C = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
+    positive = (w > 0).sum(axis=1)
+    eig = np.linalg.eigvalsh(C)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rcond = 1.0 / (eig.sum(axis=1) * (1.0 / eig).sum(axis=1))
+    sound = (positive >= len(exponents)) & (eig[:, 0] > 0) & (rcond > min_rcond)
+    weights = np.zeros(w.shape + (rhs.shape[-1],))
+    if sound.any():
+        z = np.linalg.solve(C[sound], rhs[sound])
+        weights[sound] = w[sound, :, None] * np.matmul(P[sound], z)
+    return sound, weights, positive
+
+
+def _compiled_weights(scaled, w, exponents, rhs, min_rcond):
+    from ._compiled import ssph_weights   # compiled on first use, then cached on disk
+
+    return ssph_weights(scaled, w, np.asarray(exponents, dtype=np.int64), rhs, min_rcond)
+
+
+ENGINES = {"compiled": _compiled_weights, "numpy": _numpy_weights}
+"""Implementations of the SSPH weights: the numba kernel, and the batched numpy reference."""
+
+
+def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine):
     """SSPH weights of a batch of points.
 
     Returns (sound, neighbours, inside, weights, positive): ``weights`` has
@@ -180,23 +205,13 @@ def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond):
     h = radius / CUTOFF
     scaled = stencil.offsets / h[:, None, None]
     w = np.where(stencil.inside, shape(np.hypot(scaled[..., 0], scaled[..., 1])), 0.0)
-    P = _taylor_terms(scaled, exponents)
-    C = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
-    positive = (w > 0).sum(axis=1)
-    eig = np.linalg.eigvalsh(C)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rcond = eig[:, 0] / eig[:, -1]
-    sound = (positive >= len(exponents)) & (rcond > min_rcond)
-    weights = np.zeros(w.shape + (rhs_of(h).shape[-1],))
-    if sound.any():
-        z = np.linalg.solve(C[sound], rhs_of(h[sound]))
-        weights[sound] = w[sound, :, None] * np.matmul(P[sound], z)
+    sound, weights, positive = ENGINES[engine](scaled, w, exponents, rhs_of(h), min_rcond)
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
 
 def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
                    kernel="rsgf", support_factor=2.0, order=2, stencil_policy="raise",
-                   min_rcond=1e-10):
+                   min_rcond=1e-10, engine="compiled"):
     """Build sparse SSPH operators that map nodal values to estimates at ``points``.
 
     Parameters
@@ -221,7 +236,11 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
         raise :class:`StencilError`, or enlarge that point's support by
         ``GROWTH_FACTOR`` until it is sound (``result.grown`` lists them).
     min_rcond : float
-        Smallest accepted ratio of the extreme eigenvalues of the scaled C.
+        Smallest accepted estimate ``1 / (trace(C) trace(C^-1))`` of the
+        reciprocal condition number of the scaled C (it lies between rcond/T^2
+        and rcond, T the number of Taylor terms, and is cheap by Cholesky).
+    engine : {"compiled", "numpy"}
+        The numba kernel, or the batched numpy reference it is tested against.
 
     Returns
     -------
@@ -234,10 +253,11 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
     support_factor = positive_number(support_factor, "support_factor")
     order = integer_at_least(order, 1, "order")
     one_of(stencil_policy, STENCIL_POLICIES, "stencil_policy")
+    one_of(engine, tuple(ENGINES), "engine")
     combos = _resolve_derivatives(derivatives, order)
     exponents = taylor_exponents(order)
 
-    tree = cKDTree(nodes.points)
+    tree = nodes.tree
     if points is None:
         points, spacing = nodes.points, nodes.spacing
     else:
@@ -249,9 +269,9 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
         return _right_hand_sides(combos, exponents, h)
 
     def weights_of(idx, r):
-        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond)
+        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine)
 
-    rows, cols, vals = [], [], []
+    rows, counts, cols, vals = [], [], [], []
     grown = np.zeros(len(points), dtype=bool)
     pending = np.arange(len(points))
     while pending.size:
@@ -260,7 +280,8 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
             idx = pending[start:start + CHUNK]
             sound, nbrs, inside, w, positive = weights_of(idx, radius[idx])
             keep = inside & sound[:, None]
-            rows.append(np.broadcast_to(idx[:, None], keep.shape)[keep])
+            rows.append(idx[sound])
+            counts.append(keep.sum(axis=1)[sound])
             cols.append(nbrs[keep])
             vals.append(w[keep])
             if not sound.all():
@@ -281,12 +302,30 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
                     f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold; "
                     "check for collinear or isolated particles near it")
 
-    rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
-    shape = (len(points), len(nodes))
-    matrices = {name: sp.csr_matrix((vals[:, r], (rows, cols)), shape=shape)
-                for r, name in enumerate(combos)}
+    matrices = _csr_matrices(rows, counts, cols, vals, (len(points), len(nodes)), combos)
     return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
                          support_factor, order)
+
+
+def _csr_matrices(rows, counts, cols, vals, shape, names):
+    """CSR operators from per-batch rows, their entry counts, columns and values.
+
+    Each row's entries are contiguous in its batch, and every row occurs once,
+    so ordering the rows is enough: no COO sort or duplicate summation.
+    """
+    rows, counts = np.concatenate(rows), np.concatenate(counts)
+    cols, vals = np.concatenate(cols), np.concatenate(vals)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    order = np.argsort(rows, kind="stable")
+    if not np.array_equal(order, np.arange(order.size)):   # grown rows came later
+        new_starts = np.cumsum(counts[order]) - counts[order]
+        entry = np.repeat(starts[order] - new_starts, counts[order]) + np.arange(cols.size)
+        cols, vals = cols[entry], vals[entry]
+    indptr = np.zeros(shape[0] + 1, dtype=np.int64)
+    indptr[rows[order] + 1] = counts[order]
+    indptr = np.cumsum(indptr)
+    return {name: sp.csr_matrix((np.ascontiguousarray(vals[:, r]), cols, indptr), shape=shape)
+            for r, name in enumerate(names)}
 
 
 def _stencil_error(i, points, radius, spacing, support_factor, positive, n_terms, weights_of):

@@ -39,8 +39,13 @@ class Solution:
     nodes : NodeSet
     temperature : ndarray, shape (M,)
         Nodal temperatures.
-    matrix : scipy.sparse.csr_matrix, shape (M, M)
-        The assembled collocation matrix; ``rhs`` its right-hand side.
+    matrix : scipy.sparse.csr_matrix
+        The linear system that was solved, ``matrix @ temperature[unknowns] = rhs``.
+        With nodal Dirichlet rows the boundary values are eliminated: it is the
+        interior block of the negated PDE rows. With SSPH boundary rows it is the
+        full (M, M) collocation matrix, one row per node.
+    unknowns : ndarray of int
+        The nodes whose temperatures are the unknowns of ``matrix``.
     laplacian : scipy.sparse.csr_matrix
         SSPH Laplacian at the interior nodes, shape (n_interior, M).
     grown : ndarray of int
@@ -55,6 +60,7 @@ class Solution:
     temperature: np.ndarray
     matrix: sp.csr_matrix
     rhs: np.ndarray
+    unknowns: np.ndarray
     laplacian: sp.csr_matrix
     grown: np.ndarray
     solve_info: object
@@ -122,27 +128,37 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
     laplacian = _node_operators(nodes, interior, "laplacian", settings)
     if boundary_rows == "ssph":
         edge_rows = _node_operators(nodes, edge, "value", settings)
-        edge_matrix, edge_grown = edge_rows["value"], edge[edge_rows.grown]
+        edge_grown = edge[edge_rows.grown]
     else:
-        edge_matrix = sp.csr_matrix((np.ones(edge.size), (np.arange(edge.size), edge)),
-                                    shape=(edge.size, len(nodes)))
         edge_grown = edge[:0]
     operators_done = time.perf_counter()
 
-    order_rows = np.concatenate([interior, edge])
-    stacked = sp.vstack([laplacian["laplacian"], edge_matrix], format="csr")
-    permutation = np.empty_like(order_rows)
-    permutation[order_rows] = np.arange(order_rows.size)
-    matrix = stacked[permutation]
-    rhs = np.concatenate([p, t_bar])[permutation]
+    L = laplacian["laplacian"]
+    if boundary_rows == "nodal":
+        # the boundary values are known: move them to the right-hand side and solve for
+        # the interior; negated, the rows have a positive diagonal (an M-matrix on grids)
+        unknowns = interior
+        known = np.zeros(len(nodes))
+        known[edge] = t_bar
+        matrix = -L[:, interior]
+        rhs = -(p - L @ known)
+    else:
+        unknowns = np.arange(len(nodes))
+        order_rows = np.concatenate([interior, edge])
+        permutation = np.empty_like(order_rows)
+        permutation[order_rows] = np.arange(order_rows.size)
+        matrix = sp.vstack([L, edge_rows["value"]], format="csr")[permutation]
+        rhs = np.concatenate([p, t_bar])[permutation]
     assembly_done = time.perf_counter()
 
-    temperature, info = solve_linear(matrix, rhs, solver=solver, rtol=rtol)
+    solved, info = solve_linear(matrix, rhs, solver=solver, rtol=rtol)
+    temperature = np.empty(len(nodes))
+    temperature[edge] = t_bar
+    temperature[unknowns] = solved
     solve_done = time.perf_counter()
 
     timings = {"operators": operators_done - start, "assembly": assembly_done - operators_done,
                "solve": solve_done - assembly_done}
     grown = np.union1d(interior[laplacian.grown], edge_grown)
     settings["kernel"] = laplacian.kernel
-    return Solution(nodes, temperature, matrix, rhs, laplacian["laplacian"], grown, info,
-                    timings, settings)
+    return Solution(nodes, temperature, matrix, rhs, unknowns, L, grown, info, timings, settings)

@@ -34,6 +34,8 @@ class NodeSet:
     spacing : ndarray, shape (M,)
         Delta of the paper: the distance from each particle to its nearest
         neighbour. The support radius of a particle is ``support_factor * spacing``.
+    tree : scipy.spatial.cKDTree
+        Search tree of the points, built once for the spacing and the stencils.
 
     Raises
     ------
@@ -45,6 +47,7 @@ class NodeSet:
     points: np.ndarray
     boundary: np.ndarray
     spacing: np.ndarray = field(init=False, repr=False)
+    tree: cKDTree = field(init=False, repr=False)
 
     def __post_init__(self):
         points = as_points(self.points, "points").copy()
@@ -59,10 +62,12 @@ class NodeSet:
         boundary = boundary.copy()
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
-        spacing = _nearest_neighbour_distance(points)
+        tree = cKDTree(points)
+        spacing = _nearest_neighbour_distance(tree, points)
         for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "tree", tree)
 
     def __len__(self):
         return self.points.shape[0]
@@ -77,8 +82,8 @@ class NodeSet:
                 f"spacing {self.spacing.min():.4g}..{self.spacing.max():.4g})")
 
 
-def _nearest_neighbour_distance(points):
-    distance, index = cKDTree(points).query(points, k=2, workers=-1)
+def _nearest_neighbour_distance(tree, points):
+    distance, index = tree.query(points, k=2, workers=-1)
     nearest = distance[:, 1]
     if np.any(nearest == 0.0):
         i = int(np.flatnonzero(nearest == 0.0)[0])

@@ -1,12 +1,14 @@
 """Sparse linear solvers for the collocation system.
 
 ``"direct"`` is SuperLU through :func:`scipy.sparse.linalg.spsolve`;
-``"amg"`` is BiCGStab preconditioned by a pyamg smoothed-aggregation hierarchy
-built for non-symmetric matrices (the SSPH collocation matrix is not
-symmetric, so CG does not apply; on it, Ruge-Stueben coarsening with GMRES or
-BiCGStab diverged in our trials on 257x513 and 501x1001 grids, while this
-combination took 8-9 iterations to 1e-10); ``"auto"`` picks the direct
-solver up to ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
+``"amg"`` is BiCGStab (the SSPH collocation matrix is not symmetric, so CG
+does not apply) preconditioned by a pyamg hierarchy: Ruge-Stueben when the
+matrix has a positive diagonal and no positive off-diagonal entry (the
+condensed interior system on grids: 4 iterations to 1e-10 at 250,000 nodes),
+smoothed aggregation for non-symmetric matrices otherwise (Ruge-Stueben
+diverged on the full system with SSPH boundary rows in our trials);
+``"auto"`` picks the direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and
+AMG above.
 """
 
 from dataclasses import dataclass
@@ -23,7 +25,12 @@ AUTO_DIRECT_LIMIT = 100_000
 
 @dataclass(frozen=True)
 class SolveInfo:
-    """How a linear system was solved: the solver, its iterations and final relative residual."""
+    """How a linear system was solved.
+
+    ``solver`` is "direct", "amg-rs" (Ruge-Stueben) or "amg-sa" (smoothed
+    aggregation); ``iterations`` the BiCGStab iterations; ``residual`` the
+    final relative residual.
+    """
 
     solver: str
     iterations: int
@@ -59,7 +66,11 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
     import pyamg  # imported here: only large systems need it
 
     residuals = []
-    hierarchy = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+    if _m_matrix_signs(A):
+        kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(A, max_coarse=500)
+    else:
+        kind, hierarchy = "amg-sa", pyamg.smoothed_aggregation_solver(
+            A, symmetry="nonsymmetric", max_coarse=500)
     with np.errstate(all="ignore"):   # a breakdown shows as a residual check failure below
         x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="bicgstab",
                             residuals=residuals)
@@ -68,4 +79,11 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
         raise RuntimeError(f"AMG-preconditioned BiCGStab reached a relative residual of "
                            f"{residual:.3g} after {len(residuals) - 1} iterations, short of "
                            f"rtol={rtol:g}; use solver='direct' or raise maxiter")
-    return x, SolveInfo("amg", len(residuals) - 1, float(residual))
+    return x, SolveInfo(kind, len(residuals) - 1, float(residual))
+
+
+def _m_matrix_signs(A):
+    """True if A has a positive diagonal and no positive off-diagonal entry."""
+    rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+    off = rows != A.indices
+    return bool(np.all(A.diagonal() > 0) and np.all(A.data[off] <= 0))

@@ -2,6 +2,7 @@
 
 import argparse
 import datetime
+import multiprocessing
 import os
 import platform
 import shlex
@@ -155,8 +156,18 @@ def run_cases(function, cases, jobs, description):
     bar = dict(total=len(cases), desc=description, disable=None, leave=False)
     if jobs == 1:
         return [function(c) for c in tqdm(cases, **bar)]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    # spawn, not fork: the compiled SSPH kernel runs OpenMP threads, which fork breaks
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                             initializer=_one_thread_per_process) as pool:
         return list(tqdm(pool.map(function, cases), **bar))
+
+
+def _one_thread_per_process():
+    """Parallel cases already use the cores: keep each worker's kernel single-threaded."""
+    import numba
+
+    numba.set_num_threads(1)
 
 
 def markdown_table(header, rows):

@@ -106,3 +106,32 @@ def test_weights_do_not_depend_on_kernel_normalisation():
     a = sspheat.ssph_operators(nodes, pts, kernel=base, derivatives=("dxx",))["dxx"]
     b = sspheat.ssph_operators(nodes, pts, kernel=scaled, derivatives=("dxx",))["dxx"]
     np.testing.assert_allclose(a.toarray(), b.toarray(), rtol=1e-10, atol=1e-8)
+
+
+# on uniform nodes C is well conditioned and the engines agree to 1e-9; the grown
+# stencils of 30 %-perturbed nodes may have cond(C) up to 1e9 (the soundness threshold
+# is 1e-10 on its estimate), which amplifies round-off to about 1e-7 of a weight
+@pytest.mark.parametrize("fraction, policy, rtol", [(0.0, "raise", 1e-9), (0.3, "grow", 1e-6)])
+@pytest.mark.parametrize("kernel", ["rsgf", "rgf", "wendland_c2"])
+def test_compiled_and_numpy_engines_give_the_same_operators(fraction, policy, rtol, kernel):
+    nodes = sspheat.perturbed_grid(33, 65, 1.0, 2.0, fraction=fraction, seed=5)
+    pts = nodes.points[nodes.interior]
+    args = dict(kernel=kernel, stencil_policy=policy, derivatives=NAMES)
+    fast = sspheat.ssph_operators(nodes, pts, engine="compiled", **args)
+    reference = sspheat.ssph_operators(nodes, pts, engine="numpy", **args)
+    np.testing.assert_array_equal(fast.grown, reference.grown)
+    for name in NAMES:
+        a, b = fast[name], reference[name]
+        np.testing.assert_array_equal(a.indptr, b.indptr)
+        np.testing.assert_array_equal(a.indices, b.indices)
+        scale = np.abs(b.data).max()
+        np.testing.assert_allclose(a.data, b.data, rtol=rtol, atol=rtol * 1e-3 * scale,
+                                   err_msg=name)
+
+
+def test_engines_agree_on_which_stencils_are_unsound():
+    nodes = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    for engine in ("compiled", "numpy"):
+        with pytest.raises(sspheat.StencilError) as info:
+            sspheat.ssph_operators(nodes, engine=engine)
+        assert info.value.index == 0 and info.value.neighbours == 4

@@ -81,7 +81,7 @@ def test_amg_solver_matches_direct_solver():
     nodes = sspheat.uniform_grid(33, 65, 1.0, 2.0)
     direct = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="direct")
     amg = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="amg", rtol=1e-11)
-    assert amg.solve_info.solver == "amg" and amg.solve_info.iterations > 0
+    assert amg.solve_info.solver == "amg-rs" and amg.solve_info.iterations > 0
     assert amg.solve_info.residual <= 1e-10
     np.testing.assert_allclose(amg.temperature, direct.temperature, rtol=1e-8)
 
@@ -89,9 +89,22 @@ def test_amg_solver_matches_direct_solver():
 def test_solution_records_timings_and_matrix():
     nodes, sol, _ = solve(problems.example3(), 9, 18)
     assert set(sol.timings) == {"operators", "assembly", "solve"}
-    assert sol.matrix.shape == (len(nodes), len(nodes))
-    np.testing.assert_allclose(sol.matrix @ sol.temperature, sol.rhs, atol=1e-10)
+    assert sol.matrix.shape == (nodes.interior.size, nodes.interior.size)
+    np.testing.assert_array_equal(sol.unknowns, nodes.interior)
+    np.testing.assert_allclose(sol.matrix @ sol.temperature[sol.unknowns], sol.rhs, atol=1e-9)
     assert sol.laplacian.shape == (nodes.interior.size, len(nodes))
+
+
+def test_amg_on_the_full_system_with_ssph_boundary_rows():
+    problem = problems.exp_xy()
+    nodes = sspheat.uniform_grid(33, 65, 1.0, 2.0)
+    kw = dict(boundary_rows="ssph", stencil_policy="grow")
+    direct = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="direct", **kw)
+    amg = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="amg",
+                                rtol=1e-11, **kw)
+    assert direct.matrix.shape == (len(nodes), len(nodes))
+    assert amg.solve_info.solver == "amg-sa" and amg.solve_info.residual <= 1e-10
+    np.testing.assert_allclose(amg.temperature, direct.temperature, rtol=1e-8)
 
 
 def test_stencil_error_from_solve_names_the_node():
