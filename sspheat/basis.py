@@ -21,6 +21,7 @@ Examples
 True
 """
 
+import time
 from dataclasses import dataclass, field
 from math import factorial
 
@@ -109,6 +110,9 @@ class SSPHOperators:
         Indices of the points whose support was grown (``stencil_policy="grow"``).
     kernel, support_factor, order
         As passed to :func:`ssph_operators`.
+    timings : dict
+        Seconds spent in ``"search"`` (neighbours), ``"weights"`` (kernel and
+        SSPH weights) and ``"matrices"`` (sparse assembly of the operators).
     """
 
     matrices: dict
@@ -195,17 +199,22 @@ ENGINES = {"compiled": _compiled_weights, "numpy": _numpy_weights}
 """Implementations of the SSPH weights: the numba kernel, and the batched numpy reference."""
 
 
-def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine):
+def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine, clock):
     """SSPH weights of a batch of points.
 
     Returns (sound, neighbours, inside, weights, positive): ``weights`` has
     shape (n, k, R) and is valid only for the rows where ``sound`` is True.
+    Seconds spent are added to ``clock["search"]`` and ``clock["weights"]``.
     """
+    start = time.perf_counter()
     stencil = find_stencils(tree, points, radius)
+    searched = time.perf_counter()
+    clock["search"] += searched - start
     h = radius / CUTOFF
     scaled = stencil.offsets / h[:, None, None]
     w = np.where(stencil.inside, shape(np.hypot(scaled[..., 0], scaled[..., 1])), 0.0)
     sound, weights, positive = ENGINES[engine](scaled, w, exponents, rhs_of(h), min_rcond)
+    clock["weights"] += time.perf_counter() - searched
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
 
@@ -268,8 +277,11 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
     def rhs_of(h):
         return _right_hand_sides(combos, exponents, h)
 
+    clock = {"search": 0.0, "weights": 0.0}
+
     def weights_of(idx, r):
-        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine)
+        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine,
+                        clock)
 
     rows, counts, cols, vals = [], [], [], []
     grown = np.zeros(len(points), dtype=bool)
@@ -302,9 +314,11 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
                     f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold; "
                     "check for collinear or isolated particles near it")
 
+    start = time.perf_counter()
     matrices = _csr_matrices(rows, counts, cols, vals, (len(points), len(nodes)), combos)
+    clock["matrices"] = time.perf_counter() - start
     return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
-                         support_factor, order)
+                         support_factor, order, clock)
 
 
 def _csr_matrices(rows, counts, cols, vals, shape, names):

@@ -53,7 +53,8 @@ class Solution:
     solve_info : SolveInfo
     timings : dict
         Seconds spent in ``"operators"`` (stencils and weights), ``"assembly"``
-        and ``"solve"``.
+        and ``"solve"``; ``"operators"`` splits into ``"search"``, ``"weights"``
+        and ``"matrices"`` (see :class:`SSPHOperators`).
     """
 
     nodes: NodeSet
@@ -159,6 +160,9 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
 
     timings = {"operators": operators_done - start, "assembly": assembly_done - operators_done,
                "solve": solve_done - assembly_done}
+    for step in ("search", "weights", "matrices"):
+        timings[step] = laplacian.timings[step] + (
+            edge_rows.timings[step] if boundary_rows == "ssph" else 0.0)
     grown = np.union1d(interior[laplacian.grown], edge_grown)
     settings["kernel"] = laplacian.kernel
     return Solution(nodes, temperature, matrix, rhs, unknowns, L, grown, info, timings, settings)

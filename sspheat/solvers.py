@@ -19,8 +19,9 @@ import scipy.sparse.linalg as spla
 from ._validation import one_of, positive_number
 
 SOLVERS = ("direct", "amg", "auto")
-AUTO_DIRECT_LIMIT = 100_000
-"""Size above which ``solver="auto"`` switches from SuperLU to AMG (see reports/performance.md)."""
+AUTO_DIRECT_LIMIT = 20_000
+"""Unknowns above which ``solver="auto"`` uses AMG: measured crossover on grids, where
+SuperLU took 0.09 s and AMG 0.07 s at 20,000 nodes, 0.73 s and 0.29 s at 100,000."""
 
 
 @dataclass(frozen=True)

@@ -38,12 +38,15 @@ def find_stencils(tree: cKDTree, points, radius):
     """The particles of ``tree`` within ``radius[i]`` of ``points[i]``, for every i.
 
     Uses k-nearest-neighbour queries (vectorised, unlike ball queries that
-    return Python lists) and doubles k until every support is covered.
+    return Python lists), bounded by the largest radius so the search prunes
+    early, and doubles k until every support is covered.
     """
     n_nodes = tree.n
     k = min(n_nodes, 16)
+    bound = float(radius.max())
     while True:
-        distance, neighbours = tree.query(points, k=k, workers=-1)
+        # neighbours beyond the bound come back at distance inf with index n_nodes
+        distance, neighbours = tree.query(points, k=k, workers=-1, distance_upper_bound=bound)
         distance = distance.reshape(len(points), k)
         neighbours = neighbours.reshape(len(points), k)
         covered = distance[:, -1] >= radius

@@ -88,7 +88,9 @@ def test_amg_solver_matches_direct_solver():
 
 def test_solution_records_timings_and_matrix():
     nodes, sol, _ = solve(problems.example3(), 9, 18)
-    assert set(sol.timings) == {"operators", "assembly", "solve"}
+    assert set(sol.timings) == {"operators", "assembly", "solve", "search", "weights", "matrices"}
+    parts = sol.timings["search"] + sol.timings["weights"] + sol.timings["matrices"]
+    assert parts <= sol.timings["operators"]
     assert sol.matrix.shape == (nodes.interior.size, nodes.interior.size)
     np.testing.assert_array_equal(sol.unknowns, nodes.interior)
     np.testing.assert_allclose(sol.matrix @ sol.temperature[sol.unknowns], sol.rhs, atol=1e-9)
