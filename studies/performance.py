@@ -1,0 +1,259 @@
+"""Speed and memory of SSPH against scikit-fem on the same nodes, from 10^3 to 10^6 nodes.
+
+    python -m studies.performance                  # up to about 10^6 nodes
+    python -m studies.performance --max-nodes 4e6  # further, where memory allows
+
+Every case runs in a fresh process (so its peak RSS is its own), ``--repeats``
+times, and the median of each step is reported with the error reached.
+Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``.
+"""
+
+import multiprocessing
+import resource
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ._common import (fitted_rate, fmt, markdown_table, prepare_out, run_header, save_figure,
+                      study_parser, write_csv, write_text)
+
+PROBLEM = "exp_xy"
+"""Smooth and not separable, so nodal errors are a fair yardstick for both methods."""
+TARGET_NODES = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 2e6, 4e6)
+METHODS = (
+    ("ssph", "rsgf", "direct"), ("ssph", "rsgf", "amg"), ("ssph", "rgf", "auto"),
+    ("fem", "P1", "direct"), ("fem", "P1", "amg"), ("fem", "P2", "auto"),
+)
+COLUMNS = ["method", "variant", "solver", "nx", "ny", "nodes", "dofs", "repeats",
+           "setup_seconds", "solve_seconds", "total_seconds", "step_nodes", "step_search",
+           "step_weights", "step_matrices", "step_assembly", "step_mesh", "step_basis",
+           "solver_used", "iterations", "peak_rss_mb", "l2_nodal_percent", "max_error"]
+
+
+@dataclass(frozen=True)
+class Case:
+    method: str
+    variant: str
+    solver: str
+    nx: int
+    ny: int
+    repeats: int
+
+
+def grid_for(nodes):
+    """An nx by (2 nx - 1) grid of [0, 1] x [0, 2] with about ``nodes`` nodes."""
+    nx = max(3, int(round((1 + np.sqrt(1 + 8 * nodes)) / 4)))
+    return nx, 2 * nx - 1
+
+
+def _ssph_once(problem, case):
+    import sspheat
+
+    start = time.perf_counter()
+    nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
+    built = time.perf_counter()
+    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=case.variant,
+                                solver=case.solver)
+    done = time.perf_counter()
+    t = sol.timings
+    steps = dict(step_nodes=built - start, step_search=t["search"], step_weights=t["weights"],
+                 step_matrices=t["matrices"], step_assembly=t["assembly"])
+    exact = problem.exact(*nodes.points.T)
+    return dict(
+        dofs=len(nodes), setup_seconds=built - start + t["operators"] + t["assembly"],
+        solve_seconds=t["solve"], total_seconds=done - start, solver_used=sol.solve_info.solver,
+        iterations=sol.solve_info.iterations,
+        l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
+        max_error=sspheat.max_error(sol.temperature, exact), **steps)
+
+
+def _fem_once(problem, case):
+    import fem_reference
+
+    res = fem_reference.solve_poisson(problem, case.nx, case.ny, element=case.variant,
+                                      solver=case.solver, errors=False)
+    import sspheat
+
+    t = res.timings
+    exact = problem.exact(*res.points.T)
+    setup = t["mesh"] + t["basis"] + t["assembly"]
+    return dict(
+        dofs=res.dofs, setup_seconds=setup, solve_seconds=t["solve"],
+        total_seconds=setup + t["solve"], solver_used=res.solver, iterations=res.iterations,
+        l2_nodal_percent=sspheat.l2_error_percent(res.nodal_temperature, exact),
+        max_error=sspheat.max_error(res.nodal_temperature, exact),
+        step_mesh=t["mesh"], step_basis=t["basis"], step_assembly=t["assembly"])
+
+
+def run_case(case):
+    """All repeats of one case in this (fresh) process; medians and the peak RSS."""
+    from sspheat import problems
+
+    problem = problems.get_problem(PROBLEM)
+    once = _ssph_once if case.method == "ssph" else _fem_once
+    runs = [once(problem, case) for _ in range(case.repeats)]
+    row = dict(method=case.method, variant=case.variant, solver=case.solver, nx=case.nx,
+               ny=case.ny, nodes=case.nx * case.ny, repeats=case.repeats)
+    for key in runs[0]:
+        values = [r[key] for r in runs]
+        row[key] = values[0] if isinstance(values[0], str) else float(np.median(values))
+    row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return row
+
+
+def run_study(sizes, methods, repeats, progress=True):
+    from tqdm import tqdm
+
+    cases = [Case(m, v, s, *grid_for(n), repeats) for n in sizes for m, v, s in methods]
+    context = multiprocessing.get_context("spawn")
+    rows = []
+    # one fresh process per case: peak memory is per case, and no case warms another's caches
+    with ProcessPoolExecutor(max_workers=1, mp_context=context, max_tasks_per_child=1) as pool:
+        for row in tqdm(pool.map(run_case, cases), total=len(cases), desc="performance",
+                        disable=None if progress else True, leave=False):
+            rows.append(row)
+    return pd.DataFrame(rows).reindex(columns=COLUMNS)
+
+
+def growth_exponents(frame, low=1e4, high=1e6):
+    rows = []
+    for (method, variant, solver), g in frame.groupby(["method", "variant", "solver"], sort=False):
+        g = g[(g.nodes >= 0.9 * low) & (g.nodes <= 1.1 * high)]
+        if len(g) >= 2:
+            rows.append(dict(method=method, variant=variant, solver=solver,
+                             setup=fitted_rate(g.nodes, g.setup_seconds),
+                             total=fitted_rate(g.nodes, g.total_seconds),
+                             nodes=f"{int(g.nodes.min())}–{int(g.nodes.max())}"))
+    return pd.DataFrame(rows)
+
+
+def name(method, variant, solver):
+    return f"{'SSPH' if method == 'ssph' else 'FEM'} {variant.upper() if method == 'ssph' else variant} ({solver})"
+
+
+def plot(frame, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_n, ax_e) = plt.subplots(1, 2, figsize=(12, 4.8))
+    for (method, variant, solver), g in frame.groupby(["method", "variant", "solver"], sort=False):
+        g = g.sort_values("nodes")
+        style = dict(marker="o" if method == "ssph" else "s",
+                     linestyle="-" if method == "ssph" else "--", label=name(method, variant, solver))
+        ax_n.loglog(g.nodes, g.total_seconds, **style)
+        ax_e.loglog(g.total_seconds, g.l2_nodal_percent, **style)
+    n = np.array([frame.nodes.min(), frame.nodes.max()])
+    ax_n.loglog(n, frame.total_seconds.min() * n / n[0], color="0.6", lw=0.8, linestyle=":",
+                label="slope 1 (linear in N)")
+    ax_n.set_xlabel("nodes N")
+    ax_n.set_ylabel("wall time, nodes to temperatures (s, median)")
+    ax_n.set_title("time against size")
+    ax_e.set_xlabel("wall time, nodes to temperatures (s, median)")
+    ax_e.set_ylabel("Eq. (15) nodal L2 error (%)")
+    ax_e.set_title(f"work-precision ({PROBLEM}: T = e^(xy))")
+    for ax in (ax_n, ax_e):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(out / "figures" / "performance.png", fig)
+
+
+def ratios(frame):
+    """SSPH against FEM P1 at the largest size: the targets of the performance issue."""
+    top = frame[frame.nodes == frame.nodes.max()]
+    fem = top[(top.method == "fem") & (top.variant == "P1")]
+    lines = []
+    if fem.empty:
+        return lines
+    fem_setup = fem.setup_seconds.min()
+    fem_best = fem.loc[fem.total_seconds.idxmin()]
+    rows = []
+    for r in top[top.method == "ssph"].itertuples():
+        operators = r.step_search + r.step_weights + r.step_matrices
+        rows.append([name(r.method, r.variant, r.solver), f"{operators:.2f}",
+                     f"{operators / fem_setup:.2f}", f"{r.total_seconds:.2f}",
+                     f"{r.total_seconds / fem_best.total_seconds:.2f}", f"{r.peak_rss_mb:.0f}"])
+    lines += [f"## SSPH against FEM P1 at {int(top.nodes.iloc[0]):,} nodes", "",
+              f"FEM P1 mesh + basis + assembly: {fem_setup:.2f} s; best FEM P1 end to end: "
+              f"{fem_best.total_seconds:.2f} s ({fem_best.solver} solver), peak "
+              f"{fem_best.peak_rss_mb:.0f} MB. Targets: operators at most 0.5 of FEM setup, "
+              "end to end at most 0.5 of best FEM, peak memory at most 1,500 MB.", ""]
+    lines += markdown_table(["SSPH", "operators (s): search + weights + matrices",
+                             "ratio to FEM setup", "end to end (s)", "ratio to best FEM",
+                             "peak RSS (MB)"], rows) + [""]
+    return lines
+
+
+def report(frame, out):
+    lines = run_header("Performance: SSPH against scikit-fem on the same nodes", "performance")
+    lines += [
+        f"Problem {PROBLEM} (T = e^(xy)) on nx × (2nx − 1) grids of [0, 1] × [0, 2]. Each case "
+        "runs in a fresh process; times are medians over the repeats; peak RSS is the "
+        "process's maximum resident memory (it includes about 150 MB of imported libraries). "
+        "SSPH end to end starts from the coordinates (building the NodeSet and its search tree "
+        "included); FEM from its mesh. SSPH steps: nodes (NodeSet), search (KD-tree "
+        "neighbours), weights (kernel and compiled SSPH weights), matrices (sparse operator), "
+        "assembly (condensed system), solve. FEM steps: mesh, basis, assembly (with Dirichlet "
+        "data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
+        "smoothed aggregation + CG to 1e-10.",
+        "",
+    ]
+    lines += ratios(frame)
+    exps = growth_exponents(frame)
+    if len(exps):
+        lines += ["## Growth of time with N", "",
+                  "Least-squares slope of log time against log N between 10^4 and 10^6 nodes "
+                  "(1 is linear).", ""]
+        lines += markdown_table(["method", "nodes", "setup exponent", "end-to-end exponent"],
+                                [[name(r.method, r.variant, r.solver), r.nodes, f"{r.setup:.2f}",
+                                  f"{r.total:.2f}"] for r in exps.itertuples()]) + [""]
+    lines += ["## All runs", "", "![performance](figures/performance.png)", ""]
+    rows = []
+    for r in frame.sort_values(["method", "variant", "solver", "nodes"]).itertuples():
+        if r.method == "ssph":
+            steps = (f"nodes {r.step_nodes:.3g}, search {r.step_search:.3g}, weights "
+                     f"{r.step_weights:.3g}, matrices {r.step_matrices:.3g}, assembly "
+                     f"{r.step_assembly:.3g}")
+        else:
+            steps = (f"mesh {r.step_mesh:.3g}, basis {r.step_basis:.3g}, assembly "
+                     f"{r.step_assembly:.3g}")
+        rows.append([name(r.method, r.variant, r.solver), f"{int(r.nodes):,}", f"{int(r.dofs):,}",
+                     steps, f"{r.solve_seconds:.3g}", f"{r.total_seconds:.3g}",
+                     f"{r.solver_used} ({int(r.iterations)})", f"{r.peak_rss_mb:.0f}",
+                     fmt(r.l2_nodal_percent)])
+    lines += markdown_table(["method", "nodes", "DOFs", "setup steps (s)", "solve (s)",
+                             "total (s)", "solver (iterations)", "peak RSS (MB)",
+                             "Eq. (15) error (%)"], rows) + [""]
+    write_text(out / "performance.md", "\n".join(lines))
+
+
+def main(argv=None):
+    parser = study_parser("performance", __doc__.split("\n")[0])
+    parser.add_argument("--max-nodes", type=float, default=1.05e6,
+                        help="largest size, in nodes (default 1e6)")
+    parser.add_argument("--min-nodes", type=float, default=1e3, help="smallest size (default 1e3)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per case (default 3)")
+    args = parser.parse_args(argv)
+    if not 1e2 <= args.min_nodes <= args.max_nodes:
+        parser.error("--min-nodes must be at least 100 and at most --max-nodes")
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
+    sizes = [n for n in TARGET_NODES if args.min_nodes <= n <= args.max_nodes]
+    if not sizes:
+        parser.error(f"no size of {', '.join(f'{n:g}' for n in TARGET_NODES)} lies in "
+                     "[--min-nodes, --max-nodes]")
+    out = prepare_out(parser, args.out)
+    frame = run_study(sizes, METHODS, args.repeats)
+    write_csv(out / "performance.csv", frame)
+    plot(frame, out)
+    report(frame, out)
+    print(f"wrote {out / 'performance.md'} and {out / 'performance.csv'}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
