@@ -35,6 +35,10 @@ ELEMENTS = {
 }
 """Element name -> (cell, scikit-fem element, polynomial degree)."""
 SOLVERS = ("auto", "direct", "amg")
+DEFAULT_RTOL = {1: 1e-10, 2: 1e-12}
+"""CG tolerance by degree. Measured on exp_xy: at 10^6 nodes P1 reached the direct solver's
+error with 1e-10; at 3x10^5 nodes P2 stopped at an Eq. (15) error of 1.1e-7 % with 1e-10,
+against 6.3e-10 % with 1e-12."""
 AUTO_DIRECT_LIMIT = 20_000
 """DOFs above which ``solver="auto"`` uses AMG-preconditioned CG: the measured crossover, where
 SuperLU and AMG both took 0.06 s for P1 at 20,000 DOFs, and 0.50 s and 0.34 s at 100,000."""
@@ -92,7 +96,7 @@ def _amg_pcg(rtol):
     return solver
 
 
-def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=1e-10, errors=None,
+def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, errors=None,
                   intorder=None):
     """Solve a :class:`sspheat.problems.Problem` by FEM on the ``nx`` by ``ny`` tensor mesh.
 
@@ -105,6 +109,9 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=1e-10, erro
     solver : {"auto", "direct", "amg"}
         SuperLU, pyamg smoothed-aggregation preconditioned CG to relative
         residual ``rtol``, or direct up to ``AUTO_DIRECT_LIMIT`` DOFs and AMG above.
+    rtol : float, optional
+        CG tolerance; by default ``DEFAULT_RTOL`` of the element's degree, tight
+        enough that the solve never limits the discretisation error.
     errors : bool, optional
         Compute the error norms; by default when the problem has an exact
         solution. True without an exact solution is an error.
@@ -127,6 +134,7 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=1e-10, erro
         raise ValueError(f"problem {problem.name!r} has no exact solution, so its errors cannot "
                          "be computed; pass errors=False")
     cell, element_type, degree = ELEMENTS[element]
+    rtol = DEFAULT_RTOL[degree] if rtol is None else rtol
 
     t0 = time.perf_counter()
     mesh = tensor_mesh(nx, ny, problem.a, problem.b, cell)

@@ -283,6 +283,8 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
         return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine,
                         clock)
 
+    # scipy stores indices as int32 where they fit; giving it int32 saves copies
+    index_type = np.int32 if len(nodes) < np.iinfo(np.int32).max else np.int64
     rows, counts, cols, vals = [], [], [], []
     grown = np.zeros(len(points), dtype=bool)
     pending = np.arange(len(points))
@@ -294,7 +296,7 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
             keep = inside & sound[:, None]
             rows.append(idx[sound])
             counts.append(keep.sum(axis=1)[sound])
-            cols.append(nbrs[keep])
+            cols.append(nbrs[keep].astype(index_type))
             vals.append(w[keep])
             if not sound.all():
                 if stencil_policy == "raise":
@@ -335,9 +337,12 @@ def _csr_matrices(rows, counts, cols, vals, shape, names):
         new_starts = np.cumsum(counts[order]) - counts[order]
         entry = np.repeat(starts[order] - new_starts, counts[order]) + np.arange(cols.size)
         cols, vals = cols[entry], vals[entry]
-    indptr = np.zeros(shape[0] + 1, dtype=np.int64)
+    # indptr and indices of one type, or scipy copies both
+    index_type = cols.dtype if cols.size < np.iinfo(np.int32).max else np.int64
+    cols = cols.astype(index_type, copy=False)
+    indptr = np.zeros(shape[0] + 1, dtype=index_type)
     indptr[rows[order] + 1] = counts[order]
-    indptr = np.cumsum(indptr)
+    indptr = np.cumsum(indptr, dtype=index_type)
     return {name: sp.csr_matrix((np.ascontiguousarray(vals[:, r]), cols, indptr), shape=shape)
             for r, name in enumerate(names)}
 

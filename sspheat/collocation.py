@@ -141,8 +141,9 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
         unknowns = interior
         known = np.zeros(len(nodes))
         known[edge] = t_bar
-        matrix = -L[:, interior]
-        rhs = -(p - L @ known)
+        matrix = L[:, interior]
+        matrix.data *= -1.0   # in place: scipy's negation copies slowly
+        rhs = L @ known - p
     else:
         unknowns = np.arange(len(nodes))
         order_rows = np.concatenate([interior, edge])

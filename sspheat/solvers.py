@@ -68,7 +68,13 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
 
     residuals = []
     if _m_matrix_signs(A):
-        kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(A, max_coarse=500)
+        # direct interpolation, and one forward Gauss-Seidel sweep before and one backward
+        # after: at 10^6 nodes setup + solve took 2.5 s instead of 3.0 s with pyamg's
+        # defaults (classical interpolation, symmetric sweeps), for one more iteration
+        kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(
+            A, max_coarse=500, interpolation="direct",
+            presmoother=("gauss_seidel", {"sweep": "forward"}),
+            postsmoother=("gauss_seidel", {"sweep": "backward"}))
     else:
         kind, hierarchy = "amg-sa", pyamg.smoothed_aggregation_solver(
             A, symmetry="nonsymmetric", max_coarse=500)

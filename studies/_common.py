@@ -90,9 +90,14 @@ def write_csv(path, frame):
     atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.6e"))
 
 
-def save_figure(path, figure):
+def save_figure(path, figure, axes=(), legend_size=8):
+    """Grid and legend on ``axes``, tight layout, then write the PNG atomically."""
     import matplotlib.pyplot as plt
 
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=legend_size)
+    figure.tight_layout()
     atomic_write(path, lambda tmp: figure.savefig(tmp, dpi=110, format="png"))
     plt.close(figure)
 

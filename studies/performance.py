@@ -156,11 +156,7 @@ def plot(frame, out):
     ax_e.set_xlabel("wall time, nodes to temperatures (s, median)")
     ax_e.set_ylabel("Eq. (15) nodal L2 error (%)")
     ax_e.set_title(f"work-precision ({PROBLEM}: T = e^(xy))")
-    for ax in (ax_n, ax_e):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    save_figure(out / "figures" / "performance.png", fig)
+    save_figure(out / "figures" / "performance.png", fig, (ax_n, ax_e), legend_size=7)
 
 
 def ratios(frame):

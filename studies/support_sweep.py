@@ -117,11 +117,7 @@ def plot_example(frame, timing, example, path):
     ax_t.set_ylabel(f"wall time of the SSPH Laplacian (ms, median of {TIMING_REPEATS})")
     nx, ny = timing.nx.iloc[0], timing.ny.iloc[0]
     ax_t.set_title(f"basis cost against d ({nx}×{ny} grid, {nx * ny} nodes)")
-    for ax in (ax_e, ax_t):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    save_figure(path, fig)
+    save_figure(path, fig, (ax_e, ax_t), legend_size=7)
 
 
 def optimum_table(frame):

@@ -117,3 +117,26 @@ def test_stencil_error_from_solve_names_the_node():
     sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, stencil_policy="grow")
     assert 20 in sol.grown
     assert sspheat.l2_error_percent(sol.temperature, problem.exact(*nodes.points.T)) < 0.01
+
+
+def test_auto_solver_switches_to_amg_and_reaches_the_requested_tolerance():
+    problem = problems.exp_xy()
+    nodes = sspheat.uniform_grid(105, 209, 1.0, 2.0)   # 21,945 nodes: above the direct limit
+    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, rtol=1e-9)
+    assert sol.solve_info.solver == "amg-rs"
+    assert sol.solve_info.residual <= 1e-9
+    residual = np.linalg.norm(sol.matrix @ sol.temperature[sol.unknowns] - sol.rhs)
+    assert residual <= 1e-9 * np.linalg.norm(sol.rhs)
+    small = sspheat.solve_poisson(sspheat.uniform_grid(17, 37, 1.0, 2.0), problem.source,
+                                  problem.dirichlet)
+    assert small.solve_info.solver == "direct" and small.solve_info.residual < 1e-12
+
+
+def test_amg_that_misses_its_tolerance_raises():
+    from sspheat.solvers import solve_linear
+
+    nodes = sspheat.uniform_grid(65, 129, 1.0, 2.0)
+    problem = problems.exp_xy()
+    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="direct")
+    with pytest.raises(RuntimeError, match="short of rtol=1e-14"):
+        solve_linear(sol.matrix, sol.rhs, solver="amg", rtol=1e-14, maxiter=1)

@@ -71,3 +71,20 @@ def test_results_do_not_depend_on_jobs():
     parallel = convergence.run_study(*args, jobs=2)
     cols = ["problem", "method", "variant", "nx", "l2_nodal_percent", "l2_continuous", "h1_seminorm"]
     pd.testing.assert_frame_equal(serial[cols], parallel[cols])
+
+
+def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
+    result = run("studies.performance", "--max-nodes", "3e3", "--repeats", "1",
+                 "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    frame = pd.read_csv(tmp_path / "performance.csv")
+    assert set(frame.nodes) == {1035, 3003}
+    assert (frame.peak_rss_mb > 50).all() and (frame.l2_nodal_percent < 1).all()
+    ssph = frame[frame.method == "ssph"]
+    assert (ssph.step_search > 0).all() and (ssph.step_weights > 0).all()
+    assert "SSPH against FEM P1 at 3,003 nodes" in (tmp_path / "performance.md").read_text()
+
+
+def test_performance_rejects_bad_sizes():
+    result = run("studies.performance", "--max-nodes", "10")
+    assert result.returncode == 2 and "--min-nodes must be" in result.stderr
