@@ -218,7 +218,7 @@ def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine, 
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
 
-def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
+def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED_DERIVATIVES),
                    kernel="rsgf", support_factor=2.0, order=2, stencil_policy="raise",
                    min_rcond=1e-10, engine="compiled"):
     """Build sparse SSPH operators that map nodal values to estimates at ``points``.
@@ -230,6 +230,9 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
     points : array_like, shape (n, 2), optional
         Where to estimate; the particles themselves by default. The smoothing
         length at a point that is not a particle is that of its nearest particle.
+    at_nodes : array_like of int, optional
+        Instead of ``points``: indices of the particles to estimate at (such
+        as ``nodes.interior``), which spares the search for nearest particles.
     derivatives : sequence
         Names from :data:`NAMED_DERIVATIVES` and/or exponent pairs (a, b).
     kernel : str, Kernel or callable
@@ -267,7 +270,12 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
     exponents = taylor_exponents(order)
 
     tree = nodes.tree
-    if points is None:
+    if at_nodes is not None:
+        if points is not None:
+            raise ValueError("give points or at_nodes, not both")
+        at_nodes = _node_indices(at_nodes, len(nodes))
+        points, spacing = nodes.points[at_nodes], nodes.spacing[at_nodes]
+    elif points is None:
         points, spacing = nodes.points, nodes.spacing
     else:
         points = as_points(points, "points")
@@ -321,6 +329,16 @@ def ssph_operators(nodes, points=None, *, derivatives=tuple(NAMED_DERIVATIVES),
     clock["matrices"] = time.perf_counter() - start
     return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
                          support_factor, order, clock)
+
+
+def _node_indices(index, n):
+    index = np.asarray(index)
+    if index.ndim != 1 or not np.issubdtype(index.dtype, np.integer):
+        raise TypeError(f"at_nodes must be a 1-D array of node indices, got {index.dtype} "
+                        f"of shape {index.shape}")
+    if index.size and (index.min() < 0 or index.max() >= n):
+        raise ValueError(f"at_nodes holds indices outside 0..{n - 1}")
+    return index
 
 
 def _csr_matrices(rows, counts, cols, vals, shape, names):

@@ -89,7 +89,7 @@ class Solution:
 def _node_operators(nodes, index, derivative, settings):
     """SSPH operator rows at the nodes ``index``; a StencilError names the node."""
     try:
-        return ssph_operators(nodes, nodes.points[index], derivatives=(derivative,), **settings)
+        return ssph_operators(nodes, at_nodes=index, derivatives=(derivative,), **settings)
     except StencilError as error:
         raise error.relabel(int(index[error.index]), "node") from None
 

@@ -160,6 +160,7 @@ def run_cases(function, cases, jobs, description):
 
     bar = dict(total=len(cases), desc=description, disable=None, leave=False)
     if jobs == 1:
+        warm_up()
         return [function(c) for c in tqdm(cases, **bar)]
     # spawn, not fork: the compiled SSPH kernel runs OpenMP threads, which fork breaks
     context = multiprocessing.get_context("spawn")
@@ -173,6 +174,21 @@ def _one_thread_per_process():
     import numba
 
     numba.set_num_threads(1)
+    warm_up()
+
+
+def warm_up():
+    """Load the compiled SSPH kernel and pyamg once, so the first timed case does not pay it.
+
+    The first SSPH call of a process loads the numba kernel from its cache (about 0.3 s);
+    that is a cost per process, not per solve.
+    """
+    import pyamg  # noqa: F401  (imported for its load time only)
+
+    import sspheat
+
+    problem = sspheat.problems.example3()
+    sspheat.solve_poisson(sspheat.uniform_grid(5, 5), problem.source, problem.dirichlet)
 
 
 def markdown_table(header, rows):

@@ -93,9 +93,10 @@ def claim_rsgf_better(conv, sweep):
                  "(convergence study: nodal and continuous L2 per problem and grid; sweep: per "
                  "example, grid and d).")
     at2 = ratio[np.isclose(ratio.index.get_level_values("support_factor"), 2.0)]
-    lines.append(f"At d = 2 on the paper's grids RGF/RSGF error ratios range from "
-                 f"{at2.min():.4f} to {at2.max():.4f}: the kernels differ little on Examples 2 "
-                 "and 3 and clearly on Example 1.")
+    spans = [f"{problem} {g.min():.4f}–{g.max():.4f}"
+             for problem, g in at2.groupby(level="problem")]
+    lines.append("RGF/RSGF error ratios at d = 2 on the sweep's grids, per example: "
+                 + ", ".join(spans) + ".")
     if worse:
         lines.append(f"Counter-examples ({len(worse)}): " + "; ".join(worse[:10])
                      + (" …" if len(worse) > 10 else "") + ".")
@@ -224,9 +225,14 @@ def claim_non_homogeneous(conv):
             f"{smooth:.2f}, non-smooth source {rough:.2f}."]
     text.append("A smooth source does not slow SSPH's convergence." if not smooth_degrades else
                 "A smooth source already slows SSPH's convergence.")
-    text.append("A non-smooth source does: SSPH samples p at the nodes only, so a kink or jump "
-                "between nodes is seen as a smooth function." if rough_degrades else
-                "A non-smooth source does not lower the rate by more than the tolerance.")
+    rough_rates = dict(zip([r[1] for r in rows if r[0] == "non-smooth source"],
+                           rates["non-smooth source"]))
+    slowed = [p for p, r in rough_rates.items() if r < min(homogeneous, smooth) - RATE_TOLERANCE]
+    text.append(f"Non-smooth sources lower the rate by more than {RATE_TOLERANCE} for: "
+                f"{', '.join(slowed) or 'none'} (rates "
+                + ", ".join(f"{p} {r:.2f}" for p, r in rough_rates.items()) + "). This fits the "
+                "paper's explanation (SSPH samples p at the nodes only), which the study does "
+                "not test on its own.")
     text.append("The last column sets SSPH against FEM P1 on the same nodes, whose load vector "
                 "integrates p over the elements.")
     if rough_degrades and not smooth_degrades:

@@ -101,10 +101,11 @@ def plot_example(frame, timing, example, path):
         ax_e.semilogy(ok.support_factor, ok.l2_nodal_percent, label=name, **style)
         bad = group[group.status == TOO_FEW]
         if len(bad) and kernel == "rsgf":
+            # shade the unsound d and mark them along the bottom axis, not at an error value
             ax_e.axvspan(bad.support_factor.min() - D_STEP / 2, bad.support_factor.max() + D_STEP / 2,
                          color=colours[nx * ny], alpha=0.08)
-            ax_e.scatter(bad.support_factor, np.full(len(bad), ax_e.get_ylim()[0] if ok.size else 1),
-                         marker="x", color=colours[nx * ny])
+            ax_e.plot(bad.support_factor, np.full(len(bad), 0.03), "x", color=colours[nx * ny],
+                      transform=ax_e.get_xaxis_transform())
     for kernel, group in timing.groupby("kernel"):
         ok = group[group.status == OK].sort_values("support_factor")
         ax_t.plot(ok.support_factor, 1e3 * ok.basis_seconds, marker="o" if kernel == "rsgf" else "s",

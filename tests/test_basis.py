@@ -135,3 +135,14 @@ def test_engines_agree_on_which_stencils_are_unsound():
         with pytest.raises(sspheat.StencilError) as info:
             sspheat.ssph_operators(nodes, engine=engine)
         assert info.value.index == 0 and info.value.neighbours == 4
+
+
+def test_operators_at_nodes_equal_operators_at_their_coordinates():
+    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.1, seed=2)
+    by_index = sspheat.ssph_operators(nodes, at_nodes=nodes.interior, derivatives=("laplacian",))
+    by_point = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], derivatives=("laplacian",))
+    assert (by_index["laplacian"] != by_point["laplacian"]).nnz == 0
+    with pytest.raises(ValueError, match="outside"):
+        sspheat.ssph_operators(nodes, at_nodes=[0, len(nodes)])
+    with pytest.raises(ValueError, match="not both"):
+        sspheat.ssph_operators(nodes, nodes.points[:2], at_nodes=[0, 1])

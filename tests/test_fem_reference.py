@@ -146,3 +146,16 @@ def test_errors_without_exact_solution_are_refused():
 def test_problem_must_be_a_problem():
     with pytest.raises(TypeError, match="sspheat.problems.Problem"):
         fem_reference.solve_poisson("example3", 5, 5)
+
+
+def test_xdmf_export_needs_h5py_and_says_so(tmp_path):
+    import importlib.util
+
+    res = fem_reference.solve_poisson(problems.example3(), 5, 9)
+    if importlib.util.find_spec("h5py") is None:
+        with pytest.raises(ImportError, match=r"needs the h5py package \(pip install h5py\)"):
+            fem_reference.export_fem(res, tmp_path / "fem.xdmf")
+    else:
+        path = fem_reference.export_fem(res, tmp_path / "fem.xdmf")
+        np.testing.assert_allclose(meshio.read(path).point_data["temperature"],
+                                   res.nodal_temperature)
