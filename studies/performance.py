@@ -9,6 +9,7 @@ Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``
 """
 
 import multiprocessing
+import os
 import resource
 import sys
 import time
@@ -196,7 +197,14 @@ def report(frame, out):
         "neighbours), weights (kernel and compiled SSPH weights), matrices (sparse operator), "
         "assembly (condensed system), solve. FEM steps: mesh, basis, assembly (with Dirichlet "
         "data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
-        "smoothed aggregation + CG to 1e-10.",
+        "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2), tolerances at which neither "
+        "limits the error (compare the direct solver's rows).",
+        "",
+        f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search (scipy "
+        "cKDTree, `workers=-1`) and weights (numba `prange`) use every core; scikit-fem's "
+        "assembly, SuperLU and pyamg run on one. The first SSPH call of a process also loads "
+        "the compiled kernel from numba's cache (about 0.3 s); with 3 or more repeats the "
+        "median leaves that one-off cost out.",
         "",
     ]
     lines += ratios(frame)
