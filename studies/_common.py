@@ -76,6 +76,9 @@ def atomic_write(path, write):
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes files private; reports are not
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -88,3 +88,15 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
 def test_performance_rejects_bad_sizes():
     result = run("studies.performance", "--max-nodes", "10")
     assert result.returncode == 2 and "--min-nodes must be" in result.stderr
+
+
+def test_reports_are_written_with_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    from studies._common import write_text
+
+    write_text(tmp_path / "r.md", "x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "r.md").stat().st_mode) == 0o666 & ~umask
