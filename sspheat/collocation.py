@@ -77,7 +77,12 @@ class Solution:
                               **settings)
 
     def evaluate(self, xy, stencil_policy=None):
-        """The SSPH field, the kernel estimate Q1, at arbitrary points ``xy`` of shape (K, 2)."""
+        """The SSPH field, the kernel estimate Q1, at arbitrary points ``xy`` of shape (K, 2).
+
+        Points on or next to the boundary may have too few particles in their
+        support (at d = 2 on a grid edge, all of them lie on two lines); they
+        raise :class:`StencilError` unless ``stencil_policy="grow"``.
+        """
         return self.operators(xy, ("value",), stencil_policy)["value"] @ self.temperature
 
     def gradient(self, xy, stencil_policy=None):
