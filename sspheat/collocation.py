@@ -132,11 +132,10 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
 
     start = time.perf_counter()
     laplacian = _node_operators(nodes, interior, "laplacian", settings)
+    built = [(interior, laplacian)]
     if boundary_rows == "ssph":
         edge_rows = _node_operators(nodes, edge, "value", settings)
-        edge_grown = edge[edge_rows.grown]
-    else:
-        edge_grown = edge[:0]
+        built.append((edge, edge_rows))
     operators_done = time.perf_counter()
 
     L = laplacian["laplacian"]
@@ -167,8 +166,7 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
     timings = {"operators": operators_done - start, "assembly": assembly_done - operators_done,
                "solve": solve_done - assembly_done}
     for step in ("search", "weights", "matrices"):
-        timings[step] = laplacian.timings[step] + (
-            edge_rows.timings[step] if boundary_rows == "ssph" else 0.0)
-    grown = np.union1d(interior[laplacian.grown], edge_grown)
+        timings[step] = sum(ops.timings[step] for _, ops in built)
+    grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
     settings["kernel"] = laplacian.kernel
     return Solution(nodes, temperature, matrix, rhs, unknowns, L, grown, info, timings, settings)
