@@ -62,6 +62,17 @@ def one_of(value, choices, name):
     return value
 
 
+def node_indices(index, n, name):
+    """Return ``index`` as a 1-D integer array of indices into n nodes."""
+    index = np.asarray(index)
+    if index.ndim != 1 or not np.issubdtype(index.dtype, np.integer):
+        raise TypeError(f"{name} must be a 1-D array of node indices, got {index.dtype} "
+                        f"of shape {index.shape}")
+    if index.size and (index.min() < 0 or index.max() >= n):
+        raise ValueError(f"{name} holds indices outside 0..{n - 1}")
+    return index
+
+
 def field_values(values, n, name):
     """Return ``values`` as a finite float array of shape (n,)."""
     arr = np.asarray(values, dtype=float)

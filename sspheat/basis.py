@@ -28,7 +28,7 @@ from math import factorial
 import numpy as np
 import scipy.sparse as sp
 
-from ._validation import as_points, integer_at_least, one_of, positive_number
+from ._validation import as_points, integer_at_least, node_indices, one_of, positive_number
 from .kernels import CUTOFF, get_kernel
 from .nodes import NodeSet
 from .stencils import find_stencils
@@ -273,7 +273,7 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
     if at_nodes is not None:
         if points is not None:
             raise ValueError("give points or at_nodes, not both")
-        at_nodes = _node_indices(at_nodes, len(nodes))
+        at_nodes = node_indices(at_nodes, len(nodes), "at_nodes")
         points, spacing = nodes.points[at_nodes], nodes.spacing[at_nodes]
     elif points is None:
         points, spacing = nodes.points, nodes.spacing
@@ -329,16 +329,6 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
     clock["matrices"] = time.perf_counter() - start
     return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
                          support_factor, order, clock)
-
-
-def _node_indices(index, n):
-    index = np.asarray(index)
-    if index.ndim != 1 or not np.issubdtype(index.dtype, np.integer):
-        raise TypeError(f"at_nodes must be a 1-D array of node indices, got {index.dtype} "
-                        f"of shape {index.shape}")
-    if index.size and (index.min() < 0 or index.max() >= n):
-        raise ValueError(f"at_nodes holds indices outside 0..{n - 1}")
-    return index
 
 
 def _csr_matrices(rows, counts, cols, vals, shape, names):

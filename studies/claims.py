@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ._common import fmt, markdown_table, prepare_out, run_header, study_parser, write_text
+from .convergence import asymptotic_rate
 
 HOLDS, PARTLY, FAILS = "holds", "holds partly", "does not hold"
 RATE_TOLERANCE = 0.2
@@ -37,12 +38,6 @@ def load(out):
 
 def ssph(frame):
     return frame[frame.method == "ssph"]
-
-
-def rate(group, error):
-    group = group.sort_values("spacing", ascending=False)
-    fit = group.iloc[1:] if len(group) >= 3 else group
-    return float(np.polyfit(np.log(fit.spacing), np.log(fit[error]), 1)[0])
 
 
 def claim_convergence(conv, sweep):
@@ -166,7 +161,7 @@ def claim_quadratic(conv):
     text, rates = [], []
     for kernel, g in s[s.problem == "example3"].groupby("variant"):
         for error in ("l2_nodal_percent", "l2_continuous"):
-            r = rate(g, error)
+            r = asymptotic_rate(g, error)
             rates.append(r)
             grids = g.sort_values("nodes")[["nx", "ny"]].to_numpy()[1:]
             text.append(f"Example 3, {kernel.upper()}, {error}: fitted rate {r:.2f} over the "
@@ -175,7 +170,7 @@ def claim_quadratic(conv):
     for problem in SMOOTH_NONHOMOGENEOUS + SMOOTH_HOMOGENEOUS:
         g = s[(s.problem == problem) & (s.variant == "rsgf")]
         if len(g) >= 3:
-            others.append(f"{problem} {rate(g, 'l2_continuous'):.2f}")
+            others.append(f"{problem} {asymptotic_rate(g, 'l2_continuous'):.2f}")
     if others:
         text.append("Continuous L2 rates (RSGF) on the other smooth problems: "
                     + ", ".join(others) + ".")
@@ -196,7 +191,7 @@ def claim_non_homogeneous(conv):
             return None
         e_s = g[g.nodes == finest].l2_continuous.iloc[0]
         e_f = f[f.nodes == finest].l2_continuous.iloc[0] if len(f) else np.nan
-        return dict(problem=problem, rate=rate(g, "l2_continuous"), ssph=e_s, p1=e_f)
+        return dict(problem=problem, rate=asymptotic_rate(g, "l2_continuous"), ssph=e_s, p1=e_f)
 
     groups = {"smooth, homogeneous": SMOOTH_HOMOGENEOUS,
               "smooth, non-homogeneous": SMOOTH_NONHOMOGENEOUS,

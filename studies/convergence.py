@@ -102,19 +102,25 @@ def run_case(case):
                 spacing=spacing, **row)
 
 
+def asymptotic_rate(group, error):
+    """Fitted rate of ``error`` over the runs of ``group``: every grid but the coarsest (of 3+)."""
+    group = group.sort_values("spacing", ascending=False)
+    fit = group.iloc[1:] if len(group) >= 3 else group
+    return fitted_rate(fit.spacing, fit[error])
+
+
 def rate_table(frame, error):
-    """Fitted rate of ``error`` per problem and method: over every grid but the coarsest."""
+    """Fitted and pairwise rates of ``error`` per problem and method."""
     rows = []
     for (problem, method, variant), group in frame.groupby(["problem", "method", "variant"],
                                                            sort=False):
         group = group.sort_values("spacing", ascending=False)
-        fit = group.iloc[1:] if len(group) >= 3 else group
         pairwise = [fitted_rate(group.spacing.iloc[i:i + 2], group[error].iloc[i:i + 2])
                     for i in range(len(group) - 1)]
         # errors at round-off level have no rate to speak of
         round_off = bool(group[error].max() < ROUND_OFF.get(error, 0.0))
         rows.append(dict(problem=problem, method=method, variant=variant, error=error,
-                         fitted_rate=np.nan if round_off else fitted_rate(fit.spacing, fit[error]),
+                         fitted_rate=np.nan if round_off else asymptotic_rate(group, error),
                          pairwise=pairwise, round_off=round_off))
     return pd.DataFrame(rows)
 
