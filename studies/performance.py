@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+import sspheat
+
 from ._common import (fitted_rate, fmt, markdown_table, prepare_out, run_header, save_figure,
                       study_parser, write_csv, write_text)
 
@@ -52,8 +54,6 @@ def grid_for(nodes):
 
 
 def _ssph_once(problem, case):
-    import sspheat
-
     start = time.perf_counter()
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
     built = time.perf_counter()
@@ -73,12 +73,11 @@ def _ssph_once(problem, case):
 
 
 def _fem_once(problem, case):
+    # imported here, so that SSPH cases' peak memory does not include scikit-fem
     import fem_reference
 
     res = fem_reference.solve_poisson(problem, case.nx, case.ny, element=case.variant,
                                       solver=case.solver, errors=False)
-    import sspheat
-
     t = res.timings
     exact = problem.exact(*res.points.T)
     setup = t["mesh"] + t["basis"] + t["assembly"]
@@ -92,9 +91,7 @@ def _fem_once(problem, case):
 
 def run_case(case):
     """All repeats of one case in this (fresh) process; medians and the peak RSS."""
-    from sspheat import problems
-
-    problem = problems.get_problem(PROBLEM)
+    problem = sspheat.problems.get_problem(PROBLEM)
     once = _ssph_once if case.method == "ssph" else _fem_once
     runs = [once(problem, case) for _ in range(case.repeats)]
     row = dict(method=case.method, variant=case.variant, solver=case.solver, nx=case.nx,
