@@ -1,8 +1,9 @@
 """sspheat: SSPH collocation for 2D steady heat conduction, Karamanli & Mugan (2012).
 
-The data flow, one module a step: :mod:`~sspheat.nodes` (particles) ->
-:mod:`~sspheat.stencils` (neighbours) -> :mod:`~sspheat.basis` (SSPH weights
-and sparse operators, with the kernels of :mod:`~sspheat.kernels`) ->
+The data flow, one module a step: :mod:`~sspheat.nodes` (particles, with the
+neighbour search of :mod:`~sspheat.neighbours`) -> :mod:`~sspheat.stencils`
+(supports) -> :mod:`~sspheat.basis` (SSPH weights and sparse operators, with
+the kernels of :mod:`~sspheat.kernels`) ->
 :mod:`~sspheat.collocation` (PDE and boundary rows, solved by
 :mod:`~sspheat.solvers`) -> :mod:`~sspheat.norms` (error norms).
 :mod:`~sspheat.problems` holds the paper's examples and more.

@@ -10,15 +10,21 @@ that both give the same weights to round-off.
 import numpy as np
 from numba import njit, prange
 
+BLOCK = 256
+"""Points per parallel task: the small work arrays are allocated once per block, not per point."""
+
 
 @njit(cache=True, parallel=True)
-def ssph_weights(scaled, w, exponents, rhs, min_rcond):
+def ssph_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     """Weights of n stencils.
 
     Parameters
     ----------
-    scaled : (n, k, 2) offsets divided by h
-    w : (n, k) kernel values (zero outside the support)
+    xy : (N, 2) particle coordinates
+    points : (n, 2) evaluation points
+    neighbours : (n, k) particle indices of each stencil
+    w : (n, k) kernel values (zero outside the support and on padding)
+    h : (n,) smoothing lengths, by which the offsets are scaled
     exponents : (T, 2) int Taylor exponents
     rhs : (n, T, R) the vectors c of the requested derivatives
     min_rcond : float
@@ -29,88 +35,104 @@ def ssph_weights(scaled, w, exponents, rhs, min_rcond):
     """
     n, k = w.shape
     T = exponents.shape[0]
-    R = rhs.shape[2]
     order = 0
     for t in range(T):
         order = max(order, exponents[t, 0] + exponents[t, 1])
     sound = np.zeros(n, dtype=np.bool_)
     positive = np.zeros(n, dtype=np.int64)
-    weights = np.zeros((n, k, R))
-    for i in prange(n):
+    weights = np.zeros((n, k, rhs.shape[2]))
+    for block in prange((n + BLOCK - 1) // BLOCK):
         P = np.empty((k, T))
-        px = np.empty(order + 1)
-        py = np.empty(order + 1)
-        C = np.zeros((T, T))
-        count = 0
-        for j in range(k):
-            px[0] = 1.0
-            py[0] = 1.0
-            for m in range(order):
-                px[m + 1] = px[m] * scaled[i, j, 0]
-                py[m + 1] = py[m] * scaled[i, j, 1]
-            for t in range(T):
-                P[j, t] = px[exponents[t, 0]] * py[exponents[t, 1]]
-            wj = w[i, j]
-            if wj > 0.0:
-                count += 1
-                for a in range(T):
-                    pa = wj * P[j, a]
-                    for b in range(a + 1):
-                        C[a, b] += pa * P[j, b]
-        positive[i] = count
-        if count < T:
-            continue
-        trace = 0.0
-        for a in range(T):
-            trace += C[a, a]
-        # Cholesky C = L L^T in the lower triangle
-        L = np.zeros((T, T))
-        ok = True
-        for a in range(T):
-            s = C[a, a]
-            for m in range(a):
-                s -= L[a, m] * L[a, m]
-            if s <= 0.0:
-                ok = False
-                break
-            L[a, a] = np.sqrt(s)
-            for b in range(a + 1, T):
-                s = C[b, a]
-                for m in range(a):
-                    s -= L[b, m] * L[a, m]
-                L[b, a] = s / L[a, a]
-        if not ok:
-            continue
-        # trace(C^-1) = ||L^-1||_F^2, column by column of L^-1
-        inv_trace = 0.0
-        col = np.empty(T)
-        for c in range(T):
-            for a in range(T):
-                s = 1.0 if a == c else 0.0
-                for m in range(c, a):
-                    s -= L[a, m] * col[m]
-                col[a] = s / L[a, a] if a >= c else 0.0
-                if a >= c:
-                    inv_trace += col[a] * col[a]
-        if not 1.0 / (trace * inv_trace) > min_rcond:
-            continue
-        sound[i] = True
-        z = np.empty(T)
-        for r in range(R):
-            for a in range(T):          # L y = c
-                s = rhs[i, a, r]
-                for m in range(a):
-                    s -= L[a, m] * z[m]
-                z[a] = s / L[a, a]
-            for a in range(T - 1, -1, -1):   # L^T z = y
-                s = z[a]
-                for m in range(a + 1, T):
-                    s -= L[m, a] * z[m]
-                z[a] = s / L[a, a]
-            for j in range(k):
-                if w[i, j] > 0.0:
-                    s = 0.0
-                    for t in range(T):
-                        s += P[j, t] * z[t]
-                    weights[i, j, r] = w[i, j] * s
+        powers = np.empty((2, order + 1))
+        C = np.empty((T, T))
+        L = np.empty((T, T))
+        work = np.empty(T)
+        for i in range(block * BLOCK, min(n, (block + 1) * BLOCK)):
+            positive[i] = _moment_matrix(i, xy, points, neighbours, w, h, exponents, P, powers, C)
+            if positive[i] >= T and _cholesky(C, L) and _rcond_estimate(C, L, work) > min_rcond:
+                sound[i] = True
+                _solve_weights(i, L, P, w, rhs, work, weights)
     return sound, weights, positive
+
+
+@njit(cache=True)
+def _moment_matrix(i, xy, points, neighbours, w, h, exponents, P, powers, C):
+    """Fill P (Taylor terms of the scaled offsets) and the lower triangle of C; return the
+    number of positive weights."""
+    C[:] = 0.0
+    count = 0
+    for j in range(w.shape[1]):
+        powers[:, 0] = 1.0
+        for axis in range(2):
+            offset = (xy[neighbours[i, j], axis] - points[i, axis]) / h[i]
+            for m in range(powers.shape[1] - 1):
+                powers[axis, m + 1] = powers[axis, m] * offset
+        for t in range(exponents.shape[0]):
+            P[j, t] = powers[0, exponents[t, 0]] * powers[1, exponents[t, 1]]
+        if w[i, j] > 0.0:
+            count += 1
+            for a in range(exponents.shape[0]):
+                pa = w[i, j] * P[j, a]
+                for b in range(a + 1):
+                    C[a, b] += pa * P[j, b]
+    return count
+
+
+@njit(cache=True)
+def _cholesky(C, L):
+    """C = L L^T in the lower triangle of L; False if C is not positive definite."""
+    T = C.shape[0]
+    L[:] = 0.0
+    for a in range(T):
+        s = C[a, a]
+        for m in range(a):
+            s -= L[a, m] * L[a, m]
+        if s <= 0.0:
+            return False
+        L[a, a] = np.sqrt(s)
+        for b in range(a + 1, T):
+            s = C[b, a]
+            for m in range(a):
+                s -= L[b, m] * L[a, m]
+            L[b, a] = s / L[a, a]
+    return True
+
+
+@njit(cache=True)
+def _rcond_estimate(C, L, col):
+    """1 / (trace(C) trace(C^-1)), with trace(C^-1) = ||L^-1||_F^2 column by column."""
+    T = C.shape[0]
+    trace = 0.0
+    inv_trace = 0.0
+    for c in range(T):
+        trace += C[c, c]
+        for a in range(c, T):
+            s = 1.0 if a == c else 0.0
+            for m in range(c, a):
+                s -= L[a, m] * col[m]
+            col[a] = s / L[a, a]
+            inv_trace += col[a] * col[a]
+    return 1.0 / (trace * inv_trace)
+
+
+@njit(cache=True)
+def _solve_weights(i, L, P, w, rhs, z, weights):
+    """weights[i, j, r] = w_ij P_j . z with C z = c_r, for every requested derivative r."""
+    T = L.shape[0]
+    for r in range(rhs.shape[2]):
+        for a in range(T):               # L y = c
+            s = rhs[i, a, r]
+            for m in range(a):
+                s -= L[a, m] * z[m]
+            z[a] = s / L[a, a]
+        for a in range(T - 1, -1, -1):   # L^T z = y
+            s = z[a]
+            for m in range(a + 1, T):
+                s -= L[m, a] * z[m]
+            z[a] = s / L[a, a]
+        for j in range(w.shape[1]):
+            if w[i, j] > 0.0:
+                s = 0.0
+                for t in range(T):
+                    s += P[j, t] * z[t]
+                weights[i, j, r] = w[i, j] * s

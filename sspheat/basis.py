@@ -173,9 +173,9 @@ def _taylor_terms(offsets, exponents):
     return np.stack([dx[a] * dy[b] for a, b in exponents], axis=-1)
 
 
-def _numpy_weights(scaled, w, exponents, rhs, min_rcond):
+def _numpy_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     """Batched numpy reference of :func:`sspheat._compiled.ssph_weights` (same returns)."""
-    P = _taylor_terms(scaled, exponents)
+    P = _taylor_terms((xy[neighbours] - points[:, None, :]) / h[:, None, None], exponents)
     C = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
     positive = (w > 0).sum(axis=1)
     eig = np.linalg.eigvalsh(C)
@@ -189,17 +189,18 @@ def _numpy_weights(scaled, w, exponents, rhs, min_rcond):
     return sound, weights, positive
 
 
-def _compiled_weights(scaled, w, exponents, rhs, min_rcond):
+def _compiled_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     from ._compiled import ssph_weights   # compiled on first use, then cached on disk
 
-    return ssph_weights(scaled, w, np.asarray(exponents, dtype=np.int64), rhs, min_rcond)
+    return ssph_weights(xy, points, neighbours, w, h, np.asarray(exponents, dtype=np.int64),
+                        rhs, min_rcond)
 
 
 ENGINES = {"compiled": _compiled_weights, "numpy": _numpy_weights}
 """Implementations of the SSPH weights: the numba kernel, and the batched numpy reference."""
 
 
-def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine, clock):
+def _weights(nodes, points, radius, shape, exponents, rhs_of, min_rcond, engine, clock):
     """SSPH weights of a batch of points.
 
     Returns (sound, neighbours, inside, weights, positive): ``weights`` has
@@ -207,13 +208,15 @@ def _weights(tree, points, radius, shape, exponents, rhs_of, min_rcond, engine, 
     Seconds spent are added to ``clock["search"]`` and ``clock["weights"]``.
     """
     start = time.perf_counter()
-    stencil = find_stencils(tree, points, radius)
+    stencil = find_stencils(nodes.search, points, radius)
     searched = time.perf_counter()
     clock["search"] += searched - start
     h = radius / CUTOFF
-    scaled = stencil.offsets / h[:, None, None]
-    w = np.where(stencil.inside, shape(np.hypot(scaled[..., 0], scaled[..., 1])), 0.0)
-    sound, weights, positive = ENGINES[engine](scaled, w, exponents, rhs_of(h), min_rcond)
+    # padding has distance inf: the kernel sees it at the cutoff, where it is zero
+    q = np.minimum(stencil.distance / h[:, None], CUTOFF)
+    w = np.where(stencil.inside, shape(q), 0.0)
+    sound, weights, positive = ENGINES[engine](nodes.points, points, stencil.neighbours, w, h,
+                                               exponents, rhs_of(h), min_rcond)
     clock["weights"] += time.perf_counter() - searched
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
@@ -269,7 +272,6 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
     combos = _resolve_derivatives(derivatives, order)
     exponents = taylor_exponents(order)
 
-    tree = nodes.tree
     if at_nodes is not None:
         if points is not None:
             raise ValueError("give points or at_nodes, not both")
@@ -279,7 +281,7 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
         points, spacing = nodes.points, nodes.spacing
     else:
         points = as_points(points, "points")
-        spacing = nodes.spacing[tree.query(points, workers=-1)[1]]
+        spacing = nodes.spacing[nodes.search.nearest(points)[1]]
     radius = support_factor * spacing
 
     def rhs_of(h):
@@ -288,7 +290,7 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
     clock = {"search": 0.0, "weights": 0.0}
 
     def weights_of(idx, r):
-        return _weights(tree, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine,
+        return _weights(nodes, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine,
                         clock)
 
     # scipy stores indices as int32 where they fit; giving it int32 saves copies

@@ -13,9 +13,8 @@ Examples
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from ._validation import as_points, integer_at_least, positive_number
+from .neighbours import BucketGrid, KDTree, neighbour_search
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,8 +33,9 @@ class NodeSet:
     spacing : ndarray, shape (M,)
         Delta of the paper: the distance from each particle to its nearest
         neighbour. The support radius of a particle is ``support_factor * spacing``.
-    tree : scipy.spatial.cKDTree
-        Search tree of the points, built once for the spacing and the stencils.
+    search : sspheat.neighbours.BucketGrid or sspheat.neighbours.KDTree
+        Neighbour search over the points, built once for the spacing and the
+        stencils (see :func:`sspheat.neighbours.neighbour_search`).
 
     Raises
     ------
@@ -47,7 +47,7 @@ class NodeSet:
     points: np.ndarray
     boundary: np.ndarray
     spacing: np.ndarray = field(init=False, repr=False)
-    tree: cKDTree = field(init=False, repr=False)
+    search: BucketGrid | KDTree = field(init=False, repr=False)
 
     def __post_init__(self):
         points = as_points(self.points, "points").copy()
@@ -62,14 +62,12 @@ class NodeSet:
         boundary = boundary.copy()
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
-        # unbalanced, uncompacted trees build and query faster on grids and clouds alike
-        # (0.08 s instead of 0.23 s to build, 0.50 s instead of 0.88 s to query at 10^6 nodes)
-        tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
-        spacing = _nearest_neighbour_distance(tree, points)
+        search = neighbour_search(points)
+        spacing = _nearest_neighbour_distance(search, points)
         for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        object.__setattr__(self, "tree", tree)
+        object.__setattr__(self, "search", search)
 
     def __len__(self):
         return self.points.shape[0]
@@ -84,12 +82,11 @@ class NodeSet:
                 f"spacing {self.spacing.min():.4g}..{self.spacing.max():.4g})")
 
 
-def _nearest_neighbour_distance(tree, points):
-    distance, index = tree.query(points, k=2, workers=-1)
-    nearest = distance[:, 1]
+def _nearest_neighbour_distance(search, points):
+    nearest, index = search.nearest_other()
     if np.any(nearest == 0.0):
         i = int(np.flatnonzero(nearest == 0.0)[0])
-        j = int(index[i, 1]) if index[i, 1] != i else int(index[i, 0])
+        j = int(index[i])
         raise ValueError(f"duplicate nodes: points {min(i, j)} and {max(i, j)} are both at "
                          f"({points[i, 0]:.12g}, {points[i, 1]:.12g}); remove one of them")
     return nearest

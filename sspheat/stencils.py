@@ -10,7 +10,6 @@ as the second neighbour along y on the paper's grids at d = 2) gets a weight.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 EDGE_TOLERANCE = 1e-10
 
@@ -23,40 +22,26 @@ class Stencils:
     ----------
     neighbours : ndarray of int, shape (n, k)
         Particle indices; padding entries hold 0 and are flagged by ``inside``.
-    offsets : ndarray, shape (n, k, 2)
-        Particle position minus evaluation point.
+    distance : ndarray, shape (n, k)
+        Distance from the evaluation point to each particle; inf on padding.
     inside : ndarray of bool, shape (n, k)
         True where the particle lies strictly inside the support.
     """
 
     neighbours: np.ndarray
-    offsets: np.ndarray
+    distance: np.ndarray
     inside: np.ndarray
 
 
-def find_stencils(tree: cKDTree, points, radius):
-    """The particles of ``tree`` within ``radius[i]`` of ``points[i]``, for every i.
+def find_stencils(search, points, radius):
+    """The particles within ``radius[i]`` of ``points[i]``, for every i.
 
-    Uses k-nearest-neighbour queries (vectorised, unlike ball queries that
-    return Python lists), bounded by the largest radius so the search prunes
-    early, and doubles k until every support is covered.
+    Parameters
+    ----------
+    search : sspheat.neighbours.BucketGrid or sspheat.neighbours.KDTree
+        The neighbour search of the particles (``NodeSet.search``).
+    points : ndarray, shape (n, 2)
+    radius : ndarray, shape (n,)
     """
-    n_nodes = tree.n
-    k = min(n_nodes, 16)
-    bound = float(radius.max())
-    while True:
-        # neighbours beyond the bound come back at distance inf with index n_nodes
-        distance, neighbours = tree.query(points, k=k, workers=-1, distance_upper_bound=bound)
-        distance = distance.reshape(len(points), k)
-        neighbours = neighbours.reshape(len(points), k)
-        covered = distance[:, -1] >= radius
-        if covered.all() or k == n_nodes:
-            break
-        k = min(n_nodes, 2 * k)
-    inside = distance < radius[:, None] * (1.0 - EDGE_TOLERANCE)
-    width = max(int(inside.sum(axis=1).max()), 1)
-    # query returns neighbours sorted by distance, so the inside ones come first
-    neighbours = np.where(inside, neighbours, 0)[:, :width]
-    inside = inside[:, :width]
-    offsets = tree.data[neighbours] - points[:, None, :]
-    return Stencils(neighbours, offsets, inside)
+    neighbours, distance = search.within(points, radius * (1.0 - EDGE_TOLERANCE))
+    return Stencils(neighbours, distance, np.isfinite(distance))

@@ -34,7 +34,8 @@ METHODS = (
 COLUMNS = ["method", "variant", "solver", "nx", "ny", "nodes", "dofs", "repeats",
            "setup_seconds", "solve_seconds", "total_seconds", "step_nodes", "step_search",
            "step_weights", "step_matrices", "step_assembly", "step_mesh", "step_basis",
-           "solver_used", "iterations", "peak_rss_mb", "l2_nodal_percent", "max_error"]
+           "first_run_seconds", "search_structure", "solver_used", "iterations", "peak_rss_mb",
+           "l2_nodal_percent", "max_error"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ def _ssph_once(problem, case):
     return dict(
         dofs=len(nodes), setup_seconds=built - start + t["operators"] + t["assembly"],
         solve_seconds=t["solve"], total_seconds=done - start, solver_used=sol.solve_info.solver,
+        search_structure=type(nodes.search).__name__,
         iterations=sol.solve_info.iterations,
         l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
         max_error=sspheat.max_error(sol.temperature, exact), **steps)
@@ -99,6 +101,7 @@ def run_case(case):
     for key in runs[0]:
         values = [r[key] for r in runs]
         row[key] = values[0] if isinstance(values[0], str) else float(np.median(values))
+    row["first_run_seconds"] = runs[0]["total_seconds"]
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return row
 
@@ -168,7 +171,7 @@ def ratios(frame):
     fem_best = fem.loc[fem.total_seconds.idxmin()]
     rows = []
     for r in top[top.method == "ssph"].itertuples():
-        operators = r.step_search + r.step_weights + r.step_matrices
+        operators = r.step_nodes + r.step_search + r.step_weights + r.step_matrices
         rows.append([name(r.method, r.variant, r.solver), f"{operators:.2f}",
                      f"{operators / fem_setup:.2f}", f"{r.total_seconds:.2f}",
                      f"{r.total_seconds / fem_best.total_seconds:.2f}", f"{r.peak_rss_mb:.0f}"])
@@ -177,31 +180,40 @@ def ratios(frame):
               f"{fem_best.total_seconds:.2f} s ({fem_best.solver} solver), peak "
               f"{fem_best.peak_rss_mb:.0f} MB. Targets: operators at most 0.5 of FEM setup, "
               "end to end at most 0.5 of best FEM, peak memory at most 1,500 MB.", ""]
-    lines += markdown_table(["SSPH", "operators (s): search + weights + matrices",
+    lines += markdown_table(["SSPH", "operators (s): nodes + search + weights + matrices",
                              "ratio to FEM setup", "end to end (s)", "ratio to best FEM",
                              "peak RSS (MB)"], rows) + [""]
     return lines
 
 
 def report(frame, out):
+    ssph = frame[frame.method == "ssph"]
+    search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
+                       for kind, count in ssph.search_structure.value_counts().items())
+    top = frame[frame.nodes == frame.nodes.max()]
+    first = "; ".join(f"{name(r.method, r.variant, r.solver)} {r.first_run_seconds:.2f} s "
+                      f"(median {r.total_seconds:.2f} s)" for r in top.itertuples())
     lines = run_header("Performance: SSPH against scikit-fem on the same nodes", "performance")
     lines += [
         f"Problem {PROBLEM} (T = e^(xy)) on nx × (2nx − 1) grids of [0, 1] × [0, 2]. Each case "
         "runs in a fresh process; times are medians over the repeats; peak RSS is the "
         "process's maximum resident memory (it includes about 150 MB of imported libraries). "
-        "SSPH end to end starts from the coordinates (building the NodeSet and its search tree "
-        "included); FEM from its mesh. SSPH steps: nodes (NodeSet), search (KD-tree "
-        "neighbours), weights (kernel and compiled SSPH weights), matrices (sparse operator), "
-        "assembly (condensed system), solve. FEM steps: mesh, basis, assembly (with Dirichlet "
-        "data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
+        "SSPH end to end starts from the coordinates (building the NodeSet, its neighbour "
+        "search structure and spacing included); FEM from its mesh. SSPH steps: nodes "
+        "(NodeSet), search (supports), weights (kernel and compiled SSPH weights), matrices "
+        "(sparse operator), assembly (condensed system), solve; SSPH operator construction "
+        "is nodes + search + weights + matrices, against FEM's mesh + basis + assembly. "
+        f"Neighbour search structure used: {search}. FEM steps: mesh, basis, assembly (with "
+        "Dirichlet data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
         "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2), tolerances at which neither "
         "limits the error (compare the direct solver's rows).",
         "",
-        f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search (scipy "
-        "cKDTree, `workers=-1`) and weights (numba `prange`) use every core; scikit-fem's "
-        "assembly, SuperLU and pyamg run on one. The first SSPH call of a process also loads "
-        "the compiled kernel from numba's cache (about 0.3 s); with 3 or more repeats the "
-        "median leaves that one-off cost out.",
+        f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "
+        "(numba `prange`) use every core; scikit-fem's assembly, SuperLU and pyamg run on "
+        "one, and so does the SSPH solve (pyamg). The first run of a process also loads "
+        "libraries and, for SSPH, the compiled kernels from numba's cache; with 3 or more "
+        "repeats the median leaves that one-off cost out. First runs at the largest size: "
+        f"{first}.",
         "",
     ]
     lines += ratios(frame)

@@ -82,7 +82,10 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     assert (frame.peak_rss_mb > 50).all() and (frame.l2_nodal_percent < 1).all()
     ssph = frame[frame.method == "ssph"]
     assert (ssph.step_search > 0).all() and (ssph.step_weights > 0).all()
-    assert "SSPH against FEM P1 at 3,003 nodes" in (tmp_path / "performance.md").read_text()
+    assert (ssph.search_structure == "BucketGrid").all() and (frame.first_run_seconds > 0).all()
+    report = (tmp_path / "performance.md").read_text()
+    assert "SSPH against FEM P1 at 3,003 nodes" in report
+    assert "BucketGrid (6 of 6 SSPH cases)" in report
 
 
 def test_performance_rejects_bad_sizes():

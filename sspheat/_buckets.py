@@ -1,0 +1,122 @@
+"""Compiled (numba) kernels of the bucket grid of :mod:`sspheat.neighbours`.
+
+Particles are sorted by square cell of side ``cell``: the particles of cell
+``b = cy * ncx + cx`` are ``order[start[b]:start[b + 1]]``. Queries scan the
+cells that a disc, or a growing ring, can reach; each query point is
+independent, so they run in parallel.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_MARGIN = 1e-9
+"""Cells of slack on each side of a scanned range, so that round-off in binning cannot hide a
+particle that lies within the radius."""
+
+
+@njit(cache=True)
+def _cell_of(v, origin, cell, n):
+    """Index of the cell holding coordinate v along one axis, clamped to 0..n-1."""
+    c = math.floor(min(max((v - origin) / cell, -1.0), float(n)))
+    return min(max(c, 0), n - 1)
+
+
+@njit(cache=True)
+def sort_into_cells(points, origin, cell, ncx, ncy):
+    """Counting sort of the particles by cell: returns ``order`` and ``start``."""
+    n = points.shape[0]
+    ids = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for i in range(n):
+        ids[i] = (_cell_of(points[i, 1], origin[1], cell, ncy) * ncx
+                  + _cell_of(points[i, 0], origin[0], cell, ncx))
+        start[ids[i] + 1] += 1
+    for b in range(ncx * ncy):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[ids[i]]] = i
+        fill[ids[i]] += 1
+    return order, start
+
+
+@njit(cache=True)
+def _cell_range(v, r, origin, cell, n):
+    """First and last cell along one axis that the interval [v - r, v + r] touches."""
+    lo = math.floor(min(max((v - r - origin) / cell - _MARGIN, -1.0), float(n)))
+    hi = math.floor(min(max((v + r - origin) / cell + _MARGIN, -1.0), float(n)))
+    return max(lo, 0), min(hi, n - 1)
+
+
+@njit(cache=True, parallel=True)
+def within(queries, radius, points, order, start, origin, cell, ncx, ncy):
+    """Particles strictly within ``radius[i]`` of ``queries[i]``.
+
+    Returns ``neighbours`` and ``distance``, both of shape (n, k) with k the
+    largest count (at least 1), padded with index 0 and distance inf.
+    """
+    n = queries.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    for sweep in range(2):   # count, then fill arrays of the width the count gives
+        width = max(1, counts.max()) if sweep else 1
+        neighbours = np.zeros((n, width), dtype=np.int64)
+        distance = np.full((n, width), np.inf)
+        for i in prange(n):
+            x, y, r = queries[i, 0], queries[i, 1], radius[i]
+            cx0, cx1 = _cell_range(x, r, origin[0], cell, ncx)
+            cy0, cy1 = _cell_range(y, r, origin[1], cell, ncy)
+            found = 0
+            for cy in range(cy0, cy1 + 1):
+                for b in range(cy * ncx + cx0, cy * ncx + cx1 + 1):
+                    for s in range(start[b], start[b + 1]):
+                        j = order[s]
+                        d2 = (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2
+                        if d2 < r * r:
+                            if sweep:
+                                neighbours[i, found] = j
+                                distance[i, found] = math.sqrt(d2)
+                            found += 1
+            counts[i] = found
+    return neighbours, distance
+
+
+@njit(cache=True, parallel=True)
+def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
+    """Nearest particle to each query point, leaving out particle ``skip[i]`` (-1: none).
+
+    Scans rings of cells outwards from the query's cell; once the best
+    distance is below ``ring * cell``, no particle in an unscanned ring can be
+    closer.
+    """
+    n = queries.shape[0]
+    best = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int64)
+    last_ring = max(ncx, ncy)
+    for i in prange(n):
+        x, y = queries[i, 0], queries[i, 1]
+        cx = _cell_of(x, origin[0], cell, ncx)
+        cy = _cell_of(y, origin[1], cell, ncy)
+        for ring in range(last_ring + 1):
+            for ry in range(cy - ring, cy + ring + 1):
+                if ry < 0 or ry >= ncy:
+                    continue
+                # on the ring's top and bottom rows every cell, elsewhere its two ends
+                step = 1 if ring == 0 or ry == cy - ring or ry == cy + ring else 2 * ring
+                for rx in range(cx - ring, cx + ring + 1, step):
+                    if rx < 0 or rx >= ncx:
+                        continue
+                    b = ry * ncx + rx
+                    for s in range(start[b], start[b + 1]):
+                        j = order[s]
+                        if j == skip[i]:
+                            continue
+                        d = math.sqrt((points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2)
+                        if d < best[i]:
+                            best[i] = d
+                            index[i] = j
+            if best[i] < ring * cell:
+                break
+    return best, index
