@@ -4,8 +4,10 @@
     python -m studies.performance --max-nodes 4e6  # further, where memory allows
 
 Every case runs in a fresh process (so its peak RSS is its own), ``--repeats``
-times, and the median of each step is reported with the error reached.
-Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``.
+times, and the median of each step is reported with the error reached. A case
+whose process dies (such as FEM P2 running out of memory far above 10^6 nodes)
+is listed in the report as not finished, and its method is not tried at larger
+sizes. Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``.
 """
 
 import multiprocessing
@@ -14,6 +16,7 @@ import resource
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +38,7 @@ COLUMNS = ["method", "variant", "solver", "nx", "ny", "nodes", "dofs", "repeats"
            "setup_seconds", "solve_seconds", "total_seconds", "step_nodes", "step_search",
            "step_weights", "step_matrices", "step_assembly", "step_mesh", "step_basis",
            "first_run_seconds", "search_structure", "solver_used", "iterations", "peak_rss_mb",
-           "l2_nodal_percent", "max_error"]
+           "l2_nodal_percent", "max_error", "failure"]
 
 
 @dataclass(frozen=True)
@@ -106,18 +109,38 @@ def run_case(case):
     return row
 
 
-def run_study(sizes, methods, repeats, progress=True):
+def run_study(sizes, methods, repeats, progress=True, worker=run_case):
+    """Every method at every size, each case in a fresh process.
+
+    A case whose process dies (most likely killed for running out of memory) is recorded
+    with its ``failure`` and the method is not tried at larger sizes; the study goes on.
+    """
     from tqdm import tqdm
 
     cases = [Case(m, v, s, *grid_for(n), repeats) for n in sizes for m, v, s in methods]
     context = multiprocessing.get_context("spawn")
-    rows = []
-    # one fresh process per case: peak memory is per case, and no case warms another's caches
-    with ProcessPoolExecutor(max_workers=1, mp_context=context, max_tasks_per_child=1) as pool:
-        for row in tqdm(pool.map(run_case, cases), total=len(cases), desc="performance",
-                        disable=None if progress else True, leave=False):
-            rows.append(row)
+    rows, failed = [], {}
+    for case in tqdm(cases, desc="performance", disable=None if progress else True,
+                     leave=False):
+        method = (case.method, case.variant, case.solver)
+        if method in failed:
+            rows.append(_failure_row(case, f"not run: failed at {failed[method]:,} nodes"))
+            continue
+        # one fresh process per case: peak memory is per case, and no case warms another's
+        # caches; a pool of its own, so that a killed process does not end the study
+        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+            try:
+                rows.append(pool.submit(worker, case).result())
+            except BrokenProcessPool:
+                failed[method] = case.nx * case.ny
+                rows.append(_failure_row(case, "its process died (most likely killed for "
+                                               "running out of memory)"))
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
+
+
+def _failure_row(case, failure):
+    return dict(method=case.method, variant=case.variant, solver=case.solver, nx=case.nx,
+                ny=case.ny, nodes=case.nx * case.ny, repeats=case.repeats, failure=failure)
 
 
 def growth_exponents(frame, low=1e4, high=1e6):
@@ -161,12 +184,14 @@ def plot(frame, out):
 
 
 def ratios(frame):
-    """SSPH against FEM P1 at the largest size: the targets of the performance issue."""
-    top = frame[frame.nodes == frame.nodes.max()]
-    fem = top[(top.method == "fem") & (top.variant == "P1")]
+    """SSPH against FEM P1 at the largest size FEM P1 finished: the targets of the
+    performance issue."""
+    fem_sizes = frame.nodes[(frame.method == "fem") & (frame.variant == "P1")]
     lines = []
-    if fem.empty:
+    if fem_sizes.empty:
         return lines
+    top = frame[frame.nodes == fem_sizes.max()]
+    fem = top[(top.method == "fem") & (top.variant == "P1")]
     fem_setup = fem.setup_seconds.min()
     fem_best = fem.loc[fem.total_seconds.idxmin()]
     rows = []
@@ -187,6 +212,8 @@ def ratios(frame):
 
 
 def report(frame, out):
+    failures = frame[frame.failure.notna()]
+    frame = frame[frame.failure.isna()]
     ssph = frame[frame.method == "ssph"]
     search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
                        for kind, count in ssph.search_structure.value_counts().items())
@@ -225,6 +252,11 @@ def report(frame, out):
         lines += markdown_table(["method", "nodes", "setup exponent", "end-to-end exponent"],
                                 [[name(r.method, r.variant, r.solver), r.nodes, f"{r.setup:.2f}",
                                   f"{r.total:.2f}"] for r in exps.itertuples()]) + [""]
+    if len(failures):
+        lines += ["## Cases that did not finish", ""]
+        lines += markdown_table(["method", "nodes", "what happened"],
+                                [[name(r.method, r.variant, r.solver), f"{int(r.nodes):,}",
+                                  r.failure] for r in failures.itertuples()]) + [""]
     lines += ["## All runs", "", "![performance](figures/performance.png)", ""]
     rows = []
     for r in frame.sort_values(["method", "variant", "solver", "nodes"]).itertuples():
@@ -263,7 +295,7 @@ def main(argv=None):
     out = prepare_out(parser, args.out)
     frame = run_study(sizes, METHODS, args.repeats)
     write_csv(out / "performance.csv", frame)
-    plot(frame, out)
+    plot(frame[frame.failure.isna()], out)
     report(frame, out)
     print(f"wrote {out / 'performance.md'} and {out / 'performance.csv'}")
 

@@ -1,12 +1,13 @@
 """The study command lines: small end-to-end runs and their errors."""
 
+import os
 import subprocess
 import sys
 
 import pandas as pd
 import pytest
 
-from studies import convergence
+from studies import convergence, performance
 from studies._common import REPO
 
 
@@ -86,6 +87,25 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     report = (tmp_path / "performance.md").read_text()
     assert "SSPH against FEM P1 at 3,003 nodes" in report
     assert "BucketGrid (6 of 6 SSPH cases)" in report
+
+
+def _dies_above_2000_nodes(case):
+    if case.nx * case.ny > 2000:
+        os._exit(137)   # as a process killed by the kernel for running out of memory
+    return performance.run_case(case)
+
+
+def test_performance_records_a_case_whose_process_died_and_goes_on(tmp_path):
+    frame = performance.run_study([1e3, 3e3, 1e4], [("ssph", "rsgf", "direct")], repeats=1,
+                                  progress=False, worker=_dies_above_2000_nodes)
+    assert list(frame.nodes) == [1035, 3003, 10011]
+    assert pd.isna(frame.failure[0]) and frame.total_seconds[0] > 0
+    assert "process died" in frame.failure[1]
+    assert frame.failure[2] == "not run: failed at 3,003 nodes"
+    performance.report(frame, tmp_path)
+    report = (tmp_path / "performance.md").read_text()
+    assert "## Cases that did not finish" in report
+    assert "| SSPH RSGF (direct) | 10,011 | not run: failed at 3,003 nodes |" in report
 
 
 def test_performance_rejects_bad_sizes():
