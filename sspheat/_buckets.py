@@ -2,14 +2,22 @@
 
 Particles are sorted by square cell of side ``cell``: the particles of cell
 ``b = cy * ncx + cx`` are ``order[start[b]:start[b + 1]]``. Queries scan the
-cells that a disc, or a growing ring, can reach; each query point is
-independent, so they run in parallel.
+cells that a disc, or a growing ring, can reach. Each query point is
+independent: a kernel handles the queries ``first..last - 1``, and runs on
+every core in blocks for large batches, on one core for small ones.
 """
 
 import math
 
 import numpy as np
 from numba import njit, prange
+
+PARALLEL_MIN = 20_000
+"""Fewest query points that are spread over the cores. Below, waking the threads costs more
+than the work: at 1,000 points a parallel search took 0.2-70 ms, most often several ms, when
+pyamg or SuperLU had just run, against 0.2 ms on one core."""
+BLOCK = 4096
+"""Query points per parallel task."""
 
 _MARGIN = 1e-9
 """Cells of slack on each side of a scanned range, so that round-off in binning cannot hide a
@@ -51,51 +59,88 @@ def _cell_range(v, r, origin, cell, n):
     return max(lo, 0), min(hi, n - 1)
 
 
-@njit(cache=True, parallel=True)
+def _in_blocks(kernel_range, kernel_blocks, n, *args):
+    """Run ``kernel_range(first, last, *args)`` over 0..n-1: in parallel blocks from
+    PARALLEL_MIN points on, in one call below."""
+    if n >= PARALLEL_MIN:
+        kernel_blocks(n, *args)
+    else:
+        kernel_range(0, n, *args)
+
+
 def within(queries, radius, points, order, start, origin, cell, ncx, ncy):
     """Particles strictly within ``radius[i]`` of ``queries[i]``.
 
     Returns ``neighbours`` and ``distance``, both of shape (n, k) with k the
     largest count (at least 1), padded with index 0 and distance inf.
     """
-    n = queries.shape[0]
-    counts = np.zeros(n, dtype=np.int64)
-    for sweep in range(2):   # count, then fill arrays of the width the count gives
-        width = max(1, counts.max()) if sweep else 1
-        neighbours = np.zeros((n, width), dtype=np.int64)
-        distance = np.full((n, width), np.inf)
-        for i in prange(n):
-            x, y, r = queries[i, 0], queries[i, 1], radius[i]
-            cx0, cx1 = _cell_range(x, r, origin[0], cell, ncx)
-            cy0, cy1 = _cell_range(y, r, origin[1], cell, ncy)
-            found = 0
-            for cy in range(cy0, cy1 + 1):
-                for b in range(cy * ncx + cx0, cy * ncx + cx1 + 1):
-                    for s in range(start[b], start[b + 1]):
-                        j = order[s]
-                        d2 = (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2
-                        if d2 < r * r:
-                            if sweep:
-                                neighbours[i, found] = j
-                                distance[i, found] = math.sqrt(d2)
-                            found += 1
-            counts[i] = found
+    n = len(queries)
+    grid = (queries, radius, points, order, start, origin, cell, ncx, ncy)
+    counts = np.empty(n, dtype=np.int64)
+    # count, then fill arrays of the width the count gives
+    _in_blocks(_discs, _discs_in_blocks, n, *grid, counts, np.zeros((n, 0), dtype=np.int64),
+               np.zeros((n, 0)))
+    width = max(1, int(counts.max()))
+    neighbours = np.zeros((n, width), dtype=np.int64)
+    distance = np.full((n, width), np.inf)
+    _in_blocks(_discs, _discs_in_blocks, n, *grid, counts, neighbours, distance)
     return neighbours, distance
 
 
+@njit(cache=True)
+def _discs(first, last, queries, radius, points, order, start, origin, cell, ncx, ncy, counts,
+           neighbours, distance):
+    """Count the particles in the discs of queries first..last-1 into ``counts``, and list
+    them in ``neighbours`` and ``distance`` if these have columns."""
+    fill = neighbours.shape[1] > 0
+    for i in range(first, last):
+        x, y, r = queries[i, 0], queries[i, 1], radius[i]
+        cx0, cx1 = _cell_range(x, r, origin[0], cell, ncx)
+        cy0, cy1 = _cell_range(y, r, origin[1], cell, ncy)
+        found = 0
+        for cy in range(cy0, cy1 + 1):
+            for b in range(cy * ncx + cx0, cy * ncx + cx1 + 1):
+                for s in range(start[b], start[b + 1]):
+                    j = order[s]
+                    d2 = (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2
+                    if d2 < r * r:
+                        if fill:
+                            neighbours[i, found] = j
+                            distance[i, found] = math.sqrt(d2)
+                        found += 1
+        counts[i] = found
+
+
 @njit(cache=True, parallel=True)
+def _discs_in_blocks(n, *args):
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        _discs(block * BLOCK, min(n, (block + 1) * BLOCK), *args)
+
+
 def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
     """Nearest particle to each query point, leaving out particle ``skip[i]`` (-1: none).
+
+    Returns the distances and the indices.
+    """
+    n = len(queries)
+    best = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int64)
+    _in_blocks(_rings, _rings_in_blocks, n, queries, skip, points, order, start, origin, cell,
+               ncx, ncy, best, index)
+    return best, index
+
+
+@njit(cache=True)
+def _rings(first, last, queries, skip, points, order, start, origin, cell, ncx, ncy, best,
+           index):
+    """Nearest particles of queries first..last-1 into ``best`` and ``index``.
 
     Scans rings of cells outwards from the query's cell; once the best
     distance is below ``ring * cell``, no particle in an unscanned ring can be
     closer.
     """
-    n = queries.shape[0]
-    best = np.full(n, np.inf)
-    index = np.full(n, -1, dtype=np.int64)
     last_ring = max(ncx, ncy)
-    for i in prange(n):
+    for i in range(first, last):
         x, y = queries[i, 0], queries[i, 1]
         cx = _cell_of(x, origin[0], cell, ncx)
         cy = _cell_of(y, origin[1], cell, ncy)
@@ -119,4 +164,9 @@ def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
                             index[i] = j
             if best[i] < ring * cell:
                 break
-    return best, index
+
+
+@njit(cache=True, parallel=True)
+def _rings_in_blocks(n, *args):
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        _rings(block * BLOCK, min(n, (block + 1) * BLOCK), *args)

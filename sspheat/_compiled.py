@@ -12,9 +12,12 @@ from numba import njit, prange
 
 BLOCK = 256
 """Points per parallel task: the small work arrays are allocated once per block, not per point."""
+PARALLEL_MIN = 20_000
+"""Fewest points whose weights are spread over the cores; below, waking the threads costs
+more than the work (at 1,000 points: often 2-12 ms in parallel after a pyamg or SuperLU
+solve, against 0.5 ms on one core)."""
 
 
-@njit(cache=True, parallel=True)
 def ssph_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     """Weights of n stencils.
 
@@ -34,25 +37,41 @@ def ssph_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     sound : (n,) bool, weights : (n, k, R), positive : (n,) int
     """
     n, k = w.shape
-    T = exponents.shape[0]
-    order = 0
-    for t in range(T):
-        order = max(order, exponents[t, 0] + exponents[t, 1])
     sound = np.zeros(n, dtype=np.bool_)
     positive = np.zeros(n, dtype=np.int64)
     weights = np.zeros((n, k, rhs.shape[2]))
-    for block in prange((n + BLOCK - 1) // BLOCK):
-        P = np.empty((k, T))
-        powers = np.empty((2, order + 1))
-        C = np.empty((T, T))
-        L = np.empty((T, T))
-        work = np.empty(T)
-        for i in range(block * BLOCK, min(n, (block + 1) * BLOCK)):
-            positive[i] = _moment_matrix(i, xy, points, neighbours, w, h, exponents, P, powers, C)
-            if positive[i] >= T and _cholesky(C, L) and _rcond_estimate(C, L, work) > min_rcond:
-                sound[i] = True
-                _solve_weights(i, L, P, w, rhs, work, weights)
+    args = (xy, points, neighbours, w, h, exponents, rhs, min_rcond, sound, weights, positive)
+    if n >= PARALLEL_MIN:
+        _weights_in_blocks(n, *args)
+    else:
+        _weights_of_points(0, n, *args)
     return sound, weights, positive
+
+
+@njit(cache=True, parallel=True)
+def _weights_in_blocks(n, *args):
+    for block in prange((n + BLOCK - 1) // BLOCK):
+        _weights_of_points(block * BLOCK, min(n, (block + 1) * BLOCK), *args)
+
+
+@njit(cache=True)
+def _weights_of_points(first, last, xy, points, neighbours, w, h, exponents, rhs, min_rcond,
+                       sound, weights, positive):
+    """Weights of the points first..last-1, into ``sound``, ``weights`` and ``positive``."""
+    k, T = w.shape[1], exponents.shape[0]
+    order = 0
+    for t in range(T):
+        order = max(order, exponents[t, 0] + exponents[t, 1])
+    P = np.empty((k, T))
+    powers = np.empty((2, order + 1))
+    C = np.empty((T, T))
+    L = np.empty((T, T))
+    work = np.empty(T)
+    for i in range(first, last):
+        positive[i] = _moment_matrix(i, xy, points, neighbours, w, h, exponents, P, powers, C)
+        if positive[i] >= T and _cholesky(C, L) and _rcond_estimate(C, L, work) > min_rcond:
+            sound[i] = True
+            _solve_weights(i, L, P, w, rhs, work, weights)
 
 
 @njit(cache=True)

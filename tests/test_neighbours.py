@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import sspheat
+from sspheat import _buckets
 from sspheat.neighbours import CLUSTERING_LIMIT, BucketGrid, KDTree, neighbour_search
 
 
@@ -91,3 +92,17 @@ def test_operators_do_not_depend_on_the_search_structure():
     np.testing.assert_array_equal(a.grown, b.grown)
     np.testing.assert_allclose(a["laplacian"].toarray(), b["laplacian"].toarray(),
                                rtol=1e-8, atol=1e-8 * abs(b["laplacian"]).max())
+
+
+def test_parallel_and_serial_scans_agree(monkeypatch):
+    points = sspheat.perturbed_grid(101, 101, fraction=0.3, seed=8).points   # several blocks
+    radius = np.full(len(points), 0.025)
+    serial = BucketGrid(points)
+    expected = serial.nearest_other(), serial.within(points, radius)
+    monkeypatch.setattr(_buckets, "PARALLEL_MIN", 1)
+    parallel = BucketGrid(points)
+    (d, i), (nb, dist) = parallel.nearest_other(), parallel.within(points, radius)
+    np.testing.assert_array_equal(d, expected[0][0])
+    np.testing.assert_array_equal(i, expected[0][1])
+    np.testing.assert_array_equal(nb, expected[1][0])
+    np.testing.assert_array_equal(dist, expected[1][1])
