@@ -4,7 +4,8 @@ Particles are sorted by square cell of side ``cell``: the particles of cell
 ``b = cy * ncx + cx`` are ``order[start[b]:start[b + 1]]``. Queries scan the
 cells that a disc, or a growing ring, can reach. Each query point is
 independent: a kernel handles the queries ``first..last - 1``, and runs on
-every core in blocks for large batches, on one core for small ones.
+every core in blocks for large batches, on one core for small ones
+(:func:`sspheat._parallel.in_blocks`).
 """
 
 import math
@@ -12,10 +13,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-PARALLEL_MIN = 20_000
-"""Fewest query points that are spread over the cores. Below, waking the threads costs more
-than the work: at 1,000 points a parallel search took 0.2-70 ms, most often several ms, when
-pyamg or SuperLU had just run, against 0.2 ms on one core."""
+from ._parallel import in_blocks
+
 BLOCK = 4096
 """Query points per parallel task."""
 
@@ -59,15 +58,6 @@ def _cell_range(v, r, origin, cell, n):
     return max(lo, 0), min(hi, n - 1)
 
 
-def _in_blocks(kernel_range, kernel_blocks, n, *args):
-    """Run ``kernel_range(first, last, *args)`` over 0..n-1: in parallel blocks from
-    PARALLEL_MIN points on, in one call below."""
-    if n >= PARALLEL_MIN:
-        kernel_blocks(n, *args)
-    else:
-        kernel_range(0, n, *args)
-
-
 def within(queries, radius, points, order, start, origin, cell, ncx, ncy):
     """Particles strictly within ``radius[i]`` of ``queries[i]``.
 
@@ -78,12 +68,12 @@ def within(queries, radius, points, order, start, origin, cell, ncx, ncy):
     grid = (queries, radius, points, order, start, origin, cell, ncx, ncy)
     counts = np.empty(n, dtype=np.int64)
     # count, then fill arrays of the width the count gives
-    _in_blocks(_discs, _discs_in_blocks, n, *grid, counts, np.zeros((n, 0), dtype=np.int64),
+    in_blocks(_discs, _discs_in_blocks, n, *grid, counts, np.zeros((n, 0), dtype=np.int64),
                np.zeros((n, 0)))
     width = max(1, int(counts.max()))
     neighbours = np.zeros((n, width), dtype=np.int64)
     distance = np.full((n, width), np.inf)
-    _in_blocks(_discs, _discs_in_blocks, n, *grid, counts, neighbours, distance)
+    in_blocks(_discs, _discs_in_blocks, n, *grid, counts, neighbours, distance)
     return neighbours, distance
 
 
@@ -125,7 +115,7 @@ def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
     n = len(queries)
     best = np.full(n, np.inf)
     index = np.full(n, -1, dtype=np.int64)
-    _in_blocks(_rings, _rings_in_blocks, n, queries, skip, points, order, start, origin, cell,
+    in_blocks(_rings, _rings_in_blocks, n, queries, skip, points, order, start, origin, cell,
                ncx, ncy, best, index)
     return best, index
 

@@ -10,12 +10,10 @@ that both give the same weights to round-off.
 import numpy as np
 from numba import njit, prange
 
+from ._parallel import in_blocks
+
 BLOCK = 256
 """Points per parallel task: the small work arrays are allocated once per block, not per point."""
-PARALLEL_MIN = 20_000
-"""Fewest points whose weights are spread over the cores; below, waking the threads costs
-more than the work (at 1,000 points: often 2-12 ms in parallel after a pyamg or SuperLU
-solve, against 0.5 ms on one core)."""
 
 
 def ssph_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
@@ -41,10 +39,7 @@ def ssph_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
     positive = np.zeros(n, dtype=np.int64)
     weights = np.zeros((n, k, rhs.shape[2]))
     args = (xy, points, neighbours, w, h, exponents, rhs, min_rcond, sound, weights, positive)
-    if n >= PARALLEL_MIN:
-        _weights_in_blocks(n, *args)
-    else:
-        _weights_of_points(0, n, *args)
+    in_blocks(_weights_of_points, _weights_in_blocks, n, *args)
     return sound, weights, positive
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sspheat
-from sspheat import _compiled, kernels
+from sspheat import _parallel, kernels
 
 NAMES = ("value", "dx", "dy", "dxx", "dyy", "dxy", "laplacian")
 
@@ -154,7 +154,7 @@ def test_operators_at_nodes_equal_operators_at_their_coordinates():
 def test_weights_on_all_cores_equal_weights_on_one(monkeypatch):
     nodes = sspheat.perturbed_grid(33, 65, 1.0, 2.0, fraction=0.3, seed=5)   # 9 blocks
     serial = sspheat.ssph_operators(nodes, stencil_policy="grow", derivatives=NAMES)
-    monkeypatch.setattr(_compiled, "PARALLEL_MIN", 1)
+    monkeypatch.setattr(_parallel, "PARALLEL_MIN", 1)
     parallel = sspheat.ssph_operators(nodes, stencil_policy="grow", derivatives=NAMES)
     for name in NAMES:
         np.testing.assert_array_equal(parallel[name].data, serial[name].data)

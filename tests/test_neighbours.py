@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sspheat
-from sspheat import _buckets
+from sspheat import _parallel
 from sspheat.neighbours import CLUSTERING_LIMIT, BucketGrid, KDTree, neighbour_search
 
 
@@ -99,7 +99,7 @@ def test_parallel_and_serial_scans_agree(monkeypatch):
     radius = np.full(len(points), 0.025)
     serial = BucketGrid(points)
     expected = serial.nearest_other(), serial.within(points, radius)
-    monkeypatch.setattr(_buckets, "PARALLEL_MIN", 1)
+    monkeypatch.setattr(_parallel, "PARALLEL_MIN", 1)
     parallel = BucketGrid(points)
     (d, i), (nb, dist) = parallel.nearest_other(), parallel.within(points, radius)
     np.testing.assert_array_equal(d, expected[0][0])
