@@ -80,20 +80,24 @@ class FEMResult:
     solution: np.ndarray = field(repr=False)
 
 
-def _amg_pcg(rtol):
-    import pyamg
+class _AMGConjugateGradient:
+    """scikit-fem solver: CG preconditioned by pyamg smoothed aggregation, to relative
+    residual ``rtol``; ``iterations`` counts the CG iterations of the last solve."""
 
-    def solver(A, b, **kwargs):
+    def __init__(self, rtol):
+        self.rtol = rtol
+        self.iterations = 0
+
+    def __call__(self, A, b, **kwargs):
+        import pyamg
+
         hierarchy = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
         counter = []
-        inner = solver_iter_pcg(M=hierarchy.aspreconditioner(), rtol=rtol, atol=0.0,
-                                callback=lambda xk: counter.append(1))
-        x = inner(A, b, **kwargs)
-        solver.iterations = len(counter)
+        cg = solver_iter_pcg(M=hierarchy.aspreconditioner(), rtol=self.rtol, atol=0.0,
+                             callback=lambda xk: counter.append(1))
+        x = cg(A, b, **kwargs)
+        self.iterations = len(counter)
         return x
-
-    solver.iterations = 0
-    return solver
 
 
 def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, errors=None,
@@ -154,7 +158,7 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
     t3 = time.perf_counter()
 
     use_amg = solver == "amg" or (solver == "auto" and basis.N > AUTO_DIRECT_LIMIT)
-    linear = _amg_pcg(rtol) if use_amg else None
+    linear = _AMGConjugateGradient(rtol) if use_amg else None
     x = solve(*condense(A, b, x=x, D=boundary), solver=linear)
     t4 = time.perf_counter()
 

@@ -211,6 +211,28 @@ def ratios(frame):
     return lines
 
 
+def solver_agreement(frame):
+    """Does AMG's tolerance limit the error? Its Eq. (15) error against the direct solver's,
+    for every method run with both, at every size."""
+    rows = []
+    for (method, variant), g in frame.groupby(["method", "variant"], sort=False):
+        direct = g[g.solver == "direct"].set_index("nodes").l2_nodal_percent
+        amg = g[g.solver == "amg"].set_index("nodes").l2_nodal_percent
+        both = direct.index.intersection(amg.index)
+        if len(both):
+            change = (amg[both] - direct[both]).abs() / direct[both]
+            rows.append([name(method, variant, "amg"), f"{int(both.min()):,}–{int(both.max()):,}",
+                         f"{change.max():.1e}", f"{int(change.idxmax()):,}"])
+    if not rows:
+        return []
+    return (["## Does the AMG tolerance limit the error?", "",
+             "Largest relative difference between the Eq. (15) error with AMG and with the "
+             "direct solver on the same nodes, over the sizes where both ran (methods run "
+             "only with solver auto have no such pair).", ""]
+            + markdown_table(["method", "nodes", "largest relative difference", "at nodes"],
+                             rows) + [""])
+
+
 def report(frame, out):
     failures = frame[frame.failure.notna()]
     frame = frame[frame.failure.isna()]
@@ -232,8 +254,9 @@ def report(frame, out):
         "is nodes + search + weights + matrices, against FEM's mesh + basis + assembly. "
         f"Neighbour search structure used: {search}. FEM steps: mesh, basis, assembly (with "
         "Dirichlet data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
-        "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2), tolerances at which neither "
-        "limits the error (compare the direct solver's rows).",
+        "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2), tolerances chosen so that the "
+        "solve does not limit the error (the section after the ratios checks this against the "
+        "direct solver).",
         "",
         f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "
         "(numba `prange`) use every core; scikit-fem's assembly, SuperLU and pyamg run on "
@@ -244,6 +267,7 @@ def report(frame, out):
         "",
     ]
     lines += ratios(frame)
+    lines += solver_agreement(frame)
     exps = growth_exponents(frame)
     if len(exps):
         lines += ["## Growth of time with N", "",

@@ -87,6 +87,7 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     report = (tmp_path / "performance.md").read_text()
     assert "SSPH against FEM P1 at 3,003 nodes" in report
     assert "BucketGrid (6 of 6 SSPH cases)" in report
+    assert "| SSPH RSGF (amg) | 1,035–3,003 |" in report   # AMG against direct
 
 
 def _dies_above_2000_nodes(case):
