@@ -102,8 +102,8 @@ class KDTree:
         """For every particle, the distance to and index of its nearest other particle."""
         distance, index = self.tree.query(self.tree.data, k=2, workers=-1)
         # among coincident particles the query may list the particle itself second
-        other = (index[:, 0] == np.arange(self.tree.n)).astype(int)
         rows = np.arange(self.tree.n)
+        other = (index[:, 0] == rows).astype(int)
         return distance[rows, other], index[rows, other]
 
     def within(self, queries, radius):

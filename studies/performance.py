@@ -17,7 +17,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
@@ -49,6 +49,14 @@ class Case:
     nx: int
     ny: int
     repeats: int
+
+    @property
+    def nodes(self):
+        return self.nx * self.ny
+
+    def columns(self):
+        """The CSV columns that say which case a row is."""
+        return dict(asdict(self), nodes=self.nodes)
 
 
 def grid_for(nodes):
@@ -99,8 +107,7 @@ def run_case(case):
     problem = sspheat.problems.get_problem(PROBLEM)
     once = _ssph_once if case.method == "ssph" else _fem_once
     runs = [once(problem, case) for _ in range(case.repeats)]
-    row = dict(method=case.method, variant=case.variant, solver=case.solver, nx=case.nx,
-               ny=case.ny, nodes=case.nx * case.ny, repeats=case.repeats)
+    row = case.columns()
     for key in runs[0]:
         values = [r[key] for r in runs]
         row[key] = values[0] if isinstance(values[0], str) else float(np.median(values))
@@ -124,7 +131,8 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case):
                      leave=False):
         method = (case.method, case.variant, case.solver)
         if method in failed:
-            rows.append(_failure_row(case, f"not run: failed at {failed[method]:,} nodes"))
+            rows.append(dict(case.columns(),
+                             failure=f"not run: failed at {failed[method]:,} nodes"))
             continue
         # one fresh process per case: peak memory is per case, and no case warms another's
         # caches; a pool of its own, so that a killed process does not end the study
@@ -132,15 +140,15 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case):
             try:
                 rows.append(pool.submit(worker, case).result())
             except BrokenProcessPool:
-                failed[method] = case.nx * case.ny
-                rows.append(_failure_row(case, "its process died (most likely killed for "
-                                               "running out of memory)"))
+                failed[method] = case.nodes
+                rows.append(dict(case.columns(), failure="its process died (most likely "
+                                                          "killed for running out of memory)"))
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
 
 
-def _failure_row(case, failure):
-    return dict(method=case.method, variant=case.variant, solver=case.solver, nx=case.nx,
-                ny=case.ny, nodes=case.nx * case.ny, repeats=case.repeats, failure=failure)
+def finished(frame):
+    """The rows of the cases that ran to the end."""
+    return frame[frame.failure.isna()]
 
 
 def growth_exponents(frame, low=1e4, high=1e6):
@@ -234,8 +242,9 @@ def solver_agreement(frame):
 
 
 def report(frame, out):
+    """Write performance.md from the study's rows, finished and not."""
     failures = frame[frame.failure.notna()]
-    frame = frame[frame.failure.isna()]
+    frame = finished(frame)
     ssph = frame[frame.method == "ssph"]
     search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
                        for kind, count in ssph.search_structure.value_counts().items())
@@ -319,7 +328,7 @@ def main(argv=None):
     out = prepare_out(parser, args.out)
     frame = run_study(sizes, METHODS, args.repeats)
     write_csv(out / "performance.csv", frame)
-    plot(frame[frame.failure.isna()], out)
+    plot(finished(frame), out)
     report(frame, out)
     print(f"wrote {out / 'performance.md'} and {out / 'performance.csv'}")
 

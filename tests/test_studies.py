@@ -91,7 +91,7 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
 
 
 def _dies_above_2000_nodes(case):
-    if case.nx * case.ny > 2000:
+    if case.nodes > 2000:
         os._exit(137)   # as a process killed by the kernel for running out of memory
     return performance.run_case(case)
 
