@@ -21,17 +21,19 @@ True
 """
 
 from . import kernels, problems
-from .basis import SSPHOperators, StencilError, ssph_operators
+from .basis import SSPHOperators, SSPHSettings, StencilError, ssph_operators
 from .collocation import Solution, solve_poisson
 from .kernels import Kernel, revised_gauss, revised_super_gauss
 from .nodes import NodeSet, perturbed_grid, uniform_grid
 from .norms import l2_error_percent, max_error
+from .solvers import SolveError, SolveInfo
 from .problems import Problem
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Kernel", "NodeSet", "Problem", "SSPHOperators", "Solution", "StencilError",
+    "Kernel", "NodeSet", "Problem", "SSPHOperators", "SSPHSettings", "Solution", "SolveError",
+    "SolveInfo", "StencilError",
     "kernels", "l2_error_percent", "max_error", "perturbed_grid", "problems",
     "revised_gauss", "revised_super_gauss", "solve_poisson", "ssph_operators", "uniform_grid",
 ]

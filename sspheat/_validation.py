@@ -9,13 +9,30 @@ import numbers
 import numpy as np
 
 
+def real_array(values, name):
+    """``values`` as a float array, refusing complex, non-numeric and ragged input.
+
+    Complex values are refused rather than silently losing their imaginary part,
+    and strings rather than parsed.
+    """
+    try:
+        arr = np.asarray(values)
+    except ValueError as exc:   # ragged nested sequences
+        raise ValueError(f"{name} must be a rectangular array of numbers ({exc})") from None
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be real numbers, got complex values")
+    if arr.dtype.kind not in "biufO":
+        raise TypeError(f"{name} must be an array of numbers, got dtype {arr.dtype}")
+    try:
+        return arr.astype(float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers; could not convert it "
+                        f"({exc})") from None
+
+
 def as_points(points, name="points"):
     """Return ``points`` as a finite float array of shape (K, 2)."""
-    try:
-        arr = np.asarray(points, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of numbers of shape (K, 2); "
-                        f"could not convert it ({exc})") from None
+    arr = real_array(points, name)
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise ValueError(f"{name} must have shape (K, 2) (one x, y pair per row), "
                          f"got shape {arr.shape}")
@@ -75,7 +92,7 @@ def node_indices(index, n, name):
 
 def field_values(values, n, name):
     """Return ``values`` as a finite float array of shape (n,)."""
-    arr = np.asarray(values, dtype=float)
+    arr = real_array(values, name)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):

@@ -22,7 +22,7 @@ True
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from math import factorial
 
 import numpy as np
@@ -49,8 +49,81 @@ GROWTH_FACTOR = 1.1
 """Factor by which ``stencil_policy="grow"`` enlarges an unsound support at each step."""
 MAX_GROWTH = 10.0
 """A support is never grown beyond this multiple of its initial radius."""
+MAX_GROWTH_STEPS = int(np.ceil(np.log(MAX_GROWTH) / np.log(GROWTH_FACTOR)))
+"""Growth steps from the initial radius to :data:`MAX_GROWTH` times it: the bound of every
+growth loop."""
+DEFAULT_SUPPORT_FACTOR = 2.0
+"""d = 2: the paper's h = Delta (support radius 2 Delta)."""
 CHUNK = 32768
 """Points processed at once: bounds the memory of the batched small matrices."""
+
+
+@dataclass(frozen=True)
+class SSPHSettings:
+    """How SSPH weights are built: one validated, immutable set of choices.
+
+    Parameters
+    ----------
+    kernel : str, Kernel or callable
+        See :func:`sspheat.kernels.get_kernel`; stored as a :class:`Kernel`.
+    support_factor : float
+        d of the paper: support radius in units of the node spacing Delta
+        (``h = d Delta / 2``); d = 2 is the paper's h = Delta.
+    order : int
+        Order of the Taylor expansion (2 in the paper: 6 terms).
+    stencil_policy : {"raise", "grow"}
+        What to do when a point has fewer positive weights than Taylor terms,
+        or ``C`` has an estimated reciprocal condition number below
+        ``min_rcond``: raise :class:`StencilError`, or enlarge that point's
+        support by ``GROWTH_FACTOR`` until it is sound, at most ``MAX_GROWTH``
+        fold (then it raises).
+    min_rcond : float
+        Smallest accepted estimate ``1 / (trace(C) trace(C^-1))`` of the
+        reciprocal condition number of the scaled C (it lies between rcond/T^2
+        and rcond, T the number of Taylor terms, and is cheap by Cholesky); in (0, 1).
+    engine : {"compiled", "numpy"}
+        The numba kernel, or the batched numpy reference it is tested against.
+
+    Examples
+    --------
+    >>> s = SSPHSettings(kernel="rgf")
+    >>> s.kernel.name, s.support_factor, s.replace(order=3).order
+    ('rgf', 2.0, 3)
+    """
+
+    kernel: object = "rsgf"
+    support_factor: float = DEFAULT_SUPPORT_FACTOR
+    order: int = 2
+    stencil_policy: str = "raise"
+    min_rcond: float = 1e-10
+    engine: str = "compiled"
+
+    def __post_init__(self):
+        object.__setattr__(self, "kernel", get_kernel(self.kernel))
+        object.__setattr__(self, "support_factor",
+                           positive_number(self.support_factor, "support_factor"))
+        object.__setattr__(self, "order", integer_at_least(self.order, 1, "order"))
+        one_of(self.stencil_policy, STENCIL_POLICIES, "stencil_policy")
+        min_rcond = positive_number(self.min_rcond, "min_rcond")
+        if min_rcond >= 1.0:
+            raise ValueError(f"min_rcond must be below 1 (a reciprocal condition number), "
+                             f"got {min_rcond:g}")
+        object.__setattr__(self, "min_rcond", min_rcond)
+        one_of(self.engine, tuple(ENGINES), "engine")
+
+    def replace(self, **changes):
+        """A copy with some settings changed (validated again)."""
+        return settings_from({f.name: getattr(self, f.name) for f in fields(self)} | changes)
+
+
+def settings_from(options):
+    """:class:`SSPHSettings` from keyword options, naming any unknown one."""
+    known = [f.name for f in fields(SSPHSettings)]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise TypeError(f"unknown SSPH setting(s) {', '.join(map(repr, unknown))}; the settings "
+                        f"are {', '.join(known)}")
+    return SSPHSettings(**options)
 
 
 def taylor_exponents(order):
@@ -108,8 +181,9 @@ class SSPHOperators:
         Support radius used at each point, after any growth.
     grown : ndarray of int
         Indices of the points whose support was grown (``stencil_policy="grow"``).
-    kernel, support_factor, order
-        As passed to :func:`ssph_operators`.
+    settings : SSPHSettings
+        As passed to :func:`ssph_operators`; ``kernel``, ``support_factor``
+        and ``order`` are also attributes of the operators.
     timings : dict
         Seconds spent in ``"search"`` (neighbours), ``"weights"`` (kernel and
         SSPH weights) and ``"matrices"`` (sparse assembly of the operators).
@@ -119,10 +193,12 @@ class SSPHOperators:
     points: np.ndarray
     support_radius: np.ndarray
     grown: np.ndarray
-    kernel: object
-    support_factor: float
-    order: int
+    settings: SSPHSettings
     timings: dict = field(default_factory=dict)
+
+    kernel = property(lambda self: self.settings.kernel)
+    support_factor = property(lambda self: self.settings.support_factor)
+    order = property(lambda self: self.settings.order)
 
     def __getitem__(self, name):
         try:
@@ -200,8 +276,8 @@ ENGINES = {"compiled": _compiled_weights, "numpy": _numpy_weights}
 """Implementations of the SSPH weights: the numba kernel, and the batched numpy reference."""
 
 
-def _weights(nodes, points, radius, shape, exponents, rhs_of, min_rcond, engine, clock):
-    """SSPH weights of a batch of points.
+def _weights(nodes, points, radius, exponents, rhs_of, settings, clock):
+    """SSPH weights of a batch of points, all in the node set's normalised coordinates.
 
     Returns (sound, neighbours, inside, weights, positive): ``weights`` has
     shape (n, k, R) and is valid only for the rows where ``sound`` is True.
@@ -214,16 +290,16 @@ def _weights(nodes, points, radius, shape, exponents, rhs_of, min_rcond, engine,
     h = radius / CUTOFF
     # padding has distance inf: the kernel sees it at the cutoff, where it is zero
     q = np.minimum(stencil.distance / h[:, None], CUTOFF)
-    w = np.where(stencil.inside, shape(q), 0.0)
-    sound, weights, positive = ENGINES[engine](nodes.points, points, stencil.neighbours, w, h,
-                                               exponents, rhs_of(h), min_rcond)
+    w = np.where(stencil.inside, settings.kernel.shape(q), 0.0)
+    sound, weights, positive = ENGINES[settings.engine](
+        nodes.search.points, points, stencil.neighbours, w, h, exponents, rhs_of(h),
+        settings.min_rcond)
     clock["weights"] += time.perf_counter() - searched
     return sound, stencil.neighbours, stencil.inside, weights, positive
 
 
 def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED_DERIVATIVES),
-                   kernel="rsgf", support_factor=2.0, order=2, stencil_policy="raise",
-                   min_rcond=1e-10, engine="compiled"):
+                   **settings):
     """Build sparse SSPH operators that map nodal values to estimates at ``points``.
 
     Parameters
@@ -238,67 +314,78 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
         as ``nodes.interior``), which spares the search for nearest particles.
     derivatives : sequence
         Names from :data:`NAMED_DERIVATIVES` and/or exponent pairs (a, b).
-    kernel : str, Kernel or callable
-        See :func:`sspheat.kernels.get_kernel`.
-    support_factor : float
-        d of the paper: support radius in units of the spacing Delta
-        (``h = d Delta / 2``); d = 2 is the paper's h = Delta.
-    order : int
-        Order of the Taylor expansion (2 in the paper: 6 terms).
-    stencil_policy : {"raise", "grow"}
-        What to do when a point has fewer positive weights than Taylor terms,
-        or ``C`` has a reciprocal condition number below ``min_rcond``:
-        raise :class:`StencilError`, or enlarge that point's support by
-        ``GROWTH_FACTOR`` until it is sound (``result.grown`` lists them).
-    min_rcond : float
-        Smallest accepted estimate ``1 / (trace(C) trace(C^-1))`` of the
-        reciprocal condition number of the scaled C (it lies between rcond/T^2
-        and rcond, T the number of Taylor terms, and is cheap by Cholesky).
-    engine : {"compiled", "numpy"}
-        The numba kernel, or the batched numpy reference it is tested against.
+    **settings
+        The fields of :class:`SSPHSettings`: ``kernel`` ("rsgf"),
+        ``support_factor`` (2.0), ``order`` (2), ``stencil_policy`` ("raise"),
+        ``min_rcond`` (1e-10), ``engine`` ("compiled").
 
     Returns
     -------
     SSPHOperators
+        In the units of the points. Where those are so large or small that a
+        derivative scaled to them is not representable in floating point, it
+        raises ValueError (``solve_poisson`` works in normalised coordinates).
     """
+    settings = settings_from(settings)
+    points, spacing = _evaluation_points(nodes, points, at_nodes)
+    combos = _resolve_derivatives(derivatives, settings.order)
+    return _operators(nodes, points, spacing, combos, settings, units="points")
+
+
+def _check_representable(combos, h, scale):
+    """Raise if a derivative scaled to the points' units, of size about 1/(h scale)^order,
+    would leave the normal floating-point range (coordinates near 1e-300 or 1e300)."""
+    order = max(sum(term) for combo in combos.values() for term in combo)
+    exponent = -order * (np.log2(scale) + np.log2(np.array([h.min(), h.max()])))
+    if order and np.any(np.abs(exponent) > 1000):
+        raise ValueError(f"derivatives of order {order} are not representable in floating point "
+                         f"in the units of these points (the node set spans about {scale:.3g}); "
+                         "rescale the coordinates (the method is scale-invariant), or use "
+                         "solve_poisson, which works in normalised coordinates")
+
+
+def _evaluation_points(nodes, points, at_nodes):
+    """The evaluation points and their spacing Delta (that of the nearest particle)."""
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}; "
                         "build one with sspheat.NodeSet(points, boundary) or sspheat.uniform_grid")
-    kernel = get_kernel(kernel)
-    support_factor = positive_number(support_factor, "support_factor")
-    order = integer_at_least(order, 1, "order")
-    one_of(stencil_policy, STENCIL_POLICIES, "stencil_policy")
-    one_of(engine, tuple(ENGINES), "engine")
-    combos = _resolve_derivatives(derivatives, order)
-    exponents = taylor_exponents(order)
-
     if at_nodes is not None:
         if points is not None:
             raise ValueError("give points or at_nodes, not both")
         at_nodes = node_indices(at_nodes, len(nodes), "at_nodes")
-        points, spacing = nodes.points[at_nodes], nodes.spacing[at_nodes]
-    elif points is None:
-        points, spacing = nodes.points, nodes.spacing
-    else:
-        points = as_points(points, "points")
-        spacing = nodes.spacing[nodes.search.nearest(points)[1]]
-    radius = support_factor * spacing
+        return nodes.points[at_nodes], nodes.spacing[at_nodes]
+    if points is None:
+        return nodes.points, nodes.spacing
+    points = as_points(points, "points")
+    return points, nodes.spacing[nodes.search.nearest(nodes.to_unit(points))[1]]
+
+
+def _operators(nodes, points, spacing, combos, settings, units):
+    """SSPH operators at ``points`` (with spacing Delta), in the points' units or, with
+    ``units="normalised"``, as derivatives in the node set's normalised coordinates."""
+    exponents = taylor_exponents(settings.order)
+    unit_points = nodes.to_unit(points)
+    radius = settings.support_factor * spacing / nodes.scale
+    # derivative (a, b) in the points' units is the normalised one over scale^(a+b); the
+    # scale is a power of two, so this is exact unless it under- or overflows
+    to_points = 1.0 / nodes.scale if units == "points" else 1.0
+    if units == "points":
+        _check_representable(combos, radius / CUTOFF, nodes.scale)
 
     def rhs_of(h):
-        return _right_hand_sides(combos, exponents, h)
+        return _right_hand_sides(combos, exponents, h / to_points)
 
     clock = {"search": 0.0, "weights": 0.0}
 
     def weights_of(idx, r):
-        return _weights(nodes, points[idx], r, kernel.shape, exponents, rhs_of, min_rcond, engine,
-                        clock)
+        return _weights(nodes, unit_points[idx], r, exponents, rhs_of, settings, clock)
 
     # scipy stores indices as int32 where they fit; giving it int32 saves copies
     index_type = np.int32 if len(nodes) < np.iinfo(np.int32).max else np.int64
     rows, counts, cols, vals = [], [], [], []
     grown = np.zeros(len(points), dtype=bool)
     pending = np.arange(len(points))
-    while pending.size:
+    for step in range(MAX_GROWTH_STEPS + 1):
         unsound = []
         for start in range(0, pending.size, CHUNK):
             idx = pending[start:start + CHUNK]
@@ -309,28 +396,29 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
             cols.append(nbrs[keep].astype(index_type))
             vals.append(w[keep])
             if not sound.all():
-                if stencil_policy == "raise":
+                if settings.stencil_policy == "raise":
                     bad = int(np.flatnonzero(~sound)[0])
-                    raise _stencil_error(int(idx[bad]), points, radius, spacing, support_factor,
-                                         int(positive[bad]), len(exponents), weights_of)
+                    raise _stencil_error(int(idx[bad]), points, radius, spacing / nodes.scale,
+                                         settings, int(positive[bad]), len(exponents),
+                                         weights_of, nodes.scale)
                 unsound.append(idx[~sound])
         pending = np.concatenate(unsound) if unsound else pending[:0]
-        if pending.size:
-            grown[pending] = True
-            radius[pending] *= GROWTH_FACTOR
-            too_far = radius[pending] > MAX_GROWTH * support_factor * spacing[pending]
-            if too_far.any():
-                i = int(pending[np.flatnonzero(too_far)[0]])
-                raise StencilError(
-                    i, tuple(points[i]), 0, None,
-                    f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold; "
-                    "check for collinear or isolated particles near it")
+        if not pending.size:
+            break
+        grown[pending] = True
+        radius[pending] *= GROWTH_FACTOR
+    if pending.size:
+        i = int(pending[0])
+        raise StencilError(
+            i, tuple(float(v) for v in points[i]), 0, None,
+            f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold "
+            f"({pending.size} point(s) in all); check for collinear or isolated particles near it")
 
     start = time.perf_counter()
     matrices = _csr_matrices(rows, counts, cols, vals, (len(points), len(nodes)), combos)
     clock["matrices"] = time.perf_counter() - start
-    return SSPHOperators(matrices, points, radius, np.flatnonzero(grown), kernel,
-                         support_factor, order, clock)
+    return SSPHOperators(matrices, points, radius * nodes.scale, np.flatnonzero(grown), settings,
+                         clock)
 
 
 def _csr_matrices(rows, counts, cols, vals, shape, names):
@@ -353,25 +441,28 @@ def _csr_matrices(rows, counts, cols, vals, shape, names):
     indptr = np.zeros(shape[0] + 1, dtype=index_type)
     indptr[rows[order] + 1] = counts[order]
     indptr = np.cumsum(indptr, dtype=index_type)
-    return {name: sp.csr_matrix((np.ascontiguousarray(vals[:, r]), cols, indptr), shape=shape)
+    # each matrix owns its index arrays: scipy sorts them in place (abs(), max()), which
+    # would scramble every other operator sharing them
+    return {name: sp.csr_matrix((np.ascontiguousarray(vals[:, r]), cols if r == 0 else cols.copy(),
+                                 indptr if r == 0 else indptr.copy()), shape=shape)
             for r, name in enumerate(names)}
 
 
-def _stencil_error(i, points, radius, spacing, support_factor, positive, n_terms, weights_of):
-    """A StencilError for point i that says how large a support would do."""
+def _stencil_error(i, points, radius, spacing, settings, positive, n_terms, weights_of, scale):
+    """A StencilError for point i that says how large a support would do (radius and
+    spacing in normalised coordinates, reported in the points' units)."""
     sufficient = None
-    trial = radius[i]
-    while trial <= MAX_GROWTH * radius[i]:
-        trial *= GROWTH_FACTOR
+    for step in range(1, MAX_GROWTH_STEPS + 1):
+        trial = radius[i] * GROWTH_FACTOR**step
         if weights_of(np.array([i]), np.array([trial]))[0][0]:
             sufficient = trial / spacing[i]
             break
     hint = (f"support_factor >= {sufficient:.3g} would suffice for it"
-            if sufficient is not None else "no support up to 10x larger suffices")
+            if sufficient is not None else f"no support up to {MAX_GROWTH:g}x larger suffices")
     return StencilError(
         i, tuple(float(v) for v in points[i]), positive, sufficient,
         f"has {positive} particle(s) with positive weight in its support of radius "
-        f"{radius[i]:.4g} (support_factor {support_factor:g} x spacing {spacing[i]:.4g}), or "
-        f"they lie so that C is singular; a {n_terms}-term SSPH fit needs at least {n_terms} in "
-        f"general position. {hint}; or pass stencil_policy='grow' to grow unsound supports "
-        "automatically.")
+        f"{radius[i] * scale:.4g} (support_factor {settings.support_factor:g} x spacing "
+        f"{spacing[i] * scale:.4g}), or they lie so that C is singular; a {n_terms}-term SSPH "
+        f"fit needs at least {n_terms} in general position. {hint}; or pass "
+        "stencil_policy='grow' to grow unsound supports automatically.")

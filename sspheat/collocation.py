@@ -5,6 +5,13 @@ the source there; every boundary particle gives a Dirichlet row, either the
 nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
 (``sum_j K_1j T_j = T_bar_i``).
 
+A solve refuses to return numbers it cannot vouch for: it checks up front that
+the boundary nodes can carry a Dirichlet problem (:func:`check_dirichlet_problem`),
+works in the node set's normalised coordinates (so the units of the points do
+not matter), and checks the linear solve's residual and condition number
+(:mod:`sspheat.solvers`), raising :class:`sspheat.SolveError` when they are
+out of bounds.
+
 Examples
 --------
 >>> import numpy as np, sspheat
@@ -23,11 +30,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._validation import as_points, evaluate_field, one_of
-from .basis import StencilError, ssph_operators
+from .basis import (NAMED_DERIVATIVES, SSPHSettings, StencilError, _evaluation_points, _operators,
+                    _resolve_derivatives, settings_from)
 from .nodes import NodeSet
-from .solvers import solve_linear
+from .solvers import check_solver_options, solve_checked
 
 BOUNDARY_ROWS = ("nodal", "ssph")
+ENCLOSURE_DIRECTIONS = 8
+"""Directions in which the boundary nodes must reach at least as far as the interior ones."""
+MAXITER = 200
+"""Largest number of AMG-preconditioned BiCGStab iterations of a solve."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,21 +52,23 @@ class Solution:
     temperature : ndarray, shape (M,)
         Nodal temperatures.
     matrix : scipy.sparse.csr_matrix
-        The linear system that was solved, ``matrix @ temperature[unknowns] = rhs``.
-        With nodal Dirichlet rows the boundary values are eliminated: it is the
-        interior block of the negated PDE rows. With SSPH boundary rows it is the
-        full (M, M) collocation matrix, one row per node.
+        The linear system that was solved, ``matrix @ temperature[unknowns] = rhs``,
+        in the node set's normalised coordinates (derivatives times
+        ``nodes.scale ** 2``). With nodal Dirichlet rows the boundary values are
+        eliminated: it is the interior block of the negated PDE rows. With SSPH
+        boundary rows it is the full (M, M) collocation matrix, one row per node.
+    rhs : ndarray
     unknowns : ndarray of int
         The nodes whose temperatures are the unknowns of ``matrix``.
-    laplacian : scipy.sparse.csr_matrix
-        SSPH Laplacian at the interior nodes, shape (n_interior, M).
     grown : ndarray of int
         Nodes whose support ``stencil_policy="grow"`` enlarged.
-    solve_info : SolveInfo
+    solve_info : sspheat.solvers.SolveInfo
+        The solver, its residual and the condition number of ``matrix``.
     timings : dict
         Seconds spent in ``"operators"`` (stencils and weights), ``"assembly"``
         and ``"solve"``; ``"operators"`` splits into ``"search"``, ``"weights"``
         and ``"matrices"`` (see :class:`SSPHOperators`).
+    settings : SSPHSettings
     """
 
     nodes: NodeSet
@@ -62,19 +76,25 @@ class Solution:
     matrix: sp.csr_matrix
     rhs: np.ndarray
     unknowns: np.ndarray
-    laplacian: sp.csr_matrix
     grown: np.ndarray
     solve_info: object
     timings: dict
-    settings: dict = field(repr=False)
+    settings: SSPHSettings = field(repr=False)
+    normalised_laplacian: sp.csr_matrix = field(repr=False)
+
+    @property
+    def laplacian(self):
+        """SSPH Laplacian at the interior nodes in the points' units, shape (n_interior, M)."""
+        return self.normalised_laplacian * (1.0 / self.nodes.scale / self.nodes.scale)
 
     def operators(self, points, derivatives=("value",), stencil_policy=None):
         """SSPH operators of this solution's kind at ``points`` (see :func:`ssph_operators`)."""
-        settings = dict(self.settings)
+        settings = self.settings
         if stencil_policy is not None:
-            settings["stencil_policy"] = stencil_policy
-        return ssph_operators(self.nodes, as_points(points, "xy"), derivatives=derivatives,
-                              **settings)
+            settings = settings.replace(stencil_policy=stencil_policy)
+        points, spacing = _evaluation_points(self.nodes, as_points(points, "xy"), None)
+        return _operators(self.nodes, points, spacing,
+                          _resolve_derivatives(derivatives, settings.order), settings, "points")
 
     def evaluate(self, xy, stencil_policy=None):
         """The SSPH field, the kernel estimate Q1, at arbitrary points ``xy`` of shape (K, 2).
@@ -92,15 +112,50 @@ class Solution:
 
 
 def _node_operators(nodes, index, derivative, settings):
-    """SSPH operator rows at the nodes ``index``; a StencilError names the node."""
+    """SSPH operator rows at the nodes ``index``, in normalised coordinates; a
+    StencilError names the node."""
     try:
-        return ssph_operators(nodes, at_nodes=index, derivatives=(derivative,), **settings)
+        return _operators(nodes, nodes.points[index], nodes.spacing[index],
+                          {derivative: NAMED_DERIVATIVES[derivative]}, settings,
+                          units="normalised")
     except StencilError as error:
         raise error.relabel(int(index[error.index]), "node") from None
 
 
-def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0, order=2,
-                  boundary_rows="nodal", stencil_policy="raise", solver="auto", rtol=1e-10):
+def check_dirichlet_problem(nodes):
+    """Raise unless the boundary nodes can carry a Dirichlet problem for the interior ones.
+
+    There must be interior nodes, at least three boundary nodes, and in each of
+    :data:`ENCLOSURE_DIRECTIONS` directions the boundary nodes must reach at
+    least as far as the interior ones: a necessary condition for the boundary
+    to surround the domain (a node set with no boundary, or a boundary along
+    one side only, gives an ill-posed problem).
+    """
+    interior, edge = nodes.interior, np.flatnonzero(nodes.boundary)
+    if interior.size == 0:
+        raise ValueError("every node is a boundary node: there is nothing to solve for")
+    if edge.size < 3:
+        raise ValueError(f"the node set has {edge.size} boundary node(s): a Dirichlet problem "
+                         "needs boundary nodes all around the domain; mark them with "
+                         "NodeSet(points, boundary)")
+    angles = np.pi * np.arange(ENCLOSURE_DIRECTIONS) / (ENCLOSURE_DIRECTIONS / 2)
+    directions = np.column_stack([np.cos(angles), np.sin(angles)])
+    unit = nodes.search.points
+    reach = (unit[edge] @ directions.T).max(axis=0)
+    beyond = unit[interior] @ directions.T - reach > 1e-9
+    if beyond.any():
+        i, k = (int(v) for v in np.argwhere(beyond)[0])
+        node = int(interior[i])
+        raise ValueError(f"interior node {node} at ({nodes.points[node, 0]:.6g}, "
+                         f"{nodes.points[node, 1]:.6g}) lies beyond every boundary node in the "
+                         f"direction ({directions[k, 0]:.3g}, {directions[k, 1]:.3g}), as do "
+                         f"{int(beyond[:, k].sum())} interior node(s) in all: the boundary nodes "
+                         "must surround the interior ones for a Dirichlet problem; mark the "
+                         "nodes on the domain's boundary")
+
+
+def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="auto", rtol=1e-10,
+                  **settings):
     """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
 
     Parameters
@@ -109,27 +164,45 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
     source, dirichlet : callable
         ``f(x, y)`` vectorised over arrays; ``source`` is evaluated at the
         interior nodes, ``dirichlet`` at the boundary nodes.
-    kernel, support_factor, order, stencil_policy
-        See :func:`sspheat.ssph_operators`.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
+    **settings
+        The fields of :class:`SSPHSettings` (kernel, support_factor, order,
+        stencil_policy, min_rcond, engine); see :func:`sspheat.ssph_operators`.
 
     Returns
     -------
     Solution
+
+    Raises
+    ------
+    ValueError
+        On bad input, or a node set whose boundary cannot carry a Dirichlet
+        problem (see :func:`check_dirichlet_problem`).
+    StencilError
+        If a node has no sound SSPH stencil.
+    sspheat.solvers.SolveError
+        If the linear solve cannot be vouched for: non-finite values, a
+        residual or a condition number above the limits of :mod:`sspheat.solvers`.
     """
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    settings = settings_from(settings)
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
+    solver, rtol, maxiter = check_solver_options(solver, rtol, MAXITER)
+    check_dirichlet_problem(nodes)
     interior = nodes.interior
     edge = np.flatnonzero(nodes.boundary)
+    # the PDE rows are in normalised coordinates, where the Laplacian is scale^2 times larger
     p = evaluate_field(source, *nodes.points[interior].T, "source")
+    with np.errstate(over="ignore"):
+        p = p * nodes.scale * nodes.scale
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"the source times the node set's squared extent ({nodes.scale:.3g}^2) "
+                         "overflows: rescale the problem")
     t_bar = evaluate_field(dirichlet, *nodes.points[edge].T, "dirichlet")
-    settings = dict(kernel=kernel, support_factor=support_factor, order=order,
-                    stencil_policy=stencil_policy)
-
     start = time.perf_counter()
     laplacian = _node_operators(nodes, interior, "laplacian", settings)
     built = [(interior, laplacian)]
@@ -157,7 +230,7 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
         rhs = np.concatenate([p, t_bar])[permutation]
     assembly_done = time.perf_counter()
 
-    solved, info = solve_linear(matrix, rhs, solver=solver, rtol=rtol)
+    solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     temperature = np.empty(len(nodes))
     temperature[edge] = t_bar
     temperature[unknowns] = solved
@@ -168,5 +241,4 @@ def solve_poisson(nodes, source, dirichlet, *, kernel="rsgf", support_factor=2.0
     for step in ("search", "weights", "matrices"):
         timings[step] = sum(ops.timings[step] for _, ops in built)
     grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
-    settings["kernel"] = laplacian.kernel
-    return Solution(nodes, temperature, matrix, rhs, unknowns, L, grown, info, timings, settings)
+    return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings, L)

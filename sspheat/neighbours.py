@@ -90,6 +90,7 @@ class KDTree:
     """The same queries as :class:`BucketGrid`, answered by a scipy cKDTree."""
 
     def __init__(self, points):
+        self.points = points
         # unbalanced, uncompacted trees build and query faster on grids and clouds alike
         # (0.08 s instead of 0.23 s to build, 0.50 s instead of 0.88 s to query at 10^6 nodes)
         self.tree = cKDTree(points, balanced_tree=False, compact_nodes=False)

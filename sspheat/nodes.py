@@ -1,5 +1,9 @@
 """Node sets: particle positions, which of them lie on the boundary, and their spacing.
 
+Geometry is done in coordinates normalised by the node set's extent (see
+:attr:`NodeSet.scale`): the method is scale-invariant, and normalising keeps
+distances far from overflow and underflow whatever the units of the points.
+
 Examples
 --------
 >>> import sspheat
@@ -10,11 +14,33 @@ Examples
 0.2222
 """
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-from ._validation import as_points, integer_at_least, positive_number
+from scipy.spatial import cKDTree
+
+from ._validation import as_points, integer_at_least, one_of, positive_number
 from .neighbours import BucketGrid, KDTree, neighbour_search
+
+SPACING_RULES = ("nearest", "neighbours")
+"""How a NodeSet measures each particle's spacing Delta (see :class:`NodeSet`)."""
+NEIGHBOUR_RANK = 8
+"""The ``"neighbours"`` rule's neighbour: Delta is the distance to the 8th nearest other
+particle over sqrt(2), which is exactly the grid step on a square grid (four neighbours at
+one step, four at sqrt(2) steps). Measured on perturbed grids of [0, 1] x [0, 2] (17x33 to
+65x129, Example exp_xy, d = 2): with the paper's nearest-neighbour rule, 30 % jitter gave
+singular collocation matrices (condition ~1e16-1e20, errors ~1e10 %) even with grown
+supports; this rule converged at second order with condition numbers 3e2-1e4 and no support
+grown, up to 45 % jitter."""
+DUPLICATE_TOLERANCE = 1e-12
+"""Two particles closer than this fraction of the node set's extent count as duplicates."""
+EXTENT_RANGE = (2.0**-1000, 2.0**1000)
+"""Extents (in the points' units) a NodeSet accepts: well inside the normal floating-point
+range, so that spacings stay normal numbers. Derivative operators in the points' units scale
+as 1/extent^k and may still not be representable near the ends of this range
+(:func:`sspheat.ssph_operators` says so); :func:`sspheat.solve_poisson` works in normalised
+coordinates and is not limited by that."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,46 +53,66 @@ class NodeSet:
         Particle coordinates.
     boundary : array_like of bool, shape (M,)
         True where a particle carries a boundary condition.
+    spacing_rule : {"neighbours", "nearest"}, keyword-only
+        How Delta, the unit of the support radius, is measured per particle:
+
+        - ``"nearest"``: the paper's rule, the distance to the nearest other
+          particle. Fragile on irregular nodes: two particles that happen to be
+          close give each other tiny supports (see :data:`NEIGHBOUR_RANK`).
+        - ``"neighbours"`` (default): the distance to the
+          :data:`NEIGHBOUR_RANK`-th nearest other particle over sqrt(2), so that
+          a support of d >= sqrt(2) always holds at least 8 other particles.
+          On a square grid it equals the nearest-neighbour distance.
+
+        :func:`uniform_grid` uses ``"nearest"``, so that d = 2 is the paper's
+        h = Delta on its grids (with dx != dy the two rules differ).
 
     Attributes
     ----------
     spacing : ndarray, shape (M,)
-        Delta of the paper: the distance from each particle to its nearest
-        neighbour. The support radius of a particle is ``support_factor * spacing``.
+        Delta of each particle, by ``spacing_rule``. The support radius of a
+        particle is ``support_factor * spacing``.
+    origin, scale : ndarray of shape (2,), float
+        The normalised coordinates used for all geometry are
+        ``(points - origin) / scale``: origin is the lower-left corner of the
+        bounding box, scale the power of two at or above its larger side (so
+        that scaling by it is exact in floating point).
     search : sspheat.neighbours.BucketGrid or sspheat.neighbours.KDTree
-        Neighbour search over the points, built once for the spacing and the
-        stencils (see :func:`sspheat.neighbours.neighbour_search`).
+        Neighbour search over the normalised points, built once for the
+        spacing and the stencils (see :func:`sspheat.neighbours.neighbour_search`).
 
     Raises
     ------
     ValueError
         On non-finite coordinates, a boundary mask of the wrong length, fewer
-        than two particles, or two particles at the same position.
+        than two particles, two particles at the same position (closer than
+        :data:`DUPLICATE_TOLERANCE` of the extent), or an extent outside
+        :data:`EXTENT_RANGE`.
     """
 
     points: np.ndarray
     boundary: np.ndarray
+    spacing_rule: str = field(default="neighbours", kw_only=True)
     spacing: np.ndarray = field(init=False, repr=False)
+    origin: np.ndarray = field(init=False, repr=False)
+    scale: float = field(init=False, repr=False)
     search: BucketGrid | KDTree = field(init=False, repr=False)
 
     def __post_init__(self):
         points = as_points(self.points, "points").copy()
-        boundary = np.asarray(self.boundary)
-        if boundary.shape != (points.shape[0],):
-            raise ValueError(f"boundary must be a mask with one entry per point, shape "
-                             f"({points.shape[0]},), got shape {boundary.shape}")
-        if boundary.dtype != bool:
-            if not np.isin(boundary, (0, 1)).all():
-                raise ValueError("boundary must be a boolean mask (True on boundary nodes)")
-            boundary = boundary.astype(bool)
-        boundary = boundary.copy()
+        boundary = _boundary_mask(self.boundary, points.shape[0])
+        one_of(self.spacing_rule, SPACING_RULES, "spacing_rule")
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
-        search = neighbour_search(points)
-        spacing = _nearest_neighbour_distance(search, points)
-        for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing)):
+        origin, scale = _normalisation(points)
+        unit = (points - origin) / scale
+        search = neighbour_search(unit)
+        spacing = scale * _unit_spacing(search, unit, points, self.spacing_rule)
+        for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing),
+                          ("origin", origin)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "scale", scale)
         object.__setattr__(self, "search", search)
 
     def __len__(self):
@@ -77,19 +123,55 @@ class NodeSet:
         """Indices of the particles that are not on the boundary."""
         return np.flatnonzero(~self.boundary)
 
+    def to_unit(self, points):
+        """``points`` (K, 2) in the node set's normalised coordinates."""
+        return (points - self.origin) / self.scale
+
     def __repr__(self):
         return (f"NodeSet({len(self)} points, {int(self.boundary.sum())} on the boundary, "
                 f"spacing {self.spacing.min():.4g}..{self.spacing.max():.4g})")
 
 
-def _nearest_neighbour_distance(search, points):
+def _boundary_mask(boundary, n):
+    boundary = np.asarray(boundary)
+    if boundary.shape != (n,):
+        raise ValueError(f"boundary must be a mask with one entry per point, shape ({n},), "
+                         f"got shape {boundary.shape}")
+    if boundary.dtype != bool:
+        if not np.isin(boundary, (0, 1)).all():
+            raise ValueError("boundary must be a boolean mask (True on boundary nodes)")
+        boundary = boundary.astype(bool)
+    return boundary.copy()
+
+
+def _normalisation(points):
+    """Origin and power-of-two scale that map the bounding box into [0, 1]^2."""
+    origin = points.min(axis=0)
+    with np.errstate(over="ignore"):
+        extent = float(np.max(points.max(axis=0) - origin))
+    low, high = EXTENT_RANGE
+    if not low <= extent <= high:
+        raise ValueError(f"the points span {extent:.3g} (largest side of their bounding box), "
+                         f"outside the supported {low:.3g}..{high:.3g}; rescale the coordinates "
+                         "(the method is scale-invariant) or remove far-away points")
+    return origin, float(2.0 ** np.ceil(np.log2(extent)))
+
+
+def _unit_spacing(search, unit, points, rule):
+    """Delta per particle in normalised coordinates, refusing duplicate particles."""
     nearest, index = search.nearest_other()
-    if np.any(nearest == 0.0):
-        i = int(np.flatnonzero(nearest == 0.0)[0])
+    close = nearest <= DUPLICATE_TOLERANCE
+    if close.any():
+        i = int(np.flatnonzero(close)[0])
         j = int(index[i])
         raise ValueError(f"duplicate nodes: points {min(i, j)} and {max(i, j)} are both at "
-                         f"({points[i, 0]:.12g}, {points[i, 1]:.12g}); remove one of them")
-    return nearest
+                         f"({points[i, 0]:.12g}, {points[i, 1]:.12g}) (closer than "
+                         f"{DUPLICATE_TOLERANCE:g} of the node set's extent); remove one of them")
+    if rule == "nearest":
+        return nearest
+    rank = min(NEIGHBOUR_RANK, len(unit) - 1)
+    distance, _ = cKDTree(unit).query(unit, k=rank + 1, workers=-1)
+    return distance[:, rank] / np.sqrt(2.0)
 
 
 def uniform_grid(nx, ny, a=1.0, b=1.0):
@@ -105,7 +187,8 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     Returns
     -------
     NodeSet
-        Node ``j * nx + i`` sits at ``(i a / (nx - 1), j b / (ny - 1))``.
+        Node ``j * nx + i`` sits at ``(i a / (nx - 1), j b / (ny - 1))``; its
+        spacing is the paper's nearest-neighbour distance (``spacing_rule="nearest"``).
     """
     nx = integer_at_least(nx, 3, "nx")
     ny = integer_at_least(ny, 3, "ny")
@@ -114,10 +197,11 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
     i, j = np.meshgrid(np.arange(nx), np.arange(ny))
     boundary = (i == 0) | (i == nx - 1) | (j == 0) | (j == ny - 1)
-    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel())
+    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(),
+                   spacing_rule="nearest")
 
 
-def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0):
+def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="neighbours"):
     """A uniform grid whose interior nodes are moved at random.
 
     Each interior node moves by independent uniform offsets in
@@ -132,8 +216,13 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0):
         Largest offset in units of the grid spacing, in [0, 0.5).
     seed : int
         Seed of the random generator, so a node set can be reproduced.
+    spacing_rule : {"neighbours", "nearest"}
+        See :class:`NodeSet`; the paper's ``"nearest"`` is fragile beyond
+        about 20 % jitter.
     """
     grid = uniform_grid(nx, ny, a, b)
+    if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real):
+        raise TypeError(f"fraction must be a number in [0, 0.5), got {fraction!r}")
     fraction = float(fraction)
     if not 0.0 <= fraction < 0.5:
         raise ValueError(f"fraction must be in [0, 0.5) so that nodes cannot meet, got {fraction}")
@@ -141,4 +230,4 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0):
     rng = np.random.default_rng(seed)
     offsets = rng.uniform(-fraction, fraction, size=grid.points.shape) * step
     points = grid.points + np.where(grid.boundary[:, None], 0.0, offsets)
-    return NodeSet(points, grid.boundary)
+    return NodeSet(points, grid.boundary, spacing_rule=spacing_rule)

@@ -20,6 +20,7 @@ True
 1.0
 """
 
+import numbers
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -73,6 +74,14 @@ class Problem:
             object.__setattr__(self, "dirichlet", self.exact)
 
 
+EXAMPLE1_TOL_RANGE = (1e-15, 1e-1)
+"""Accepted tail tolerances of Example 1's series (relative to T0): below 1e-15 round-off
+dominates, above 0.1 the "exact" solution would not be one."""
+MAX_SERIES_TERMS = 1_000_000
+"""Most terms Example 1's remainder series may need at a point (it needs a handful for b = 2a;
+the count grows like a / b)."""
+
+
 def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
     """Example 1: Laplace's equation, T = 0 on three edges and T0 on y = b.
 
@@ -80,13 +89,16 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
 
         T / T0 = sum over odd n of 4/(n pi) sin(n pi x/a) sinh(n pi y/a) / sinh(n pi b/a)
 
-    summed per point until the tail bound of :func:`example1_series` is below
-    ``tol * T0``. On the boundary the exact value is the prescribed one, not
-    the (Gibbs-oscillating) series; the corners (0, b) and (a, b) take the
-    side edges' value 0. The exact solution is not in H1 (the boundary data
-    jump at the two top corners), so the problem has no ``gradient``.
+    evaluated as in :func:`example1_series`, to within ``tol * T0``. On the
+    boundary the exact value is the prescribed one, not the (Gibbs-oscillating)
+    series; the corners (0, b) and (a, b) take the side edges' value 0. The
+    exact solution is not in H1 (the boundary data jump at the two top
+    corners), so the problem has no ``gradient``.
     """
-    T0 = float(T0)
+    a = positive_number(a, "a")
+    b = positive_number(b, "b")
+    T0 = _finite_number(T0, "T0")
+    tol = _series_tolerance(tol)
     edge = 1e-12 * max(a, b)
 
     def dirichlet(x, y):
@@ -106,47 +118,74 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
                    dirichlet, None, a, b, smooth=False)
 
 
-def example1_series(x, y, a, b, tol=1e-10, block=64):
-    """T / T0 of Example 1 at interior points, truncated by a per-point tail bound.
+def _finite_number(value, name):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    return float(value)
 
-    With ``q = exp(-pi (b - y) / a)`` every term is bounded by
-    ``4 q^n / (n pi (1 - exp(-2 pi b / a)))``, so the tail from the odd index
-    N on is at most ``4 q^N / (N pi (1 - q^2) (1 - exp(-2 pi b / a)))``. Each
-    point sums terms until that bound is below ``tol``. The ratio of sinh is
-    evaluated in exponential form, so no term overflows.
+
+def _series_tolerance(tol):
+    low, high = EXAMPLE1_TOL_RANGE
+    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not low <= tol <= high:
+        raise ValueError(f"tol must be a number in [{low:g}, {high:g}] (the series' tail bound "
+                         f"relative to T0), got {tol!r}")
+    return float(tol)
+
+
+def example1_series(x, y, a, b, tol=1e-10, block=64):
+    """T / T0 of Example 1 at points with 0 <= y <= b, to within ``tol``.
+
+    On y = b it gives the series' limit (1 for 0 < x < a); the exact solution
+    there is the prescribed value, which :func:`example1` uses on the boundary.
+
+    The slowly converging part of the series has a closed form: with
+    ``theta = pi x / a`` and ``q = exp(-pi (b - y) / a)``, the odd-n sum of
+    ``4/(n pi) q^n sin(n theta)`` is ``(2/pi) atan2(2 q sin(theta), 1 - q^2)``.
+    What remains is ::
+
+        - sum over odd n of 4/(n pi) sin(n theta) r^n (1 - s^n) / (1 - u^n),
+
+    with ``r = exp(-pi (b + y) / a)``, ``s = exp(-2 pi (b - y) / a)`` and
+    ``u = exp(-2 pi b / a)``. Its terms are bounded by ``4 r^n / (n pi (1 - u))``,
+    so the tail from the odd index N on is at most
+    ``4 r^N / (N pi (1 - r^2) (1 - u))``; each point sums terms until that bound
+    is below ``tol``. Since ``r <= exp(-pi b / a)``, a few terms do on b = 2a,
+    near the hot edge as anywhere, and no term overflows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v = example1_series(np.array([0.5]), np.array([2 - 1e-7]), 1.0, 2.0)
+    >>> bool(abs(v[0] - 1) < 1e-6)   # the hot edge's value 1 (times T0) in the limit
+    True
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     if y.size == 0:
         return np.zeros_like(y)
-    if np.any((y >= b) | (y < 0)):
-        raise ValueError("example1_series is for points with 0 <= y < b; on y = b the series "
-                         "does not converge (the prescribed value holds there)")
-    scale = 1.0 / (1.0 - np.exp(-2.0 * np.pi * b / a))
+    if np.any((y > b) | (y < 0)) or not np.all(np.isfinite(x)):
+        raise ValueError("example1_series is for finite points with 0 <= y <= b")
+    theta = np.pi * x / a
     q = np.exp(-np.pi * (b - y) / a)
-
-    def tail(n):
-        return 4.0 * scale * q**n / (n * np.pi * (1.0 - q**2))
-
-    # smallest odd N with tail(N) <= tol, found by bisection on the monotone bound
-    lo, hi = np.ones_like(y), np.ones_like(y)
-    while np.any(tail(hi) > tol):
-        hi = np.where(tail(hi) > tol, 2 * hi + 1, hi)
-    while np.any(hi - lo > 2):
-        mid = 2 * np.floor((lo + hi) / 4) + 1
-        ok = tail(mid) <= tol
-        hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
-    n_terms = hi.astype(np.int64)
-
-    total = np.zeros_like(y)
-    for start in range(1, int(n_terms.max()) + 1, 2 * block):
-        active = np.flatnonzero(n_terms > start)
-        n = np.arange(start, start + 2 * block, 2)[None, :]
-        xa, ya = x[active, None], y[active, None]
-        ratio = np.exp(n * np.pi * (ya - b) / a) * (1 - np.exp(-2 * n * np.pi * ya / a)) \
-            / (1 - np.exp(-2 * n * np.pi * b / a))
-        terms = 4.0 / (n * np.pi) * np.sin(n * np.pi * xa / a) * ratio
-        terms[n >= n_terms[active, None]] = 0.0
-        total[active] += terms.sum(axis=1)
+    total = (2.0 / np.pi) * np.arctan2(2.0 * q * np.sin(theta), -np.expm1(-2.0 * np.pi * (b - y) / a))
+    r = np.exp(-np.pi * (b + y) / a)
+    u = np.exp(-2.0 * np.pi * b / a)
+    # smallest N with r^N <= tol pi (1 - r^2) (1 - u) / 4 (the 1/N of the bound only helps)
+    needed = np.log(tol * np.pi * (1.0 - r**2) * (1.0 - u) / 4.0) / np.log(r)
+    n_terms = 2 * np.floor(np.maximum(needed, 1.0) / 2) + 1
+    if n_terms.max() > MAX_SERIES_TERMS:
+        raise ValueError(f"Example 1's series needs {n_terms.max():.3g} terms at some point, more "
+                         f"than {MAX_SERIES_TERMS:,}: the domain is too wide (a/b = {a / b:.3g}) "
+                         "for this evaluation; use a larger tol")
+    width = min(block, int(n_terms.max() + 1) // 2)   # odd terms summed at once
+    for start in range(1, int(n_terms.max()) + 1, 2 * width):
+        active = np.flatnonzero(n_terms >= start)
+        n = np.arange(start, start + 2 * width, 2)[None, :]
+        ta, ya = theta[active, None], y[active, None]
+        decay = np.exp(-n * np.pi * (b + ya) / a) * -np.expm1(-2 * n * np.pi * (b - ya) / a) \
+            / -np.expm1(-2 * n * np.pi * b / a)
+        terms = 4.0 / (n * np.pi) * np.sin(n * ta) * decay
+        terms[n > n_terms[active, None]] = 0.0
+        total[active] -= terms.sum(axis=1)
     return total
 
 

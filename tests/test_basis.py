@@ -90,12 +90,14 @@ def test_grow_policy_grows_only_unsound_stencils_and_keeps_consistency(rng):
     assert_reproduces(ops, *random_quadratic(rng), nodes)
 
 
-def test_heavily_perturbed_nodes_need_growth():
-    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1)
+def test_heavily_perturbed_nodes_need_growth_with_the_papers_spacing_rule():
+    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1, spacing_rule="nearest")
     with pytest.raises(sspheat.StencilError, match="particle"):
         sspheat.ssph_operators(nodes, nodes.points[nodes.interior])
     ops = sspheat.ssph_operators(nodes, nodes.points[nodes.interior], stencil_policy="grow")
     assert 0 < ops.grown.size < nodes.interior.size
+    robust = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1)
+    assert sspheat.ssph_operators(robust, at_nodes=robust.interior).grown.size == 0
 
 
 def test_weights_do_not_depend_on_kernel_normalisation():

@@ -110,7 +110,7 @@ def test_amg_on_the_full_system_with_ssph_boundary_rows():
 
 
 def test_stencil_error_from_solve_names_the_node():
-    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1)
+    nodes = sspheat.perturbed_grid(17, 37, 1.0, 2.0, fraction=0.3, seed=1, spacing_rule="nearest")
     problem = problems.example3()
     with pytest.raises(sspheat.StencilError, match=r"^node 20 at \(0.1928, 0.0673"):
         sspheat.solve_poisson(nodes, problem.source, problem.dirichlet)
@@ -138,5 +138,5 @@ def test_amg_that_misses_its_tolerance_raises():
     nodes = sspheat.uniform_grid(65, 129, 1.0, 2.0)
     problem = problems.exp_xy()
     sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, solver="direct")
-    with pytest.raises(RuntimeError, match="short of rtol=1e-14"):
+    with pytest.raises(sspheat.SolveError, match="relative residual of .* above 1e-13"):
         solve_linear(sol.matrix, sol.rhs, solver="amg", rtol=1e-14, maxiter=1)

@@ -85,8 +85,9 @@ def test_clustered_particles_get_the_tree_and_even_ones_the_grid():
 
 def test_operators_do_not_depend_on_the_search_structure():
     nodes = sspheat.perturbed_grid(17, 33, 1.0, 2.0, fraction=0.3, seed=4)
-    with_tree = sspheat.NodeSet(nodes.points, nodes.boundary)
-    object.__setattr__(with_tree, "search", KDTree(nodes.points))
+    with_tree = sspheat.NodeSet(nodes.points, nodes.boundary, spacing_rule="nearest")
+    nodes = sspheat.NodeSet(nodes.points, nodes.boundary, spacing_rule="nearest")
+    object.__setattr__(with_tree, "search", KDTree(nodes.search.points))
     a = sspheat.ssph_operators(nodes, stencil_policy="grow", derivatives=("laplacian",))
     b = sspheat.ssph_operators(with_tree, stencil_policy="grow", derivatives=("laplacian",))
     np.testing.assert_array_equal(a.grown, b.grown)

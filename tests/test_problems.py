@@ -47,9 +47,27 @@ def test_example1_tail_bound_holds_against_many_more_terms(tol):
     np.testing.assert_allclose(reference, brute, atol=1e-12)
 
 
-def test_example1_does_not_overflow_near_the_hot_edge():
-    value = problems.example1_series(np.array([0.5]), np.array([2 - 1e-7]), 1.0, 2.0, tol=1e-4)
-    assert np.isfinite(value).all()
+@pytest.mark.parametrize("distance", [1e-3, 1e-7, 1e-12])
+def test_example1_near_the_hot_edge_approaches_its_value(distance):
+    # (2/pi) atan(2q / (1 - q^2)) with 1 - q ~ pi d: T/T0 = 1 - 2 d + O(d^2) at x = a/2; the
+    # remainder series adds 8 e^(-4 pi) d = 3e-5 d
+    value = problems.example1_series(np.array([0.5]), np.array([2 - distance]), 1.0, 2.0)[0]
+    assert value < 1 and value == pytest.approx(1 - 2 * distance, abs=1e-4 * distance + 10 * distance**2 + 1e-15)
+
+
+@pytest.mark.parametrize("a, b", [(1.0, 1.0), (10.0, 1.0)])
+def test_example1_series_on_wide_domains_matches_many_terms(a, b):
+    x, y = np.array([0.3 * a, 0.5 * a]), np.array([0.5 * b, 0.9 * b])
+    n = np.arange(1, 200001, 2)[:, None]
+    brute = np.sum(4 / (n * np.pi) * np.sin(n * np.pi * x / a) * np.exp(n * np.pi * (y - b) / a)
+                   * -np.expm1(-2 * n * np.pi * y / a) / -np.expm1(-2 * n * np.pi * b / a), axis=0)
+    np.testing.assert_allclose(problems.example1_series(x, y, a, b, tol=1e-13), brute, atol=1e-12)
+
+
+@pytest.mark.parametrize("tol", [-1e-6, 0.0, float("nan"), float("inf"), 1e-300, 0.5, "1e-6"])
+def test_example1_refuses_tolerances_it_cannot_meet(tol):
+    with pytest.raises(ValueError, match="tol must be a number in"):
+        problems.example1(tol=tol)
 
 
 @pytest.mark.parametrize("name", sorted(set(problems.CATALOGUE) - {"example1"}))

@@ -1,0 +1,197 @@
+"""The solve checks what it returns, refuses ill-posed node sets, and works at any scale."""
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import sspheat
+from sspheat import problems
+from sspheat.solvers import MAX_CONDITION, solve_linear
+
+
+def test_singular_collocation_is_refused_not_returned():
+    # the paper's spacing rule on 30 %-jittered nodes: grown supports, a numerically singular
+    # matrix (its error was ~1e10 % when returned without a word)
+    nodes = sspheat.perturbed_grid(33, 73, 1.0, 2.0, fraction=0.3, seed=0, spacing_rule="nearest")
+    p = problems.example3()
+    with pytest.raises(sspheat.SolveError, match="singular|condition number") as caught:
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet, stencil_policy="grow")
+    info = caught.value.info
+    assert info.residual > 1e-9 or info.condition > MAX_CONDITION
+
+
+def test_robust_spacing_rule_solves_the_same_nodes():
+    nodes = sspheat.perturbed_grid(33, 73, 1.0, 2.0, fraction=0.3, seed=0)
+    p = problems.example3()
+    sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet, stencil_policy="grow")
+    assert sol.grown.size == 0
+    # measured 1.09e-3 %; a 5 % margin
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 1.15e-3
+    assert sol.solve_info.condition_kind == "estimate"
+    assert 1e2 < sol.solve_info.condition < 1e5   # measured 1.7e3
+
+
+def test_solve_info_reports_residual_and_condition_on_both_paths():
+    p = problems.exp_xy()
+    nodes = sspheat.uniform_grid(33, 65, 1.0, 2.0)
+    direct = sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="direct").solve_info
+    amg = sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="amg").solve_info
+    assert direct.residual < 1e-13 and amg.residual <= 1e-9
+    assert direct.condition_kind == "estimate" and amg.condition_kind == "lower bound"
+    # the lower bound is below the estimate, and both are far from the limit
+    assert 1 < amg.condition <= direct.condition < 1e5
+
+
+def test_exactly_singular_and_non_finite_systems_raise():
+    singular = sp.csr_matrix(np.array([[1.0, 1.0], [1.0, 1.0]]))
+    with pytest.raises(sspheat.SolveError, match="singular"):
+        solve_linear(singular, np.array([1.0, 2.0]), solver="direct")
+    nearly = sp.csr_matrix(np.array([[1.0, 1.0], [1.0, 1.0 + 1e-14]]))
+    with pytest.raises(sspheat.SolveError, match="condition number of about"):
+        solve_linear(nearly, np.array([1.0, 2.0]), solver="direct")
+
+
+@pytest.mark.parametrize("rtol, match", [(10.0, "below 1"), (0.0, "> 0"), (float("nan"), "> 0"),
+                                         ("1e-8", "positive number")])
+def test_bad_rtol_is_refused_before_any_work(rtol, match):
+    p = problems.example3()
+    with pytest.raises((ValueError, TypeError), match=match):
+        sspheat.solve_poisson(sspheat.uniform_grid(5, 5), p.source, p.dirichlet, rtol=rtol)
+
+
+def test_loose_amg_tolerance_warns():
+    p = problems.example3()
+    with pytest.warns(UserWarning, match="may then limit the accuracy"):
+        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet, solver="amg",
+                              rtol=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet, solver="amg")
+
+
+def _grid_points(n=9):
+    return sspheat.uniform_grid(n, n).points
+
+
+@pytest.mark.parametrize("boundary, match", [
+    (lambda pts: np.zeros(len(pts), bool), "0 boundary node"),
+    (lambda pts: np.arange(len(pts)) == 0, "1 boundary node"),
+    (lambda pts: pts[:, 1] == 0.0, "beyond every boundary node"),        # bottom edge only
+    (lambda pts: (pts[:, 0] == 0.0) | (pts[:, 1] == 0.0), "beyond every boundary node"),
+    (lambda pts: np.ones(len(pts), bool), "nothing to solve"),
+])
+def test_ill_posed_dirichlet_problems_are_refused(boundary, match):
+    pts = _grid_points()
+    nodes = sspheat.NodeSet(pts, boundary(pts))
+    p = problems.example3()
+    with pytest.raises(ValueError, match=match):
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+
+
+@pytest.mark.parametrize("scale, shift", [(1e-300, 0.0), (1e-150, 3e-150), (1.0, -7.0),
+                                          (1e155, 0.0), (1e160, 1e161), (1e300, 0.0)])
+def test_solution_does_not_depend_on_the_units(scale, shift):
+    """T = (x'^2 - y'^2) + x' y' is harmonic in the unit coordinates x' = (x - shift) / scale."""
+    base = sspheat.perturbed_grid(17, 17, fraction=0.2, seed=3)
+
+    def harmonic(u, v):
+        return u**2 - v**2 + u * v
+
+    def exact(x, y):
+        return harmonic((x - shift) / scale, (y - shift) / scale)
+
+    def zero(x, y):
+        return np.zeros_like(x)
+
+    reference = sspheat.solve_poisson(base, zero, harmonic)
+    nodes = sspheat.NodeSet(base.points * scale + shift, base.boundary)
+    sol = sspheat.solve_poisson(nodes, zero, exact)
+    np.testing.assert_allclose(sol.temperature, reference.temperature, rtol=0, atol=1e-9)
+    # the harmonic quadratic is reproduced exactly by the order-2 operators
+    np.testing.assert_allclose(sol.temperature, exact(*nodes.points.T), atol=1e-9)
+    assert sol.solve_info.condition == pytest.approx(reference.solve_info.condition, rel=1e-6)
+
+
+def test_operators_in_unrepresentable_units_say_so():
+    nodes = sspheat.NodeSet(_grid_points() * 1e-300, sspheat.uniform_grid(9, 9).boundary)
+    with pytest.raises(ValueError, match="not representable"):
+        sspheat.ssph_operators(nodes, derivatives=("laplacian",), stencil_policy="grow")
+    values = sspheat.ssph_operators(nodes, derivatives=("value",), stencil_policy="grow")
+    np.testing.assert_allclose(values["value"] @ np.ones(len(nodes)), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_operators_scale_with_the_units(scale):
+    base = sspheat.perturbed_grid(9, 9, fraction=0.2, seed=1)
+    nodes = sspheat.NodeSet(base.points * scale, base.boundary)
+    a = sspheat.ssph_operators(base, at_nodes=base.interior, derivatives=("dx", "laplacian"))
+    b = sspheat.ssph_operators(nodes, at_nodes=nodes.interior, derivatives=("dx", "laplacian"))
+    for name, power in (("dx", 1), ("laplacian", 2)):
+        np.testing.assert_allclose(b[name].toarray() * scale**power, a[name].toarray(),
+                                   rtol=1e-12, atol=1e-12 * abs(a[name]).max())
+
+
+def test_nodes_closer_than_round_off_are_duplicates_at_any_scale():
+    pts = _grid_points() * 1e-300
+    assert len(sspheat.NodeSet(pts, np.zeros(len(pts), bool))) == 81   # no false duplicate
+    pts[1] = pts[0] * (1 + 1e-15)
+    with pytest.raises(ValueError, match="duplicate nodes: points 0 and 1"):
+        sspheat.NodeSet(pts, np.zeros(len(pts), bool))
+
+
+def test_nodes_spanning_more_than_the_float_range_are_refused():
+    with pytest.raises(ValueError, match="rescale the coordinates"):
+        sspheat.NodeSet([[-1e308, 0.0], [1e308, 1.0]], [True, True])
+
+
+def test_collinear_nodes_raise_instead_of_growing_forever():
+    x = np.linspace(0.0, 1.0, 30)
+    nodes = sspheat.NodeSet(np.column_stack([x, 2 * x]), np.isin(np.arange(30), [0, 29]))
+    with pytest.raises(sspheat.StencilError, match="grown 10-fold"):
+        sspheat.ssph_operators(nodes, at_nodes=nodes.interior, stencil_policy="grow")
+
+
+def test_every_ssph_setting_reaches_the_solve():
+    p = problems.example3()
+    nodes = sspheat.uniform_grid(9, 17, 1.0, 2.0)
+    base = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+    numpy = sspheat.solve_poisson(nodes, p.source, p.dirichlet, engine="numpy", min_rcond=1e-8)
+    assert numpy.settings.engine == "numpy" and numpy.settings.min_rcond == 1e-8
+    np.testing.assert_allclose(numpy.temperature, base.temperature, rtol=1e-9)
+    with pytest.raises(sspheat.StencilError):
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet, min_rcond=0.5)
+    with pytest.raises(TypeError, match="unknown SSPH setting.*'kernal'.*kernel, support_factor"):
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet, kernal="rgf")
+    with pytest.raises(ValueError, match="min_rcond must be below 1"):
+        sspheat.SSPHSettings(min_rcond=2.0)
+
+
+@pytest.mark.parametrize("values", [np.array([1.0, 2.0]) * 1e-160, np.array([1.0, 2.0]) * 1e160,
+                                    np.array([1.0, -2.0]) * 1e307])
+def test_error_norms_neither_underflow_nor_overflow(values):
+    assert sspheat.l2_error_percent(values * 1.01, values) == pytest.approx(1.0, rel=1e-12)
+    assert sspheat.l2_error_percent(-values, values) == pytest.approx(200.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("function", [sspheat.l2_error_percent, sspheat.max_error])
+def test_error_norms_refuse_complex_values(function):
+    with pytest.raises(TypeError, match="real numbers, got complex"):
+        function(np.array([1.0 + 1e-3j, 2.0]), np.array([1.0, 2.0]))
+
+
+def test_complex_source_is_refused():
+    p = problems.example3()
+    with pytest.raises(TypeError, match="source.*complex"):
+        sspheat.solve_poisson(sspheat.uniform_grid(5, 5), lambda x, y: x + 1j, p.dirichlet)
+
+
+def test_operators_do_not_share_index_arrays():
+    # scipy sorts a CSR matrix's indices in place (abs(), max()): an operator that shared
+    # them with another would be scrambled by it
+    nodes = sspheat.perturbed_grid(9, 9, fraction=0.2, seed=1)
+    ops = sspheat.ssph_operators(nodes, at_nodes=nodes.interior, derivatives=("dx", "laplacian"))
+    before = ops["laplacian"].toarray()
+    abs(ops["dx"]).max()
+    np.testing.assert_array_equal(ops["laplacian"].toarray(), before)
