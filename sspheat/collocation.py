@@ -33,7 +33,7 @@ from ._validation import as_points, evaluate_field, one_of
 from .basis import (NAMED_DERIVATIVES, SSPHSettings, StencilError, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .nodes import NodeSet
-from .solvers import check_solver_options, solve_checked
+from .solvers import SolveError, check_solver_options, solve_checked
 
 BOUNDARY_ROWS = ("nodal", "ssph")
 ENCLOSURE_DIRECTIONS = 8
@@ -154,6 +154,24 @@ def check_dirichlet_problem(nodes):
                          "nodes on the domain's boundary")
 
 
+def _diagnosis(nodes, laplacian, interior, grown):
+    """Which nodes a singular collocation system most likely comes from, in words."""
+    # a Laplacian row whose own node has a non-negative weight barely constrains that node:
+    # the usual culprit of a singular collocation matrix
+    own = np.asarray(laplacian[np.arange(interior.size), interior]).ravel()
+    parts = []
+    for what, index in (("have a non-negative own weight in their Laplacian row",
+                         interior[own >= 0]), ("had their supports grown", grown)):
+        if index.size:
+            i = int(index[0])
+            parts.append(f"{index.size} node(s) {what} (first: node {i} at "
+                         f"({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}))")
+    if nodes.spacing_rule == "nearest":
+        parts.append("the paper's 'nearest' spacing rule is fragile on irregular nodes: try "
+                     "NodeSet(..., spacing_rule='neighbours')")
+    return ("Suspect: " + "; ".join(parts) + ".") if parts else ""
+
+
 def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="auto", rtol=1e-10,
                   **settings):
     """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
@@ -230,7 +248,12 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
         rhs = np.concatenate([p, t_bar])[permutation]
     assembly_done = time.perf_counter()
 
-    solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
+    grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
+    try:
+        solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
+    except SolveError as error:
+        raise SolveError(f"{error}. {_diagnosis(nodes, L, interior, grown)}",
+                         error.info) from None
     temperature = np.empty(len(nodes))
     temperature[edge] = t_bar
     temperature[unknowns] = solved
@@ -240,5 +263,4 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
                "solve": solve_done - assembly_done}
     for step in ("search", "weights", "matrices"):
         timings[step] = sum(ops.timings[step] for _, ops in built)
-    grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
     return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings, L)

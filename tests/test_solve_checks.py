@@ -20,6 +20,9 @@ def test_singular_collocation_is_refused_not_returned():
         sspheat.solve_poisson(nodes, p.source, p.dirichlet, stencil_policy="grow")
     info = caught.value.info
     assert info.residual > 1e-9 or info.condition > MAX_CONDITION
+    # and it names the nodes to look at
+    assert "546 node(s) had their supports grown (first: node 38 at" in str(caught.value)
+    assert "non-negative own weight" in str(caught.value)
 
 
 def test_robust_spacing_rule_solves_the_same_nodes():
