@@ -115,7 +115,8 @@ class KDTree:
         prunes early, with k doubled until every support is covered.
         """
         k = min(self.tree.n, 16)
-        while True:
+        # k doubles up to n: at most log2(n) rounds
+        for _ in range(int(np.ceil(np.log2(max(self.tree.n, 2)))) + 1):
             # neighbours beyond the bound come back at distance inf with index n
             distance, neighbours = self.tree.query(queries, k=k, workers=-1,
                                                    distance_upper_bound=float(radius.max()))
