@@ -1,11 +1,17 @@
-"""What every study shares: argument parsing, atomic report writing, run headers, rates."""
+"""What every study shares: arguments, the run's output folder, failure rows, rates, reports."""
 
 import argparse
+import contextlib
 import datetime
+import fcntl
+import functools
+import itertools
 import multiprocessing
 import os
 import platform
+import re
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -16,49 +22,135 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "reports"
+PAPER_GRIDS = [(5, 10), (9, 18), (17, 37)]
+"""The paper's grids, nodes along x by nodes along y (NOTES.md)."""
+SUPPORT_FACTOR = 2.0
+"""The paper's scaling factor d = 2 (support radius 2Δ, h = Δ), which it finds optimal."""
+MAX_GRID_NODES = 4_000_000
+"""The largest grid a study accepts: the largest size of the performance study."""
+LOCK_NAME = ".study.lock"
+"""The lock file in ``--out``, held by the study run that writes there."""
+STAGING_PREFIX = ".staging-"
+"""Folders in ``--out`` where a run writes its files before they are published."""
 
 
 class StudyArgumentParser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2."""
+    """An argument parser whose errors are one line on stderr and exit status 2.
+
+    If the parser has a ``--jobs`` option, its value is checked too: from 1 to the machine's
+    cores (``os.cpu_count()``). More processes than cores would only compete for them, so a
+    larger value is refused rather than silently capped.
+    """
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
+    def parse_args(self, args=None, namespace=None):
+        parsed = super().parse_args(args, namespace)
+        jobs = getattr(parsed, "jobs", None)
+        cores = os.cpu_count() or 1
+        if jobs is not None and jobs < 1:
+            self.error(f"--jobs must be at least 1, got {jobs}")
+        if jobs is not None and jobs > cores:
+            self.error(f"--jobs {jobs} is more than the {cores} cores of this machine "
+                       f"(os.cpu_count()); use at most {cores}")
+        return parsed
 
-def study_parser(name, description, writes_reports=True):
+
+def study_parser(name, description, writes_reports=True, jobs=False):
+    """The argument parser of ``python -m studies.<name>``, with ``--out`` and ``--jobs``."""
     parser = StudyArgumentParser(prog=f"python -m studies.{name}", description=description)
     if writes_reports:
         parser.add_argument("--out", default=str(DEFAULT_OUT),
                             help="folder for the reports (default: reports/ of the repository)")
+    if jobs:
+        parser.add_argument("--jobs", type=int, default=1,
+                            help=f"parallel processes, from 1 to the {os.cpu_count() or 1} "
+                                 "cores of this machine (default 1)")
     return parser
 
 
-def parse_grids(text):
-    """``"5x10,9x18"`` -> [(5, 10), (9, 18)]; raises ValueError with the bad item named."""
+def _items(text, option):
+    """The comma-separated items of an option's value; ValueError if it or an item is empty."""
+    if not text.strip():
+        raise ValueError(f"{option} is empty; give at least one value, or leave the option out "
+                         "for the default")
+    items = [item.strip() for item in text.split(",")]
+    if "" in items:
+        raise ValueError(f"{option} {text!r} has an empty item; separate values by single commas")
+    return items
+
+
+def _refuse_repeats(values, labels, option):
+    """ValueError naming the first value given twice: a repeated case would be counted twice."""
+    seen = set()
+    for value, label in zip(values, labels):
+        if value in seen:
+            raise ValueError(f"{label} is given twice in {option}; give each once")
+        seen.add(value)
+
+
+def parse_grids(text, option="--grids"):
+    """``"5x10,9x18"`` -> [(5, 10), (9, 18)]; ValueError naming a bad, repeated or empty item.
+
+    >>> parse_grids("5x10, 9X18")
+    [(5, 10), (9, 18)]
+    >>> parse_grids("5x10,9x18,5x10")
+    Traceback (most recent call last):
+    ...
+    ValueError: grid 5x10 is given twice in --grids; give each once
+    """
     grids = []
-    for item in text.split(","):
-        parts = item.strip().lower().split("x")
-        if len(parts) != 2 or not all(p.isdigit() for p in parts):
-            raise ValueError(f"malformed grid {item.strip()!r} in --grids; write NXxNY, e.g. 17x37")
-        nx, ny = int(parts[0]), int(parts[1])
+    for item in _items(text, option):
+        match = re.fullmatch(r"(\d+)x(\d+)", item, re.IGNORECASE | re.ASCII)
+        if not match:
+            raise ValueError(f"malformed grid {item!r} in {option}; write NXxNY, e.g. 17x37")
+        nx, ny = int(match[1]), int(match[2])
         if nx < 3 or ny < 3:
-            raise ValueError(f"grid {item.strip()!r} needs at least 3 nodes per direction")
+            raise ValueError(f"grid {item!r} needs at least 3 nodes per direction")
+        if nx * ny > MAX_GRID_NODES:
+            raise ValueError(f"grid {item!r} has {nx * ny:,} nodes; the studies take at most "
+                             f"{MAX_GRID_NODES:,}")
         grids.append((nx, ny))
+    _refuse_repeats(grids, [f"grid {nx}x{ny}" for nx, ny in grids], option)
     return grids
 
 
-def parse_names(text, known, what):
-    """Comma-separated names, each checked against ``known``."""
-    names = [n.strip() for n in text.split(",") if n.strip()]
+def format_grids(grids):
+    """[(5, 10), (9, 18)] -> ``"5x10,9x18"``, as ``--grids`` takes them."""
+    return ",".join(f"{nx}x{ny}" for nx, ny in grids)
+
+
+def parse_names(text, known, what, option=None):
+    """Comma-separated names, each checked against ``known`` and given once.
+
+    >>> parse_names("b, a", ["a", "b"], "problem")
+    ['b', 'a']
+    >>> parse_names("a,a", ["a", "b"], "problem")
+    Traceback (most recent call last):
+    ...
+    ValueError: problem 'a' is given twice in --problems; give each once
+    """
+    option = option or f"--{what}s"
+    names = _items(text, option)
     unknown = [n for n in names if n not in known]
-    if unknown or not names:
-        raise ValueError(f"unknown {what} {', '.join(map(repr, unknown)) or '(none given)'}; "
+    if unknown:
+        raise ValueError(f"unknown {what} {', '.join(map(repr, unknown))}; "
                          f"choose from {', '.join(known)}")
+    _refuse_repeats(names, [f"{what} {n!r}" for n in names], option)
     return names
 
 
+def check_case_count(parser, count, limit, made_by):
+    """Exit 2 if a run would hold more than ``limit`` cases: every study is bounded."""
+    if count > limit:
+        parser.error(f"{made_by} make {count:,} cases; one run takes at most {limit:,}")
+
+
 def prepare_out(parser, out):
-    """Create the output folder (and figures/) or exit 2 if it cannot be written."""
+    """Create the output folder (and figures/) or exit 2 if it is empty or cannot be written."""
+    if not str(out).strip():
+        parser.error("--out is empty; name a folder (the default is reports/ of the repository)")
     path = Path(out)
     try:
         (path / "figures").mkdir(parents=True, exist_ok=True)
@@ -67,6 +159,106 @@ def prepare_out(parser, out):
     except OSError as exc:
         parser.error(f"cannot write to --out {out!r}: {exc.strerror or exc}")
     return path
+
+
+@contextlib.contextmanager
+def staged_output(parser, out):
+    """Hold the folder ``out`` for one run, and publish the run's files there as a set.
+
+    Yields a staging folder laid out like ``out`` (with ``figures/``), into which the run
+    writes every file: data first, so that a failure in plotting cannot lose them.
+
+    - While the block runs, ``out/.study.lock`` is locked (``fcntl.flock``, non-blocking):
+      another study run into the same folder exits 2, naming the process that holds it.
+    - When the block ends without error, the staged files are renamed into ``out``: data
+      (CSV) first, then figures, Markdown last. No file of ``out`` is touched before that.
+    - When it raises after some CSV was staged, nothing is published: the staging folder is
+      kept as ``out/unpublished-<UTC time>-<pid>`` and a line on stderr says so.
+    - Staging folders of runs that were killed are removed by the next run.
+    """
+    out = Path(out)
+    with _run_lock(parser, out):
+        for stale in out.glob(f"{STAGING_PREFIX}*"):
+            # safe: only the holder of the lock stages, so these belong to killed runs
+            shutil.rmtree(stale, ignore_errors=True)
+        stage = Path(tempfile.mkdtemp(dir=out, prefix=STAGING_PREFIX))
+        (stage / "figures").mkdir()
+        try:
+            yield stage
+        except BaseException:
+            _keep_or_remove(stage, out, parser.prog)
+            raise
+        _publish(stage, out)
+
+
+def _publish_order(path):
+    return {".csv": 0, ".md": 2}.get(path.suffix, 1), str(path)
+
+
+def _publish(stage, out):
+    for path in sorted((p for p in stage.rglob("*") if p.is_file()), key=_publish_order):
+        target = out / path.relative_to(stage)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(path, target)
+    shutil.rmtree(stage)
+
+
+def _keep_or_remove(stage, out, prog):
+    """After a failed run: keep the staged files if they hold data, else remove them."""
+    if not any(stage.rglob("*.csv")):
+        shutil.rmtree(stage, ignore_errors=True)
+        return
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    kept = out / f"unpublished-{stamp}-{os.getpid()}"
+    stage.rename(kept)
+    print(f"{prog}: the run failed before publishing; nothing in {out} was replaced, and the "
+          f"files it had written (its data first) are kept in {kept}", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _run_lock(parser, out):
+    """Hold ``out/.study.lock`` exclusively for the block, or exit 2 naming its holder.
+
+    The holder removes the file when it is done (while still holding it), so an opener
+    checks after locking that it holds the file that is still there, and tries again once if not.
+    """
+    path = out / LOCK_NAME
+    for _ in range(3):
+        try:
+            handle = open(path, "a+")
+        except OSError as exc:
+            parser.error(f"cannot write to --out {str(out)!r}: {exc.strerror or exc}")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "a process that has not said which yet"
+            handle.close()
+            parser.error(f"--out {str(out)!r} is in use by another study run ({holder}); "
+                         "wait for it to finish, or choose another --out")
+        if _is_file_at(handle, path):
+            break
+        handle.close()
+    else:
+        parser.error(f"cannot lock --out {str(out)!r}: its {LOCK_NAME} keeps being replaced")
+    try:
+        started = datetime.datetime.now(datetime.timezone.utc)
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}, {parser.prog}, since {started:%Y-%m-%d %H:%M:%S} UTC")
+        handle.flush()
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        handle.close()
+
+
+def _is_file_at(handle, path):
+    try:
+        here, there = os.fstat(handle.fileno()), os.stat(path)
+    except FileNotFoundError:
+        return False
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 def atomic_write(path, write):
@@ -103,6 +295,15 @@ def save_figure(path, figure, axes=(), legend_size=8):
     figure.tight_layout()
     atomic_write(path, lambda tmp: figure.savefig(tmp, dpi=110, format="png"))
     plt.close(figure)
+
+
+def palette(keys, styles):
+    """``{key: style}`` for every key, cycling through ``styles``, so it never runs out.
+
+    >>> palette("abc", "os")
+    {'a': 'o', 'b': 's', 'c': 'o'}
+    """
+    return dict(zip(keys, itertools.cycle(styles)))
 
 
 def git_commit():
@@ -149,30 +350,69 @@ def run_header(title, module):
 
 
 def fitted_rate(spacing, errors):
-    """Least-squares slope of log(error) against log(spacing); NaN if undefined."""
+    """Least-squares slope of log(error) against log(spacing), from distinct cases only.
+
+    Points whose error is not finite and positive (a failed case has a NaN error) are left
+    out. The slope needs at least 2 points left; and every spacing must be given once, since
+    a repeated spacing is a repeated case that would weigh one grid twice. NaN otherwise.
+
+    >>> round(fitted_rate([0.1, 0.05, 0.025], [4e-2, 1e-2, 2.5e-3]), 6)
+    2.0
+    >>> fitted_rate([0.1, 0.1, 0.05], [4e-2, 4e-2, 1e-2])
+    nan
+    >>> fitted_rate([0.1, 0.05], [4e-2, float("nan")])
+    nan
+    """
     spacing, errors = np.asarray(spacing, float), np.asarray(errors, float)
-    ok = np.isfinite(errors) & (errors > 0)
-    if ok.sum() < 2:
+    if spacing.ndim != 1 or spacing.shape != errors.shape:
+        raise ValueError(f"spacing and errors must be 1-D of one length, got shapes "
+                         f"{spacing.shape} and {errors.shape}")
+    ok = np.isfinite(errors) & (errors > 0) & np.isfinite(spacing) & (spacing > 0)
+    if ok.sum() < 2 or np.unique(spacing).size < spacing.size:
         return float("nan")
     return float(np.polyfit(np.log(spacing[ok]), np.log(errors[ok]), 1)[0])
 
 
-def run_cases(function, cases, jobs, description):
-    """``[function(c) for c in cases]`` with a progress bar, in ``jobs`` processes.
+def describe_failure(exc):
+    """One line naming an exception's class and message: the ``failure`` of a row."""
+    return " ".join(f"{type(exc).__name__}: {exc}".split())
 
-    Results come back in the order of ``cases`` whatever ``jobs`` is.
+
+def attempt(function, case):
+    """``function(case)``, or ``{"failure": ...}`` naming the exception it raised.
+
+    A case that raises (a ``StencilError``, a solve that cannot be trusted, running out of
+    memory, ...) is a result: its row says why, and the study goes on with the next case.
+    """
+    try:
+        return function(case)
+    except Exception as exc:   # noqa: BLE001  (every solver error becomes a failure row)
+        return {"failure": describe_failure(exc)}
+
+
+def finished(frame):
+    """The rows of the cases that ran to the end (an empty ``failure``)."""
+    return frame[frame["failure"].isna()]
+
+
+def run_cases(function, cases, jobs, description):
+    """``[attempt(function, c) for c in cases]`` with a progress bar, in ``jobs`` processes.
+
+    Results come back in the order of ``cases`` whatever ``jobs`` is; a case that raised
+    comes back as ``{"failure": ...}`` (see :func:`attempt`).
     """
     from tqdm import tqdm
 
     bar = dict(total=len(cases), desc=description, disable=None, leave=False)
+    guarded = functools.partial(attempt, function)
     if jobs == 1:
         warm_up()
-        return [function(c) for c in tqdm(cases, **bar)]
+        return [guarded(c) for c in tqdm(cases, **bar)]
     # spawn, not fork: the compiled SSPH kernel runs OpenMP threads, which fork breaks
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
                              initializer=_one_thread_per_process) as pool:
-        return list(tqdm(pool.map(function, cases), **bar))
+        return list(tqdm(pool.map(guarded, cases), **bar))
 
 
 def _one_thread_per_process():
@@ -205,7 +445,7 @@ def markdown_table(header, rows):
 
 
 def fmt(value, digits=3):
-    """A float in short scientific notation; blank for NaN."""
+    """A float in short scientific notation; a dash for NaN."""
     if value is None or not np.isfinite(value):
         return "—"
     return f"{value:.{digits}e}"

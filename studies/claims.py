@@ -13,27 +13,90 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._common import fmt, markdown_table, prepare_out, run_header, study_parser, write_text
+from ._common import (SUPPORT_FACTOR, describe_failure, finished, fmt, markdown_table,
+                      prepare_out, run_header, staged_output, study_parser, write_text)
 from .convergence import asymptotic_rate
+from .support_sweep import d_label
 
 HOLDS, PARTLY, FAILS = "holds", "holds partly", "does not hold"
+QUADRATIC = 2.0
+"""The rate of claim 4."""
 RATE_TOLERANCE = 0.2
 """A fitted rate within this of the claimed one counts as that rate."""
 SMOOTH_HOMOGENEOUS = ("sin_sinh",)
 SMOOTH_NONHOMOGENEOUS = ("example2", "example3", "exp_xy")
 NON_SMOOTH_SOURCE = ("disc_kink", "disc_jump")
+CSV_COLUMNS = {
+    # file: (study that writes it, text columns, whole-number columns, number columns)
+    "convergence": ("convergence", ("problem", "method", "variant"), ("nx", "ny", "nodes"),
+                    ("spacing", "l2_nodal_percent", "l2_continuous")),
+    "support_sweep": ("support_sweep", ("problem", "kernel", "status"), ("nx", "ny", "nodes"),
+                      ("support_factor", "l2_nodal_percent")),
+    "support_sweep_timing": ("support_sweep", ("kernel", "status"), ("nx", "ny"),
+                             ("support_factor", "basis_seconds")),
+}
+"""The columns claims reads from each CSV; each also needs its ``failure`` column."""
+SWEEP_STATUSES = ("ok", "too few neighbours", "failed")
 
 
 def load(out):
+    """The three CSVs as data frames; ValueError naming the file and what is wrong with it.
+
+    Each must be readable, hold the columns of CSV_COLUMNS and at least one row; whole-number
+    and number columns must hold numbers (numbers may be empty only for failed runs). Failed
+    runs of the convergence study are dropped: no claim rests on them.
+    """
     frames = {}
-    for name, study in (("convergence", "convergence"), ("support_sweep", "support_sweep"),
-                        ("support_sweep_timing", "support_sweep")):
+    for name, (study, text, whole, numbers) in CSV_COLUMNS.items():
         path = Path(out) / f"{name}.csv"
         if not path.exists():
             raise FileNotFoundError(f"{path} is missing: run python -m studies.{study} "
                                     f"--out {out} first")
-        frames[name] = pd.read_csv(path)
+        rerun = f"rerun python -m studies.{study} --out {out}"
+        frames[name] = checked_table(path, read_table(path, rerun), text, whole, numbers, rerun)
+        unknown = set(frames[name].get("status", SWEEP_STATUSES)) - set(SWEEP_STATUSES)
+        if unknown:
+            raise ValueError(f"{path}: unknown status {sorted(unknown)[0]!r} (expected one of "
+                             f"{', '.join(SWEEP_STATUSES)}); {rerun}")
+    frames["convergence"] = finished(frames["convergence"])
+    if frames["convergence"].empty:
+        raise ValueError(f"{Path(out) / 'convergence.csv'}: no case finished; rerun "
+                         f"python -m studies.convergence --out {out}")
     return frames
+
+
+def read_table(path, rerun):
+    try:
+        return pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"{path} is empty; {rerun}") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError) as exc:
+        raise ValueError(f"cannot read {path} as CSV ({describe_failure(exc)}); {rerun}") from None
+
+
+def checked_table(path, frame, text, whole, numbers, rerun):
+    """``frame`` with its number columns as numbers, or ValueError naming what is wrong."""
+    missing = [c for c in (*text, *whole, *numbers, "failure") if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{path} lacks the column(s) {', '.join(missing)}; {rerun}")
+    if frame.empty:
+        raise ValueError(f"{path} has no rows; {rerun}")
+    for column in text:
+        if frame[column].isna().any():
+            raise ValueError(f"{path}: column {column} is empty in row "
+                             f"{frame.index[frame[column].isna()][0] + 2}; {rerun}")
+    for column in (*whole, *numbers):
+        values = pd.to_numeric(frame[column], errors="coerce")
+        bad = values.isna() & frame[column].notna()
+        if column in whole:
+            bad |= ~np.isfinite(values) | (values % 1 != 0)
+        if bad.any():
+            row = frame.index[bad][0]
+            raise ValueError(f"{path}: column {column} holds '{frame[column][row]}' in row "
+                             f"{row + 2}, not a {'whole ' if column in whole else ''}number; "
+                             f"{rerun}")
+        frame[column] = values
+    return frame
 
 
 def ssph(frame):
@@ -55,7 +118,7 @@ def claim_convergence(conv, sweep):
         total += 1
         e = g.sort_values("nodes").l2_nodal_percent.to_numpy()
         if np.any(np.diff(e) >= 0):
-            bad.append(f"sweep, {problem} {kernel.upper()} d = {d:.1f}")
+            bad.append(f"sweep, {problem} {kernel.upper()} d = {d_label(d)}")
     verdict = HOLDS if not bad else PARTLY
     text = [f"Of {total} series (SSPH problem and kernel over the convergence grids, and each "
             f"example, kernel and d of the sweep over the paper's grids), {total - len(bad)} "
@@ -82,12 +145,12 @@ def claim_rsgf_better(conv, sweep):
     total += len(pivot)
     sweep_worse = pivot[pivot.rgf < pivot.rsgf]
     for (problem, nx, ny, d), r in sweep_worse.iterrows():
-        worse.append(f"{problem} {nx}×{ny} d = {d:.1f} (RGF {fmt(r.rgf)} < RSGF {fmt(r.rsgf)})")
+        worse.append(f"{problem} {nx}×{ny} d = {d_label(d)} (RGF {fmt(r.rgf)} < RSGF {fmt(r.rsgf)})")
     ratio = (pivot.rgf / pivot.rsgf)
     lines.append(f"RSGF is smaller in {total - len(worse)} of {total} paired comparisons "
                  "(convergence study: nodal and continuous L2 per problem and grid; sweep: per "
                  "example, grid and d).")
-    at2 = ratio[np.isclose(ratio.index.get_level_values("support_factor"), 2.0)]
+    at2 = ratio[np.isclose(ratio.index.get_level_values("support_factor"), SUPPORT_FACTOR)]
     spans = [f"{problem} {g.min():.4f}–{g.max():.4f}"
              for problem, g in at2.groupby(level="problem")]
     lines.append("RGF/RSGF error ratios at d = 2 on the sweep's grids, per example: "
@@ -104,20 +167,20 @@ def claim_optimum_d(sweep, timing):
     rows, best_is_2, within_1, within_5, total = [], 0, 0, 0, 0
     for (problem, nx, ny, kernel), g in ok.groupby(["problem", "nx", "ny", "kernel"]):
         best = g.loc[g.l2_nodal_percent.idxmin()]
-        e2 = g[np.isclose(g.support_factor, 2.0)].l2_nodal_percent.iloc[0]
+        e2 = g[np.isclose(g.support_factor, SUPPORT_FACTOR)].l2_nodal_percent.iloc[0]
         total += 1
-        best_is_2 += bool(np.isclose(best.support_factor, 2.0))
+        best_is_2 += bool(np.isclose(best.support_factor, SUPPORT_FACTOR))
         within_1 += bool(e2 <= 1.01 * best.l2_nodal_percent)
         within_5 += bool(e2 <= 1.05 * best.l2_nodal_percent)
-        rows.append([problem, f"{nx}×{ny}", kernel.upper(), f"{best.support_factor:.1f}",
+        rows.append([problem, f"{nx}×{ny}", kernel.upper(), d_label(best.support_factor),
                      fmt(best.l2_nodal_percent), fmt(e2), f"{e2 / best.l2_nodal_percent:.3f}"])
-    larger = ok[ok.support_factor > 2.0 + 1e-9].merge(
-        ok[np.isclose(ok.support_factor, 2.0)][["problem", "nx", "ny", "kernel", "l2_nodal_percent"]],
+    larger = ok[ok.support_factor > SUPPORT_FACTOR + 1e-9].merge(
+        ok[np.isclose(ok.support_factor, SUPPORT_FACTOR)][["problem", "nx", "ny", "kernel", "l2_nodal_percent"]],
         on=["problem", "nx", "ny", "kernel"], suffixes=("", "_at_2"))
     raised = int((larger.l2_nodal_percent > larger.l2_nodal_percent_at_2).sum())
     too_few = sweep[sweep.status != "ok"]
     t = timing[timing.status == "ok"]
-    t2 = t[np.isclose(t.support_factor, 2.0)].set_index("kernel").basis_seconds
+    t2 = t[np.isclose(t.support_factor, SUPPORT_FACTOR)].set_index("kernel").basis_seconds
     t4 = t[np.isclose(t.support_factor, t.support_factor.max())].set_index("kernel").basis_seconds
     corr = t.groupby("kernel").apply(lambda g: np.corrcoef(g.support_factor, g.basis_seconds)[0, 1],
                                      include_groups=False)
@@ -126,11 +189,11 @@ def claim_optimum_d(sweep, timing):
         f"series; d = 2 is within 1 % of the smallest error in {within_1} and within 5 % in "
         f"{within_5} of {total}.",
         f"Every d > 2 raises the error over d = 2 in {raised} of {len(larger)} runs.",
-        f"d below 2 is sound on these uniform grids down to d = {ok.support_factor.min():.1f}; "
+        f"d below 2 is sound on these uniform grids down to d = {d_label(ok.support_factor.min())}; "
         f"{len(too_few)} runs with smaller d had too few neighbours.",
         f"Basis cost on the {t.nx.iloc[0]}×{t.ny.iloc[0]} timing grid: "
         + ", ".join(f"{k.upper()} {1e3 * t2[k]:.0f} ms at d = 2 and {1e3 * t4[k]:.0f} ms at "
-                    f"d = {t.support_factor.max():.1f} (correlation of time with d {corr[k]:.2f})"
+                    f"d = {d_label(t.support_factor.max())} (correlation of time with d {corr[k]:.2f})"
                     for k in t2.index) + ".",
     ]
     # the claim has three parts: d = 2 optimal, cost grows with d, error grows with d
@@ -174,7 +237,7 @@ def claim_quadratic(conv):
     if others:
         text.append("Continuous L2 rates (RSGF) on the other smooth problems: "
                     + ", ".join(others) + ".")
-    ok = all(abs(r - 2.0) <= RATE_TOLERANCE for r in rates)
+    ok = all(abs(r - QUADRATIC) <= RATE_TOLERANCE for r in rates)
     return (HOLDS if ok else FAILS), text
 
 
@@ -276,11 +339,12 @@ def main(argv=None):
     parser = study_parser("claims", __doc__.split("\n")[0])
     args = parser.parse_args(argv)
     out = prepare_out(parser, args.out)
-    try:
-        frames = load(out)
-    except FileNotFoundError as exc:
-        parser.error(str(exc))
-    report(frames, out)
+    with staged_output(parser, out) as stage:   # the studies cannot replace the CSVs meanwhile
+        try:
+            frames = load(out)
+        except (FileNotFoundError, ValueError) as exc:
+            parser.error(str(exc))
+        report(frames, stage)
     print(f"wrote {out / 'claims.md'}")
 
 

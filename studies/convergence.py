@@ -19,8 +19,10 @@ import sspheat
 from fem_reference import ErrorQuadrature, tensor_mesh
 from sspheat import problems
 
-from ._common import (DEFAULT_OUT, REPO, fitted_rate, fmt, markdown_table, parse_grids, parse_names, prepare_out,
-                      run_cases, run_header, save_figure, study_parser, write_csv, write_text)
+from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count, finished,
+                      fitted_rate, fmt, markdown_table, palette, parse_grids, parse_names,
+                      prepare_out, run_cases, run_header, save_figure, staged_output, study_parser,
+                      write_csv, write_text)
 
 METHODS = {
     "ssph-rsgf": ("ssph", "rsgf"),
@@ -32,18 +34,22 @@ METHODS = {
 }
 DEFAULT_PROBLEMS = ("example1", "example2", "example3", "exp_xy", "sin_sinh", "disc_jump",
                     "disc_kink")
-PAPER_GRIDS = [(5, 10), (9, 18), (17, 37)]
 DEFAULT_GRIDS = PAPER_GRIDS + [(33, 73), (65, 145), (129, 289)]
 QUICK_GRIDS = PAPER_GRIDS + [(33, 73)]
-SUPPORT_FACTOR = 2.0
+MAX_CASES = 500
+"""The most cases (problem, method, grid) one run takes; the default study has 252."""
 ERROR_INTORDER = 6
 """Quadrature degree of the continuous error integrals, the same for every method."""
-ROUND_OFF = {"l2_nodal_percent": 1e-9}
-"""Errors below these on every grid are round-off: no rate is fitted to them."""
+ROUND_OFF = {"l2_nodal_percent": 1e-9, "l2_continuous": 1e-12, "h1_seminorm": 1e-10}
+"""Round-off level of each error: no rate is fitted to errors below it on every grid, and
+the regression thresholds (studies.thresholds) never go below it."""
+ERRORS = tuple(ROUND_OFF)
+MARKERS = "os^vDxP*"
+"""Plot markers of the methods, reused in turn if there are more methods than markers."""
 COLUMNS = ["problem", "method", "variant", "nx", "ny", "nodes", "dofs", "spacing",
            "support_factor", "l2_nodal_percent", "l2_continuous", "h1_seminorm", "max_error",
            "setup_seconds", "solve_seconds", "total_seconds", "solver", "iterations",
-           "grown_nodes"]
+           "grown_nodes", "failure"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +58,15 @@ class Case:
     method: str
     nx: int
     ny: int
+
+    def columns(self):
+        """The CSV columns that say which case a row is: known before it runs, or fails."""
+        problem = problems.get_problem(self.problem)
+        kind, variant = METHODS[self.method]
+        return dict(problem=self.problem, method=kind, variant=variant, nx=self.nx, ny=self.ny,
+                    nodes=self.nx * self.ny,
+                    spacing=min(problem.a / (self.nx - 1), problem.b / (self.ny - 1)),
+                    support_factor=SUPPORT_FACTOR if kind == "ssph" else np.nan)
 
 
 def run_ssph(problem, kernel, nx, ny):
@@ -68,7 +83,7 @@ def run_ssph(problem, kernel, nx, ny):
     values = ops["value"] @ sol.temperature
     gradients = np.column_stack([ops["dx"] @ sol.temperature, ops["dy"] @ sol.temperature])
     return dict(
-        nodes=len(nodes), dofs=len(nodes), support_factor=SUPPORT_FACTOR,
+        dofs=len(nodes),
         l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
         l2_continuous=quad.l2_error(values, problem),
         h1_seminorm=quad.h1_seminorm_error(gradients, problem),
@@ -83,7 +98,7 @@ def run_fem(problem, element, nx, ny):
     res = fem_reference.solve_poisson(problem, nx, ny, element=element, intorder=ERROR_INTORDER)
     t = res.timings
     return dict(
-        nodes=nx * ny, dofs=res.dofs, support_factor=np.nan,
+        dofs=res.dofs,
         l2_nodal_percent=res.l2_nodal_percent, l2_continuous=res.l2_error,
         h1_seminorm=res.h1_seminorm_error, max_error=res.max_nodal_error,
         setup_seconds=t["mesh"] + t["basis"] + t["assembly"], solve_seconds=t["solve"],
@@ -92,55 +107,76 @@ def run_fem(problem, element, nx, ny):
 
 
 def run_case(case):
-    """One row of convergence.csv."""
+    """The measured columns of one row of convergence.csv (``case.columns()`` are the rest)."""
     problem = problems.get_problem(case.problem)
     kind, variant = METHODS[case.method]
     run = run_ssph if kind == "ssph" else run_fem
-    row = run(problem, variant, case.nx, case.ny)
-    spacing = min(problem.a / (case.nx - 1), problem.b / (case.ny - 1))
-    return dict(problem=case.problem, method=kind, variant=variant, nx=case.nx, ny=case.ny,
-                spacing=spacing, **row)
+    return run(problem, variant, case.nx, case.ny)
 
 
 def asymptotic_rate(group, error):
-    """Fitted rate of ``error`` over the runs of ``group``: every grid but the coarsest (of 3+)."""
+    """Fitted rate of ``error`` over the runs of one problem and method (rows of
+    convergence.csv): every grid but the coarsest when there are 3 or more.
+
+    Only finished runs enter the fit, and it needs 2 of them. NaN if a spacing appears twice
+    in ``group`` (a repeated case) or if fewer than 2 finished runs remain.
+    """
+    if group.spacing.duplicated().any():
+        return float("nan")
     group = group.sort_values("spacing", ascending=False)
-    fit = group.iloc[1:] if len(group) >= 3 else group
+    fit = finished(group.iloc[1:] if len(group) >= 3 else group)
     return fitted_rate(fit.spacing, fit[error])
 
 
 def rate_table(frame, error):
-    """Fitted and pairwise rates of ``error`` per problem and method."""
+    """Fitted and pairwise rates of ``error`` per problem and method (rows of convergence.csv).
+
+    Failed runs enter no rate: a pairwise rate with a failed grid on either side is NaN.
+    A problem and method with a spacing given twice (a repeated case) gets NaN rates only.
+    """
     rows = []
     for (problem, method, variant), group in frame.groupby(["problem", "method", "variant"],
                                                            sort=False):
         group = group.sort_values("spacing", ascending=False)
-        pairwise = [fitted_rate(group.spacing.iloc[i:i + 2], group[error].iloc[i:i + 2])
+        errors = group[error].where(group.failure.isna())
+        repeated = group.spacing.duplicated().any()
+        pairwise = [float("nan") if repeated else
+                    fitted_rate(group.spacing.iloc[i:i + 2], errors.iloc[i:i + 2])
                     for i in range(len(group) - 1)]
         # errors at round-off level have no rate to speak of
-        round_off = bool(group[error].max() < ROUND_OFF.get(error, 0.0))
+        round_off = bool(errors.max() < ROUND_OFF.get(error, 0.0))
         rows.append(dict(problem=problem, method=method, variant=variant, error=error,
                          fitted_rate=np.nan if round_off else asymptotic_rate(group, error),
                          pairwise=pairwise, round_off=round_off))
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=["problem", "method", "variant", "error", "fitted_rate",
+                                       "pairwise", "round_off"])
 
 
 def label(method, variant):
     return f"SSPH {variant.upper()}" if method == "ssph" else f"FEM {variant}"
 
 
+def methods_in(frame):
+    """The (method, variant) pairs that have rows in ``frame``, in the order of METHODS."""
+    return [(m, v) for m, v in METHODS.values()
+            if ((frame.method == m) & (frame.variant == v)).any()]
+
+
 def plot_problem(frame, problem, path):
+    """The error and work-precision figure of one problem, from its finished runs."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    frame = finished(frame)
     fig, (ax_h, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
-    markers = dict(zip(METHODS, "os^vDx"))
-    for name, (method, variant) in METHODS.items():
+    methods = methods_in(frame)
+    markers = palette(methods, MARKERS)
+    for method, variant in methods:
         group = frame[(frame.method == method) & (frame.variant == variant)].sort_values("spacing")
-        if group.empty or not np.isfinite(group.l2_continuous).any():
+        if not np.isfinite(group.l2_continuous).any():
             continue
-        style = dict(marker=markers[name], linestyle="-" if method == "ssph" else "--",
+        style = dict(marker=markers[method, variant], linestyle="-" if method == "ssph" else "--",
                      label=label(method, variant))
         ax_h.loglog(group.spacing, group.l2_continuous, **style)
         ax_t.loglog(group.total_seconds, group.l2_continuous, **style)
@@ -160,12 +196,53 @@ def plot_problem(frame, problem, path):
     save_figure(path, fig, (ax_h, ax_t))
 
 
+def rate_text(value):
+    """A rate with two decimals; a dash where none could be fitted."""
+    return f"{value:.2f}" if np.isfinite(value) else "—"
+
+
+def find_rate(rates, problem, method, variant, error):
+    """The row of ``rates`` for one problem, method and error (empty if there is none)."""
+    return rates[(rates.problem == problem) & (rates.method == method)
+                 & (rates.variant == variant) & (rates.error == error)]
+
+
+def grid_rows(sub, methods, grids, column, text):
+    """Table rows, one per grid: ``text(value)`` of ``column`` per method, or *failed*."""
+    rows = []
+    for nx, ny in grids:
+        cells = [f"{nx}×{ny}"]
+        for m, v in methods:
+            hit = sub[(sub.method == m) & (sub.variant == v) & (sub.nx == nx) & (sub.ny == ny)]
+            if not len(hit):
+                cells.append("")
+            elif pd.notna(hit.failure.iloc[0]):
+                cells.append("*failed*")
+            else:
+                cells.append(text(hit[column].iloc[0]))
+        rows.append(cells)
+    return rows
+
+
+def failure_lines(frame):
+    """The report's account of the cases that did not finish, and why."""
+    failed = frame[frame.failure.notna()]
+    if failed.empty:
+        return [f"All {len(frame)} cases finished.", ""]
+    return ([f"## Cases that did not finish ({len(failed)} of {len(frame)})", "",
+             "They enter no table value and no rate.", ""]
+            + markdown_table(["problem", "method", "grid", "what happened"],
+                             [[r.problem, label(r.method, r.variant), f"{r.nx}×{r.ny}", r.failure]
+                              for r in failed.itertuples()]) + [""])
+
+
 def report(frame, rates, out, grids):
     lines = run_header("SSPH against FEM: convergence on the same nodes", "convergence")
     lines += [
-        "SSPH: strong-form collocation with support factor d = 2 (h = Δ), nodal Dirichlet rows, "
-        "SuperLU. FEM: scikit-fem on the triangle (P1, P2) or quadrilateral (Q1, Q2) tensor mesh "
-        "whose vertices are the SSPH nodes. Domain [0, 1] × [0, 2].",
+        f"SSPH: strong-form collocation with support factor d = {SUPPORT_FACTOR:g} (h = Δ), "
+        "nodal Dirichlet rows, SuperLU. FEM: scikit-fem on the triangle (P1, P2) or "
+        "quadrilateral (Q1, Q2) tensor mesh whose vertices are the SSPH nodes. Domain "
+        "[0, 1] × [0, 2].",
         "",
         "- **Eq. (15)** is the paper's nodal L2 error in percent, over all nodes (FEM: vertices).",
         "- **continuous L2** and **H1 seminorm** are absolute errors integrated by a degree-"
@@ -173,57 +250,48 @@ def report(frame, rates, out, grids):
         "field: FEM its interpolant, SSPH its kernel estimate Q1 and its derivative estimates "
         "Q2, Q3 (the supports of quadrature points near edges are grown until sound).",
         "- Fitted rates are least-squares slopes of log error against log Δ over every grid but "
-        "the coarsest; pairwise rates are between successive grids.",
+        "the coarsest, from the cases that finished (at least 2, of distinct Δ); pairwise rates "
+        "are between successive grids.",
         "- Examples 2 and 3 are separable, so FEM Q1 (and almost P1) is nodally exact on tensor "
         "meshes: compare the continuous norms, and the non-separable problems (NOTES.md).",
         "- Example 1's solution is not in H1 (its boundary data jump at two corners): no H1 error.",
         "",
     ]
+    lines += failure_lines(frame)
     for problem in frame.problem.unique():
         sub = frame[frame.problem == problem]
-        methods = [(m, v) for m, v in METHODS.values()
-                   if ((sub.method == m) & (sub.variant == v)).any()]
+        methods = methods_in(sub)
         header = ["grid", "nodes"] + [label(m, v) for m, v in methods]
-        lines += [f"## {problem}", "", f"![{problem}](figures/convergence_{problem}.png)", ""]
+        lines += [f"## {problem}", ""]
+        if finished(sub).empty:
+            lines += ["No case of this problem finished.", ""]
+        else:
+            lines += [f"![{problem}](figures/convergence_{problem}.png)", ""]
         for error, title in (("l2_nodal_percent", "Eq. (15) nodal L2 error (%)"),
                              ("l2_continuous", "continuous L2 error"),
                              ("h1_seminorm", "H1-seminorm error")):
             if not np.isfinite(sub[error]).any():
                 continue
-            rows = []
-            for nx, ny in grids:
-                cells = [f"{nx}×{ny}", str(nx * ny)]
-                for m, v in methods:
-                    hit = sub[(sub.method == m) & (sub.variant == v) & (sub.nx == nx) & (sub.ny == ny)]
-                    cells.append(fmt(hit[error].iloc[0]) if len(hit) else "")
-                rows.append(cells)
+            rows = [[cells[0], str(nx * ny), *cells[1:]] for (nx, ny), cells in
+                    zip(grids, grid_rows(sub, methods, grids, error, fmt))]
             rate_cells = ["fitted rate", ""]
             for m, v in methods:
-                r = rates[(rates.problem == problem) & (rates.method == m) & (rates.variant == v)
-                          & (rates.error == error)]
+                r = find_rate(rates, problem, m, v, error)
                 if not len(r):
                     rate_cells.append("")
                 elif r.round_off.iloc[0]:
                     rate_cells.append("round-off")
                 else:
-                    rate_cells.append(f"**{r.fitted_rate.iloc[0]:.2f}**")
+                    rate_cells.append(f"**{rate_text(r.fitted_rate.iloc[0])}**")
             lines += [f"**{title}**", ""] + markdown_table(header, rows + [rate_cells]) + [""]
-        rows = []
-        for m, v in methods:
-            r = rates[(rates.problem == problem) & (rates.method == m) & (rates.variant == v)
-                      & (rates.error == "l2_continuous")]
-            rows.append([label(m, v), ", ".join(f"{x:.2f}" for x in r.pairwise.iloc[0])])
+        rows = [[label(m, v), ", ".join(map(rate_text, find_rate(
+            rates, problem, m, v, "l2_continuous").pairwise.iloc[0]))] for m, v in methods]
         lines += ["**pairwise rates of the continuous L2 error, coarse to fine**", ""]
         lines += markdown_table(["method", "rates"], rows) + [""]
-        rows = []
-        for nx, ny in grids:
-            cells = [f"{nx}×{ny}"]
-            for m, v in methods:
-                hit = sub[(sub.method == m) & (sub.variant == v) & (sub.nx == nx) & (sub.ny == ny)]
-                cells.append(f"{hit.total_seconds.iloc[0]:.3g}" if len(hit) else "")
-            rows.append(cells)
         lines += ["**wall time, setup + solve (s)**", ""]
-        lines += markdown_table(["grid"] + [label(m, v) for m, v in methods], rows) + [""]
+        lines += markdown_table(["grid"] + [label(m, v) for m, v in methods],
+                                grid_rows(sub, methods, grids, "total_seconds",
+                                          lambda t: f"{t:.3g}")) + [""]
     write_text(out / "convergence.md", "\n".join(lines))
 
 
@@ -232,19 +300,18 @@ README_START, README_END = "<!-- headline:start -->", "<!-- headline:end -->"
 
 def headline(frame, rates):
     """Markdown lines: the continuous L2 error on the finest grid and its fitted rate."""
+    frame = finished(frame)
     finest = frame[frame.nodes == frame.nodes.max()]
     nx, ny = finest.nx.iloc[0], finest.ny.iloc[0]
-    methods = [(m, v) for m, v in METHODS.values()
-               if ((frame.method == m) & (frame.variant == v)).any()]
+    methods = methods_in(frame)
     rows = []
     for problem in frame.problem.unique():
         cells = [problem]
         for m, v in methods:
             hit = finest[(finest.problem == problem) & (finest.method == m) & (finest.variant == v)]
-            r = rates[(rates.problem == problem) & (rates.method == m) & (rates.variant == v)
-                      & (rates.error == "l2_continuous")]
-            cells.append(f"{fmt(hit.l2_continuous.iloc[0], 2)} ({r.fitted_rate.iloc[0]:.2f})"
-                         if len(hit) and len(r) else "")
+            r = find_rate(rates, problem, m, v, "l2_continuous")
+            cells.append(f"{fmt(hit.l2_continuous.iloc[0], 2)} "
+                         f"({rate_text(r.fitted_rate.iloc[0])})" if len(hit) and len(r) else "")
         rows.append(cells)
     return ([f"Continuous L2 error on the {nx}×{ny} grid and, in brackets, the fitted rate "
              "(from [reports/convergence.md](reports/convergence.md), generated by "
@@ -264,53 +331,63 @@ def update_readme(frame, rates, readme=REPO / "README.md"):
 
 
 def run_study(problem_names, method_names, grids, jobs=1):
-    """All cases as a data frame with the columns of convergence.csv."""
+    """All cases as a data frame with the columns of convergence.csv.
+
+    A case that raises becomes a row with its ``failure`` and NaN errors; the others go on.
+    """
     cases = [Case(p, m, nx, ny) for p in problem_names for m in method_names for nx, ny in grids]
-    rows = run_cases(run_case, cases, jobs, "convergence")
-    return pd.DataFrame(rows)[COLUMNS]
+    results = run_cases(run_case, cases, jobs, "convergence")
+    frame = pd.DataFrame([dict(c.columns(), **r) for c, r in zip(cases, results)],
+                         columns=COLUMNS)
+    # counts stay whole numbers beside the empty cells of failed cases
+    return frame.astype({c: "Int64" for c in ("dofs", "iterations", "grown_nodes")})
 
 
 def all_rates(frame):
-    return pd.concat([rate_table(frame, e) for e in ("l2_nodal_percent", "l2_continuous",
-                                                      "h1_seminorm")], ignore_index=True)
+    return pd.concat([rate_table(frame, e) for e in ERRORS], ignore_index=True)
 
 
 def main(argv=None):
-    parser = study_parser("convergence", __doc__.split("\n")[0])
-    parser.add_argument("--grids", help="comma-separated NXxNY grids (default: the paper's "
-                        "5x10, 9x18, 17x37 refined to 129x289)")
+    parser = study_parser("convergence", __doc__.split("\n")[0], jobs=True)
+    parser.add_argument("--grids", help="comma-separated NXxNY grids, each once (default: the "
+                        "paper's 5x10, 9x18, 17x37 refined to 129x289)")
     parser.add_argument("--quick", action="store_true", help=f"grids "
                         f"{', '.join(f'{a}x{b}' for a, b in QUICK_GRIDS)} only")
     parser.add_argument("--problems", default=",".join(DEFAULT_PROBLEMS),
-                        help=f"comma-separated, from: {', '.join(problems.CATALOGUE)}")
+                        help=f"comma-separated, each once, from: {', '.join(problems.CATALOGUE)}")
     parser.add_argument("--methods", default=",".join(METHODS),
-                        help=f"comma-separated, from: {', '.join(METHODS)}")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+                        help=f"comma-separated, each once, from: {', '.join(METHODS)}; "
+                             f"problems x methods x grids must make at most {MAX_CASES} cases")
     args = parser.parse_args(argv)
+    if args.grids is not None and args.quick:
+        parser.error("give --grids or --quick, not both")
     try:
-        grids = parse_grids(args.grids) if args.grids else (QUICK_GRIDS if args.quick
-                                                            else DEFAULT_GRIDS)
+        grids = (parse_grids(args.grids) if args.grids is not None
+                 else QUICK_GRIDS if args.quick else DEFAULT_GRIDS)
         problem_names = parse_names(args.problems, list(problems.CATALOGUE), "problem")
         method_names = parse_names(args.methods, list(METHODS), "method")
     except ValueError as exc:
         parser.error(str(exc))
-    if args.grids and args.quick:
-        parser.error("give --grids or --quick, not both")
-    if args.jobs < 1:
-        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    check_case_count(parser, len(problem_names) * len(method_names) * len(grids), MAX_CASES,
+                     "--problems, --methods and --grids")
     out = prepare_out(parser, args.out)
 
-    frame = run_study(problem_names, method_names, grids, args.jobs)
-    rates = all_rates(frame)
-    for problem in frame.problem.unique():
-        plot_problem(frame[frame.problem == problem], problem,
-                     out / "figures" / f"convergence_{problem}.png")
-    write_csv(out / "convergence.csv", frame)
-    report(frame, rates, out, grids)
+    with staged_output(parser, out) as stage:
+        frame = run_study(problem_names, method_names, grids, args.jobs)
+        rates = all_rates(frame)
+        write_csv(stage / "convergence.csv", frame)   # data first: plots cannot lose them
+        report(frame, rates, stage, grids)
+        plotted = finished(frame).problem.unique()
+        for problem in plotted:
+            plot_problem(frame[frame.problem == problem], problem,
+                         stage / "figures" / f"convergence_{problem}.png")
     if out.resolve() == DEFAULT_OUT.resolve() and args.grids is None and not args.quick:
         update_readme(frame, rates)   # the committed reports' headline
-    print(f"wrote {out / 'convergence.md'}, {out / 'convergence.csv'} and "
-          f"{frame.problem.nunique()} figures")
+    print(f"wrote {out / 'convergence.md'}, {out / 'convergence.csv'} and {len(plotted)} figures")
+    failed = frame.failure.notna().sum()
+    if failed:
+        print(f"{failed} of {len(frame)} cases did not finish: listed in "
+              f"{out / 'convergence.md'}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -24,8 +24,8 @@ import pandas as pd
 
 import sspheat
 
-from ._common import (fitted_rate, fmt, markdown_table, prepare_out, run_header, save_figure,
-                      study_parser, write_csv, write_text)
+from ._common import (attempt, finished, fitted_rate, fmt, markdown_table, prepare_out, run_header,
+                      save_figure, staged_output, study_parser, write_csv, write_text)
 
 PROBLEM = "exp_xy"
 """Smooth and not separable, so nodal errors are a fair yardstick for both methods."""
@@ -119,8 +119,9 @@ def run_case(case):
 def run_study(sizes, methods, repeats, progress=True, worker=run_case):
     """Every method at every size, each case in a fresh process.
 
-    A case whose process dies (most likely killed for running out of memory) is recorded
-    with its ``failure`` and the method is not tried at larger sizes; the study goes on.
+    A case that raises is recorded with its ``failure``, and so is a case whose process dies
+    (most likely killed for running out of memory), whose method is then not tried at larger
+    sizes; the study goes on.
     """
     from tqdm import tqdm
 
@@ -138,17 +139,12 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case):
         # caches; a pool of its own, so that a killed process does not end the study
         with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
             try:
-                rows.append(pool.submit(worker, case).result())
+                rows.append(dict(case.columns(), **pool.submit(attempt, worker, case).result()))
             except BrokenProcessPool:
                 failed[method] = case.nodes
                 rows.append(dict(case.columns(), failure="its process died (most likely "
                                                           "killed for running out of memory)"))
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
-
-
-def finished(frame):
-    """The rows of the cases that ran to the end."""
-    return frame[frame.failure.isna()]
 
 
 def growth_exponents(frame, low=1e4, high=1e6):
@@ -326,10 +322,11 @@ def main(argv=None):
         parser.error(f"no size of {', '.join(f'{n:g}' for n in TARGET_NODES)} lies in "
                      "[--min-nodes, --max-nodes]")
     out = prepare_out(parser, args.out)
-    frame = run_study(sizes, METHODS, args.repeats)
-    write_csv(out / "performance.csv", frame)
-    plot(finished(frame), out)
-    report(frame, out)
+    with staged_output(parser, out) as stage:
+        frame = run_study(sizes, METHODS, args.repeats)
+        write_csv(stage / "performance.csv", frame)   # data first: plots cannot lose them
+        report(frame, stage)
+        plot(finished(frame), stage)
     print(f"wrote {out / 'performance.md'} and {out / 'performance.csv'}")
 
 

@@ -5,7 +5,8 @@
 Writes ``support_sweep.csv``, ``support_sweep_timing.csv``, ``support_sweep.md`` and
 ``figures/support_sweep_<example>.png`` into ``--out`` (``reports/`` by default).
 Where d leaves a particle with too few neighbours (or a singular C) the run is
-recorded with status ``too few neighbours`` and marked in table and plot.
+recorded with status ``too few neighbours`` and marked in table and plot; a run that
+fails otherwise is recorded with status ``failed`` and its ``failure``, and listed.
 """
 
 import sys
@@ -18,20 +19,28 @@ import pandas as pd
 import sspheat
 from sspheat import problems
 
-from ._common import (fmt, markdown_table, parse_grids, parse_names, prepare_out, run_cases,
-                      run_header, save_figure, study_parser, write_csv, write_text)
+from ._common import (PAPER_GRIDS, SUPPORT_FACTOR, check_case_count, fmt, format_grids,
+                      markdown_table, palette, parse_grids, parse_names, prepare_out, run_cases,
+                      run_header, save_figure, staged_output, study_parser, write_csv, write_text)
 
 EXAMPLES = ("example1", "example2", "example3")
 KERNELS = ("rsgf", "rgf")
-PAPER_GRIDS = [(5, 10), (9, 18), (17, 37)]
 D_MIN, D_MAX, D_STEP = 1.5, 4.0, 0.1
+D_STEP_MIN = 0.01
+"""The finest step in d: 251 values, 4,518 cases and 502 timings on the default grids."""
+MAX_CASES = 6000
+"""The most cases (solves and timings) one sweep takes; the default sweep has 520."""
 TIMING_GRID = (129, 289)
 TIMING_REPEATS = 5
 COLUMNS = ["problem", "kernel", "nx", "ny", "nodes", "support_factor", "status",
-           "l2_nodal_percent", "basis_seconds", "first_bad_node", "sufficient_support_factor"]
+           "l2_nodal_percent", "basis_seconds", "first_bad_node", "sufficient_support_factor",
+           "failure"]
 TIMING_COLUMNS = ["kernel", "nx", "ny", "nodes", "support_factor", "status", "basis_seconds",
-                  "nonzeros_per_row"]
-OK, TOO_FEW = "ok", "too few neighbours"
+                  "nonzeros_per_row", "failure"]
+OK, TOO_FEW, FAILED = "ok", "too few neighbours", "failed"
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+"""Plot colours of the grids, reused in turn if there are more grids than colours."""
 
 
 @dataclass(frozen=True)
@@ -42,21 +51,25 @@ class Case:
     ny: int
     support_factor: float
 
+    def columns(self):
+        """The CSV columns that say which case a row is: known before it runs, or fails."""
+        return dict(problem=self.problem, kernel=self.kernel, nx=self.nx, ny=self.ny,
+                    nodes=self.nx * self.ny, support_factor=self.support_factor)
+
 
 def run_case(case):
+    """The measured columns of one row of support_sweep.csv."""
     problem = problems.get_problem(case.problem)
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
-    row = dict(problem=case.problem, kernel=case.kernel, nx=case.nx, ny=case.ny,
-               nodes=len(nodes), support_factor=case.support_factor)
     try:
         sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
                                     kernel=case.kernel, support_factor=case.support_factor)
     except sspheat.StencilError as error:
-        return dict(row, status=TOO_FEW, l2_nodal_percent=np.nan, basis_seconds=np.nan,
+        return dict(status=TOO_FEW, l2_nodal_percent=np.nan, basis_seconds=np.nan,
                     first_bad_node=error.index,
                     sufficient_support_factor=error.sufficient_support_factor)
     exact = problem.exact(*nodes.points.T)
-    return dict(row, status=OK, l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
+    return dict(status=OK, l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
                 basis_seconds=sol.timings["operators"], first_bad_node=-1,
                 sufficient_support_factor=np.nan)
 
@@ -64,8 +77,6 @@ def run_case(case):
 def time_basis(case):
     """Median wall time of the interior SSPH Laplacian on a larger grid, for the cost panel."""
     nodes = sspheat.uniform_grid(case.nx, case.ny, 1.0, 2.0)
-    row = dict(kernel=case.kernel, nx=case.nx, ny=case.ny, nodes=len(nodes),
-               support_factor=case.support_factor)
     times = []
     try:
         for _ in range(TIMING_REPEATS):
@@ -75,13 +86,31 @@ def time_basis(case):
                                          support_factor=case.support_factor)
             times.append(time.perf_counter() - start)
     except sspheat.StencilError:
-        return dict(row, status=TOO_FEW, basis_seconds=np.nan, nonzeros_per_row=np.nan)
+        return dict(status=TOO_FEW, basis_seconds=np.nan, nonzeros_per_row=np.nan)
     nnz = ops["laplacian"].nnz / ops["laplacian"].shape[0]
-    return dict(row, status=OK, basis_seconds=float(np.median(times)), nonzeros_per_row=nnz)
+    return dict(status=OK, basis_seconds=float(np.median(times)), nonzeros_per_row=nnz)
 
 
 def support_factors(d_min=D_MIN, d_max=D_MAX, step=D_STEP):
     return [round(d, 10) for d in np.arange(d_min, d_max + step / 2, step)]
+
+
+def check_step(step):
+    """ValueError unless ``step`` lies in [D_STEP_MIN, D_STEP] and divides 0.5.
+
+    Dividing 0.5 puts the paper's d = 2 and both ends of [1.5, 4] among the swept values.
+    """
+    parts = 0.5 / step if np.isfinite(step) and step > 0 else np.nan
+    if not (D_STEP_MIN <= step <= D_STEP and abs(parts - round(parts)) < 1e-9 * parts):
+        raise ValueError(f"--step must be in [{D_STEP_MIN}, {D_STEP}] and divide 0.5 (so that "
+                         f"d = {SUPPORT_FACTOR:g} is swept), e.g. 0.1, 0.05, 0.025, 0.02, 0.01; "
+                         f"got {step}")
+
+
+def d_label(d):
+    """A support factor as the reports write it: 2.0, 1.55, 1.5125."""
+    text = f"{d:.10g}"
+    return text if "." in text else f"{text}.0"
 
 
 def plot_example(frame, timing, example, path):
@@ -90,28 +119,31 @@ def plot_example(frame, timing, example, path):
     import matplotlib.pyplot as plt
 
     fig, (ax_e, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
-    colours = dict(zip(sorted(frame.nodes.unique()), ("tab:blue", "tab:orange", "tab:green",
-                                                      "tab:red", "tab:purple")))
+    grids = sorted(set(zip(frame.nx, frame.ny)), key=lambda g: (g[0] * g[1], g))
+    colours = palette(grids, COLOURS)
+    factors = np.sort(frame.support_factor.unique())
+    half_step = np.diff(factors).min() / 2 if len(factors) > 1 else D_STEP / 2
     for (nx, ny, kernel), group in frame.groupby(["nx", "ny", "kernel"]):
         group = group.sort_values("support_factor")
         ok = group[group.status == OK]
-        style = dict(color=colours[nx * ny], linestyle="-" if kernel == "rsgf" else "--",
+        style = dict(color=colours[nx, ny], linestyle="-" if kernel == "rsgf" else "--",
                      marker="o" if kernel == "rsgf" else "s", markersize=3)
         name = f"{nx}×{ny} {kernel.upper()}"
         ax_e.semilogy(ok.support_factor, ok.l2_nodal_percent, label=name, **style)
         bad = group[group.status == TOO_FEW]
         if len(bad) and kernel == "rsgf":
             # shade the unsound d and mark them along the bottom axis, not at an error value
-            ax_e.axvspan(bad.support_factor.min() - D_STEP / 2, bad.support_factor.max() + D_STEP / 2,
-                         color=colours[nx * ny], alpha=0.08)
-            ax_e.plot(bad.support_factor, np.full(len(bad), 0.03), "x", color=colours[nx * ny],
+            ax_e.axvspan(bad.support_factor.min() - half_step, bad.support_factor.max() + half_step,
+                         color=colours[nx, ny], alpha=0.08)
+            ax_e.plot(bad.support_factor, np.full(len(bad), 0.03), "x", color=colours[nx, ny],
                       transform=ax_e.get_xaxis_transform())
     for kernel, group in timing.groupby("kernel"):
         ok = group[group.status == OK].sort_values("support_factor")
         ax_t.plot(ok.support_factor, 1e3 * ok.basis_seconds, marker="o" if kernel == "rsgf" else "s",
                   markersize=3, linestyle="-" if kernel == "rsgf" else "--", label=kernel.upper())
-    ax_e.axvline(2.0, color="0.5", lw=0.8, linestyle=":")
-    ax_e.set_xlabel("support factor d (support radius in units of Δ; d = 2 is h = Δ)")
+    ax_e.axvline(SUPPORT_FACTOR, color="0.5", lw=0.8, linestyle=":")
+    ax_e.set_xlabel(f"support factor d (support radius in units of Δ; d = {SUPPORT_FACTOR:g} "
+                    "is h = Δ)")
     ax_e.set_ylabel("Eq. (15) L2 error of T (%)")
     ax_e.set_title(f"{example}: error against d (× and shading: too few neighbours)")
     ax_t.set_xlabel("support factor d")
@@ -126,12 +158,32 @@ def optimum_table(frame):
     for (problem, nx, ny, kernel), group in frame[frame.status == OK].groupby(
             ["problem", "nx", "ny", "kernel"], sort=False):
         best = group.loc[group.l2_nodal_percent.idxmin()]
-        at2 = group[np.isclose(group.support_factor, 2.0)]
+        at2 = group[np.isclose(group.support_factor, SUPPORT_FACTOR)]
         rows.append(dict(problem=problem, nx=nx, ny=ny, kernel=kernel,
                          best_d=best.support_factor, best_error=best.l2_nodal_percent,
                          error_at_2=at2.l2_nodal_percent.iloc[0] if len(at2) else np.nan,
                          smallest_sound_d=group.support_factor.min()))
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=["problem", "nx", "ny", "kernel", "best_d", "best_error",
+                                       "error_at_2", "smallest_sound_d"])
+
+
+def status_cell(row, text):
+    """A table cell: *few* or *failed* for a run that did not give a value, else ``text()``."""
+    return {TOO_FEW: "*few*", FAILED: "*failed*"}.get(row.status) or text()
+
+
+def failure_lines(frame, timing):
+    """The report's account of the runs that failed other than by too few neighbours."""
+    rows = [[r.problem, f"{r.nx}×{r.ny}", r.kernel, d_label(r.support_factor), r.failure]
+            for r in frame[frame.status == FAILED].itertuples()]
+    rows += [["(basis timing)", f"{r.nx}×{r.ny}", r.kernel, d_label(r.support_factor), r.failure]
+             for r in timing[timing.status == FAILED].itertuples()]
+    if not rows:
+        return []
+    return ([f"## Runs that failed ({len(rows)})", "",
+             "Not for too few neighbours: they raised another error, and enter no table value.",
+             ""]
+            + markdown_table(["example", "grid", "kernel", "d", "what happened"], rows) + [""])
 
 
 def report(frame, timing, out):
@@ -144,12 +196,12 @@ def report(frame, timing, out):
         f"Laplacian on a {timing.nx.iloc[0]}×{timing.ny.iloc[0]} grid (the paper's grids build "
         f"in milliseconds, too short to time), median of {TIMING_REPEATS} runs.",
         "",
-        "## Basis cost against d",
-        "",
     ]
-    rows = [[f"{r.support_factor:.1f}", r.kernel,
-             "*few*" if r.status == TOO_FEW else f"{r.nonzeros_per_row:.1f}",
-             "" if r.status == TOO_FEW else f"{1e3 * r.basis_seconds:.1f}"]
+    lines += failure_lines(frame, timing)
+    lines += ["## Basis cost against d", ""]
+    rows = [[d_label(r.support_factor), r.kernel,
+             status_cell(r, lambda: f"{r.nonzeros_per_row:.1f}"),
+             status_cell(r, lambda: f"{1e3 * r.basis_seconds:.1f}")]
             for r in timing.sort_values(["kernel", "support_factor"]).itertuples()]
     lines += markdown_table(["d", "kernel", "stencil size (nonzeros per row)", "time (ms)"], rows)
     lines += [
@@ -158,77 +210,96 @@ def report(frame, timing, out):
         "",
     ]
     best = optimum_table(frame)
-    rows = [[r.problem, f"{r.nx}×{r.ny}", r.kernel, f"{r.smallest_sound_d:.1f}",
-             f"{r.best_d:.1f}", fmt(r.best_error), fmt(r.error_at_2)] for r in best.itertuples()]
+    rows = [[r.problem, f"{r.nx}×{r.ny}", r.kernel, d_label(r.smallest_sound_d),
+             d_label(r.best_d), fmt(r.best_error), fmt(r.error_at_2)] for r in best.itertuples()]
     lines += markdown_table(["example", "grid", "kernel", "smallest sound d", "best d",
-                             "L2 at best d (%)", "L2 at d = 2 (%)"], rows) + [""]
+                             "L2 at best d (%)", f"L2 at d = {SUPPORT_FACTOR:g} (%)"], rows) + [""]
     for example in frame.problem.unique():
         sub = frame[frame.problem == example]
         cols = [(nx, ny, k) for nx, ny in sub[["nx", "ny"]].drop_duplicates().itertuples(index=False)
-                for k in KERNELS if ((sub.kernel == k) & (sub.nx == nx)).any()]
+                for k in KERNELS if ((sub.kernel == k) & (sub.nx == nx) & (sub.ny == ny)).any()]
         lines += [f"## {example}", "", f"![{example}](figures/support_sweep_{example}.png)", "",
                   "Eq. (15) L2 error (%); *few* = too few neighbours", ""]
         rows = []
         for d in sorted(sub.support_factor.unique()):
-            cells = [f"{d:.1f}"]
+            cells = [d_label(d)]
             for nx, ny, k in cols:
-                hit = sub[(sub.support_factor == d) & (sub.nx == nx) & (sub.kernel == k)]
-                if not len(hit):
-                    cells.append("")
-                elif hit.status.iloc[0] == TOO_FEW:
-                    cells.append("*few*")
-                else:
-                    cells.append(fmt(hit.l2_nodal_percent.iloc[0]))
+                hit = sub[(sub.support_factor == d) & (sub.nx == nx) & (sub.ny == ny)
+                          & (sub.kernel == k)]
+                cells.append(status_cell(hit.iloc[0], lambda: fmt(hit.l2_nodal_percent.iloc[0]))
+                             if len(hit) else "")
             rows.append(cells)
         lines += markdown_table(["d"] + [f"{nx}×{ny} {k.upper()}" for nx, ny, k in cols], rows)
         lines += [""]
     write_text(out / "support_sweep.md", "\n".join(lines))
 
 
-def run_study(examples, grids, factors, timing_grid=TIMING_GRID, jobs=1):
-    """(errors, basis timings) as data frames."""
+def rows_of(cases, results, columns):
+    """The data frame of a sweep's cases: a case that raised has status ``failed``."""
+    frame = pd.DataFrame([dict(c.columns(), **r) for c, r in zip(cases, results)],
+                         columns=columns)
+    frame.loc[frame.failure.notna(), "status"] = FAILED
+    # node numbers stay whole numbers beside the empty cells of failed cases
+    return frame.astype({c: "Int64" for c in ("first_bad_node",) if c in columns})
+
+
+def sweep_cases(examples, grids, factors, timing_grid=TIMING_GRID):
+    """(sweep cases, timing cases) of a run."""
     cases = [Case(p, k, nx, ny, d) for p in examples for nx, ny in grids for k in KERNELS
              for d in factors]
-    frame = pd.DataFrame(run_cases(run_case, cases, jobs, "support sweep"))[COLUMNS]
+    return cases, [Case("", k, *timing_grid, d) for k in KERNELS for d in factors]
+
+
+def run_study(examples, grids, factors, timing_grid=TIMING_GRID, jobs=1):
+    """(errors, basis timings) as data frames; a case that raises becomes a failed row."""
+    cases, timing_cases = sweep_cases(examples, grids, factors, timing_grid)
+    frame = rows_of(cases, run_cases(run_case, cases, jobs, "support sweep"), COLUMNS)
     # timed one at a time, so parallel runs do not disturb each other's clocks
-    timing_cases = [Case("", k, *timing_grid, d) for k in KERNELS for d in factors]
-    timing = pd.DataFrame(run_cases(time_basis, timing_cases, 1, "basis timing"))
-    return frame, timing[TIMING_COLUMNS]
+    timing = rows_of(timing_cases, run_cases(time_basis, timing_cases, 1, "basis timing"),
+                     TIMING_COLUMNS)
+    return frame, timing
 
 
 def main(argv=None):
-    parser = study_parser("support_sweep", __doc__.split("\n")[0])
-    parser.add_argument("--grids", default="5x10,9x18,17x37", help="comma-separated NXxNY grids")
+    parser = study_parser("support_sweep", __doc__.split("\n")[0], jobs=True)
+    parser.add_argument("--grids", default=format_grids(PAPER_GRIDS),
+                        help="comma-separated NXxNY grids, each once")
     parser.add_argument("--problems", default=",".join(EXAMPLES),
-                        help=f"comma-separated, from: {', '.join(problems.CATALOGUE)}")
-    parser.add_argument("--timing-grid", default="129x289",
+                        help=f"comma-separated, each once, from: {', '.join(problems.CATALOGUE)}")
+    parser.add_argument("--timing-grid", default=format_grids([TIMING_GRID]),
                         help="one NXxNY grid on which the basis cost is timed")
-    parser.add_argument("--step", type=float, default=D_STEP, help="step in d (at most 0.1)")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    parser.add_argument("--step", type=float, default=D_STEP,
+                        help=f"step in d, from {D_STEP_MIN} to {D_STEP}, dividing 0.5; "
+                             f"problems x grids x kernels x values of d, plus the timings, "
+                             f"must make at most {MAX_CASES:,} cases")
     args = parser.parse_args(argv)
     try:
         grids = parse_grids(args.grids)
-        timing_grid = parse_grids(args.timing_grid)
+        timing_grid = parse_grids(args.timing_grid, "--timing-grid")
         if len(timing_grid) != 1:
             raise ValueError("--timing-grid takes one grid")
         examples = parse_names(args.problems, list(problems.CATALOGUE), "problem")
+        check_step(args.step)
     except ValueError as exc:
         parser.error(str(exc))
-    if not 0 < args.step <= D_STEP:
-        parser.error(f"--step must be in (0, {D_STEP}], got {args.step}")
-    if args.jobs < 1:
-        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    factors = support_factors(step=args.step)
+    cases, timing_cases = sweep_cases(examples, grids, factors, timing_grid[0])
+    check_case_count(parser, len(cases) + len(timing_cases), MAX_CASES,
+                     f"--problems, --grids and --step {args.step} ({len(factors)} values of d)")
     out = prepare_out(parser, args.out)
 
-    frame, timing = run_study(examples, grids, support_factors(step=args.step), timing_grid[0],
-                              args.jobs)
-    for example in frame.problem.unique():
-        plot_example(frame[frame.problem == example], timing, example,
-                     out / "figures" / f"support_sweep_{example}.png")
-    write_csv(out / "support_sweep.csv", frame)
-    write_csv(out / "support_sweep_timing.csv", timing)
-    report(frame, timing, out)
+    with staged_output(parser, out) as stage:
+        frame, timing = run_study(examples, grids, factors, timing_grid[0], args.jobs)
+        write_csv(stage / "support_sweep.csv", frame)   # data first: plots cannot lose them
+        write_csv(stage / "support_sweep_timing.csv", timing)
+        report(frame, timing, stage)
+        for example in frame.problem.unique():
+            plot_example(frame[frame.problem == example], timing, example,
+                         stage / "figures" / f"support_sweep_{example}.png")
     print(f"wrote {out / 'support_sweep.md'} and {out / 'support_sweep.csv'}")
+    failed = (frame.status == FAILED).sum() + (timing.status == FAILED).sum()
+    if failed:
+        print(f"{failed} runs failed: listed in {out / 'support_sweep.md'}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -5,10 +5,11 @@
 Runs ``studies.convergence --quick`` in memory and writes
 ``tests/regression_thresholds.csv``: per problem, method, variant, grid and
 error, the largest allowed error (measured times ``ERROR_MARGIN``, and never
-below ``ROUND_OFF_FLOOR`` for errors at round-off level); per problem, method,
+below the round-off level ``convergence.ROUND_OFF``); per problem, method,
 variant and error, the smallest allowed fitted rate (measured minus
 ``RATE_MARGIN``). ``tests/test_regression.py`` checks a fresh run against it.
-A change of thresholds is then a reviewable diff of that file.
+A change of thresholds is then a reviewable diff of that file. A run in which
+a case failed gives no thresholds: the command names the cases and exits 1.
 """
 
 import sys
@@ -23,8 +24,6 @@ THRESHOLDS = REPO / "tests" / "regression_thresholds.csv"
 ERROR_MARGIN = 1.05
 """Errors are deterministic up to round-off; 5 % covers other BLAS builds, not a change of method."""
 RATE_MARGIN = 0.05
-ROUND_OFF_FLOOR = {"l2_nodal_percent": 1e-9, "l2_continuous": 1e-12, "h1_seminorm": 1e-10}
-ERRORS = tuple(ROUND_OFF_FLOOR)
 
 
 def measured_quick_run(jobs=1):
@@ -34,16 +33,30 @@ def measured_quick_run(jobs=1):
     return frame, convergence.all_rates(frame)
 
 
+def case_name(r):
+    return f"{r.problem} {r.method}-{r.variant} {r.nx}x{r.ny}"
+
+
+def failed_cases(frame):
+    """A message per case of ``frame`` that did not finish, naming it and why."""
+    return [f"{case_name(r)} did not finish: {r.failure}"
+            for r in frame[frame.failure.notna()].itertuples()]
+
+
 def derive(frame, rates):
+    """The thresholds of a measured run; ValueError naming its failed cases if it has any."""
+    failures = failed_cases(frame)
+    if failures:
+        raise ValueError("no thresholds from a run with failed cases:\n" + "\n".join(failures))
     rows = []
     for r in frame.itertuples():
-        for error in ERRORS:
+        for error in convergence.ERRORS:
             value = getattr(r, error)
             if np.isfinite(value):
                 rows.append(dict(problem=r.problem, method=r.method, variant=r.variant,
                                  nx=r.nx, ny=r.ny, error=error, kind="max_error",
-                                 measured=value,
-                                 allowed=max(ERROR_MARGIN * value, ROUND_OFF_FLOOR[error])))
+                                 measured=value, allowed=max(ERROR_MARGIN * value,
+                                                             convergence.ROUND_OFF[error])))
     for r in rates.itertuples():
         if np.isfinite(r.fitted_rate):
             rows.append(dict(problem=r.problem, method=r.method, variant=r.variant, nx=0, ny=0,
@@ -53,18 +66,20 @@ def derive(frame, rates):
 
 
 def check(frame, rates, thresholds):
-    """Messages naming every case over its threshold (an empty list when all pass)."""
-    failures = []
+    """Messages naming every failed case and every case over its threshold (empty: all pass)."""
+    failures = failed_cases(frame)
     runs = frame.set_index(["problem", "method", "variant", "nx", "ny"])
     fits = rates.set_index(["problem", "method", "variant", "error"])
     for t in thresholds.itertuples():
         if t.kind == "max_error":
-            value = runs.loc[(t.problem, t.method, t.variant, t.nx, t.ny), t.error]
+            key = (t.problem, t.method, t.variant, t.nx, t.ny)
+            value = runs.loc[key, t.error] if key in runs.index else np.nan
             if not value <= t.allowed:
-                failures.append(f"{t.problem} {t.method}-{t.variant} {t.nx}x{t.ny} {t.error}: "
+                failures.append(f"{case_name(t)} {t.error}: "
                                 f"measured {value:.6e} > allowed {t.allowed:.6e}")
         else:
-            value = fits.loc[(t.problem, t.method, t.variant, t.error), "fitted_rate"]
+            key = (t.problem, t.method, t.variant, t.error)
+            value = fits.loc[key, "fitted_rate"] if key in fits.index else np.nan
             if not value >= t.allowed:
                 failures.append(f"{t.problem} {t.method}-{t.variant} fitted rate of {t.error}: "
                                 f"measured {value:.3f} < allowed {t.allowed:.3f}")
@@ -72,13 +87,14 @@ def check(frame, rates, thresholds):
 
 
 def main(argv=None):
-    parser = study_parser("thresholds", __doc__.split("\n")[0], writes_reports=False)
-    parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    parser = study_parser("thresholds", __doc__.split("\n")[0], writes_reports=False, jobs=True)
     args = parser.parse_args(argv)
-    if args.jobs < 1:
-        parser.error(f"--jobs must be at least 1, got {args.jobs}")
     frame, rates = measured_quick_run(args.jobs)
-    thresholds = derive(frame, rates)
+    try:
+        thresholds = derive(frame, rates)
+    except ValueError as exc:
+        print(f"{parser.prog}: {exc}", file=sys.stderr)
+        return 1
     write_csv(THRESHOLDS, thresholds)
     print(f"wrote {len(thresholds)} thresholds to {THRESHOLDS}")
 
