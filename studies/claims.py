@@ -15,10 +15,10 @@ import pandas as pd
 
 from ._common import (SUPPORT_FACTOR, describe_failure, finished, fmt, markdown_table,
                       prepare_out, run_header, staged_output, study_parser, write_text)
-from .convergence import asymptotic_rate
-from .support_sweep import d_label
+from .convergence import asymptotic_rate, rate_text
+from .support_sweep import KERNELS, d_label
 
-HOLDS, PARTLY, FAILS = "holds", "holds partly", "does not hold"
+HOLDS, PARTLY, FAILS, NOT_CHECKED = "holds", "holds partly", "does not hold", "not checked"
 QUADRATIC = 2.0
 """The rate of claim 4."""
 RATE_TOLERANCE = 0.2
@@ -44,7 +44,7 @@ def load(out):
 
     Each must be readable, hold the columns of CSV_COLUMNS and at least one row; whole-number
     and number columns must hold numbers (numbers may be empty only for failed runs). Failed
-    runs of the convergence study are dropped: no claim rests on them.
+    runs stay in the convergence frame: no claim rests on them, and rates leave them out.
     """
     frames = {}
     for name, (study, text, whole, numbers) in CSV_COLUMNS.items():
@@ -58,8 +58,7 @@ def load(out):
         if unknown:
             raise ValueError(f"{path}: unknown status {sorted(unknown)[0]!r} (expected one of "
                              f"{', '.join(SWEEP_STATUSES)}); {rerun}")
-    frames["convergence"] = finished(frames["convergence"])
-    if frames["convergence"].empty:
+    if finished(frames["convergence"]).empty:
         raise ValueError(f"{Path(out) / 'convergence.csv'}: no case finished; rerun "
                          f"python -m studies.convergence --out {out}")
     return frames
@@ -100,13 +99,24 @@ def checked_table(path, frame, text, whole, numbers, rerun):
 
 
 def ssph(frame):
+    """The SSPH runs of convergence.csv, failed ones included (rates leave them out)."""
     return frame[frame.method == "ssph"]
+
+
+def fit_grids(group):
+    """'5×10 to 17×37': the finished grids an asymptotic rate of ``group`` is fitted over."""
+    group = group.sort_values("spacing", ascending=False)
+    fit = finished(group.iloc[1:] if len(group) >= 3 else group)
+    return (f"{fit.nx.iloc[0]}×{fit.ny.iloc[0]} to {fit.nx.iloc[-1]}×{fit.ny.iloc[-1]}"
+            if len(fit) else "no grid")
 
 
 def claim_convergence(conv, sweep):
     """Claim 1: the L2 error decreases as the number of particles increases."""
     bad, total = [], 0
-    for (problem, kernel), g in ssph(conv).groupby(["problem", "variant"]):
+    for (problem, kernel), g in finished(ssph(conv)).groupby(["problem", "variant"]):
+        if g.nx.nunique() < 2:
+            continue
         e = g.sort_values("nodes").l2_nodal_percent.to_numpy()
         total += 1
         if np.any(np.diff(e) >= 0):
@@ -119,6 +129,9 @@ def claim_convergence(conv, sweep):
         e = g.sort_values("nodes").l2_nodal_percent.to_numpy()
         if np.any(np.diff(e) >= 0):
             bad.append(f"sweep, {problem} {kernel.upper()} d = {d_label(d)}")
+    if not total:
+        return NOT_CHECKED, ["No SSPH series with 2 or more finished grids in convergence.csv "
+                             "or support_sweep.csv."]
     verdict = HOLDS if not bad else PARTLY
     text = [f"Of {total} series (SSPH problem and kernel over the convergence grids, and each "
             f"example, kernel and d of the sweep over the paper's grids), {total - len(bad)} "
@@ -132,20 +145,25 @@ def claim_convergence(conv, sweep):
 def claim_rsgf_better(conv, sweep):
     """Claim 2: the revised super Gauss function always gives the smaller L2 error."""
     lines, worse, total = [], [], 0
-    s = ssph(conv)
+    s = finished(ssph(conv))
     for error in ("l2_nodal_percent", "l2_continuous"):
-        pivot = s.pivot_table(index=["problem", "nx", "ny"], columns="variant", values=error)
+        pivot = s.pivot_table(index=["problem", "nx", "ny"], columns="variant",
+                              values=error).reindex(columns=list(KERNELS)).dropna()
         total += len(pivot)
         for (problem, nx, ny), r in pivot.iterrows():
             if r.rgf < r.rsgf:
                 worse.append(f"{problem} {nx}×{ny} ({error}: RGF {fmt(r.rgf)} < RSGF {fmt(r.rsgf)})")
     pivot = sweep[sweep.status == "ok"].pivot_table(
         index=["problem", "nx", "ny", "support_factor"], columns="kernel",
-        values="l2_nodal_percent").dropna()
+        values="l2_nodal_percent").reindex(columns=list(KERNELS)).dropna()
     total += len(pivot)
+    if not total:
+        return NOT_CHECKED, ["No run has both kernels on the same nodes (and d) in "
+                             "convergence.csv or support_sweep.csv."]
     sweep_worse = pivot[pivot.rgf < pivot.rsgf]
     for (problem, nx, ny, d), r in sweep_worse.iterrows():
-        worse.append(f"{problem} {nx}×{ny} d = {d_label(d)} (RGF {fmt(r.rgf)} < RSGF {fmt(r.rsgf)})")
+        worse.append(f"{problem} {nx}×{ny} d = {d_label(d)} "
+                     f"(RGF {fmt(r.rgf)} < RSGF {fmt(r.rsgf)})")
     ratio = (pivot.rgf / pivot.rsgf)
     lines.append(f"RSGF is smaller in {total - len(worse)} of {total} paired comparisons "
                  "(convergence study: nodal and continuous L2 per problem and grid; sweep: per "
@@ -164,24 +182,35 @@ def claim_rsgf_better(conv, sweep):
 def claim_optimum_d(sweep, timing):
     """Claim 3: d = 2 is optimal; larger d costs more CPU time and raises the error."""
     ok = sweep[sweep.status == "ok"]
-    rows, best_is_2, within_1, within_5, total = [], 0, 0, 0, 0
+    t = timing[timing.status == "ok"]
+    t2 = t[np.isclose(t.support_factor, SUPPORT_FACTOR)].set_index("kernel").basis_seconds
+    t4 = t[np.isclose(t.support_factor, t.support_factor.max())].set_index("kernel").basis_seconds
+    if t2.empty or t.support_factor.max() <= SUPPORT_FACTOR:
+        return (NOT_CHECKED, [f"support_sweep_timing.csv has no sound timing at d = "
+                              f"{d_label(SUPPORT_FACTOR)} and at a larger d."], [])
+    rows, best_is_2, within_1, within_5, total, without_2 = [], 0, 0, 0, 0, 0
     for (problem, nx, ny, kernel), g in ok.groupby(["problem", "nx", "ny", "kernel"]):
         best = g.loc[g.l2_nodal_percent.idxmin()]
-        e2 = g[np.isclose(g.support_factor, SUPPORT_FACTOR)].l2_nodal_percent.iloc[0]
+        at2 = g[np.isclose(g.support_factor, SUPPORT_FACTOR)].l2_nodal_percent
+        if at2.empty:
+            without_2 += 1
+            continue
+        e2 = at2.iloc[0]
         total += 1
         best_is_2 += bool(np.isclose(best.support_factor, SUPPORT_FACTOR))
         within_1 += bool(e2 <= 1.01 * best.l2_nodal_percent)
         within_5 += bool(e2 <= 1.05 * best.l2_nodal_percent)
         rows.append([problem, f"{nx}×{ny}", kernel.upper(), d_label(best.support_factor),
                      fmt(best.l2_nodal_percent), fmt(e2), f"{e2 / best.l2_nodal_percent:.3f}"])
+    at_2 = ok[np.isclose(ok.support_factor, SUPPORT_FACTOR)]
     larger = ok[ok.support_factor > SUPPORT_FACTOR + 1e-9].merge(
-        ok[np.isclose(ok.support_factor, SUPPORT_FACTOR)][["problem", "nx", "ny", "kernel", "l2_nodal_percent"]],
+        at_2[["problem", "nx", "ny", "kernel", "l2_nodal_percent"]],
         on=["problem", "nx", "ny", "kernel"], suffixes=("", "_at_2"))
     raised = int((larger.l2_nodal_percent > larger.l2_nodal_percent_at_2).sum())
-    too_few = sweep[sweep.status != "ok"]
-    t = timing[timing.status == "ok"]
-    t2 = t[np.isclose(t.support_factor, SUPPORT_FACTOR)].set_index("kernel").basis_seconds
-    t4 = t[np.isclose(t.support_factor, t.support_factor.max())].set_index("kernel").basis_seconds
+    if not total:
+        return (NOT_CHECKED, [f"support_sweep.csv has no sound run at d = "
+                              f"{d_label(SUPPORT_FACTOR)}."], [])
+    too_few = sweep[sweep.status == "too few neighbours"]
     corr = t.groupby("kernel").apply(lambda g: np.corrcoef(g.support_factor, g.basis_seconds)[0, 1],
                                      include_groups=False)
     text = [
@@ -189,13 +218,18 @@ def claim_optimum_d(sweep, timing):
         f"series; d = 2 is within 1 % of the smallest error in {within_1} and within 5 % in "
         f"{within_5} of {total}.",
         f"Every d > 2 raises the error over d = 2 in {raised} of {len(larger)} runs.",
-        f"d below 2 is sound on these uniform grids down to d = {d_label(ok.support_factor.min())}; "
+        "d below 2 is sound on these uniform grids down to d = "
+        f"{d_label(ok.support_factor.min())}; "
         f"{len(too_few)} runs with smaller d had too few neighbours.",
         f"Basis cost on the {t.nx.iloc[0]}×{t.ny.iloc[0]} timing grid: "
         + ", ".join(f"{k.upper()} {1e3 * t2[k]:.0f} ms at d = 2 and {1e3 * t4[k]:.0f} ms at "
-                    f"d = {d_label(t.support_factor.max())} (correlation of time with d {corr[k]:.2f})"
+                    f"d = {d_label(t.support_factor.max())} (correlation of time with d "
+                    f"{corr[k]:.2f})"
                     for k in t2.index) + ".",
     ]
+    if without_2:
+        text.append(f"{without_2} (example, grid, kernel) series have no sound run at d = 2 "
+                    "and are left out.")
     # the claim has three parts: d = 2 optimal, cost grows with d, error grows with d
     optimum = HOLDS if best_is_2 == total else PARTLY if within_5 >= total / 2 else FAILS
     cost_grows = bool((corr > 0.5).all() and (t4 > t2).all())
@@ -226,14 +260,16 @@ def claim_quadratic(conv):
         for error in ("l2_nodal_percent", "l2_continuous"):
             r = asymptotic_rate(g, error)
             rates.append(r)
-            grids = g.sort_values("nodes")[["nx", "ny"]].to_numpy()[1:]
-            text.append(f"Example 3, {kernel.upper()}, {error}: fitted rate {r:.2f} over the "
-                        f"grids {grids[0][0]}×{grids[0][1]} to {grids[-1][0]}×{grids[-1][1]}.")
+            text.append(f"Example 3, {kernel.upper()}, {error}: fitted rate {rate_text(r)} over "
+                        f"the grids {fit_grids(g)}.")
+    if not rates or not np.isfinite(rates).all():
+        return NOT_CHECKED, text + ["convergence.csv needs SSPH runs of example3 on 3 or more "
+                                    "grids, all finished beyond the coarsest, for a rate."]
     others = []
     for problem in SMOOTH_NONHOMOGENEOUS + SMOOTH_HOMOGENEOUS:
         g = s[(s.problem == problem) & (s.variant == "rsgf")]
         if len(g) >= 3:
-            others.append(f"{problem} {asymptotic_rate(g, 'l2_continuous'):.2f}")
+            others.append(f"{problem} {rate_text(asymptotic_rate(g, 'l2_continuous'))}")
     if others:
         text.append("Continuous L2 rates (RSGF) on the other smooth problems: "
                     + ", ".join(others) + ".")
@@ -247,14 +283,17 @@ def claim_non_homogeneous(conv):
     fem = conv[(conv.method == "fem") & (conv.variant == "P1")]
     finest = conv.nodes.max()
 
+    def on_finest(runs):
+        value = finished(runs[runs.nodes == finest]).l2_continuous
+        return value.iloc[0] if len(value) else np.nan
+
     def summary(problem):
         g = s[(s.problem == problem) & (s.variant == "rsgf")]
-        f = fem[fem.problem == problem]
-        if len(g) < 3:
+        rate = asymptotic_rate(g, "l2_continuous")
+        if len(g) < 3 or not np.isfinite(rate):
             return None
-        e_s = g[g.nodes == finest].l2_continuous.iloc[0]
-        e_f = f[f.nodes == finest].l2_continuous.iloc[0] if len(f) else np.nan
-        return dict(problem=problem, rate=asymptotic_rate(g, "l2_continuous"), ssph=e_s, p1=e_f)
+        return dict(problem=problem, rate=rate, ssph=on_finest(g),
+                    p1=on_finest(fem[fem.problem == problem]))
 
     groups = {"smooth, homogeneous": SMOOTH_HOMOGENEOUS,
               "smooth, non-homogeneous": SMOOTH_NONHOMOGENEOUS,
@@ -272,8 +311,8 @@ def claim_non_homogeneous(conv):
                             "SSPH L2 on finest grid", "FEM P1 L2 on finest grid", "SSPH / P1"], rows)
     missing = [name for name in groups if name not in rates]
     if missing:
-        return ("not checked", [f"convergence.csv has no SSPH runs for: {', '.join(missing)}; "
-                                "rerun studies.convergence with its default problems"], table)
+        return (NOT_CHECKED, [f"convergence.csv has no SSPH rate for: {', '.join(missing)}; "
+                              "rerun studies.convergence with its default problems"], table)
     homogeneous = min(rates["smooth, homogeneous"])
     smooth = min(rates["smooth, non-homogeneous"])
     rough = min(rates["non-smooth source"])

@@ -201,7 +201,7 @@ def report(frame, timing, out):
     lines += ["## Basis cost against d", ""]
     rows = [[d_label(r.support_factor), r.kernel,
              status_cell(r, lambda: f"{r.nonzeros_per_row:.1f}"),
-             status_cell(r, lambda: f"{1e3 * r.basis_seconds:.1f}")]
+             f"{1e3 * r.basis_seconds:.1f}" if r.status == OK else ""]
             for r in timing.sort_values(["kernel", "support_factor"]).itertuples()]
     lines += markdown_table(["d", "kernel", "stencil size (nonzeros per row)", "time (ms)"], rows)
     lines += [
@@ -216,8 +216,9 @@ def report(frame, timing, out):
                              "L2 at best d (%)", f"L2 at d = {SUPPORT_FACTOR:g} (%)"], rows) + [""]
     for example in frame.problem.unique():
         sub = frame[frame.problem == example]
-        cols = [(nx, ny, k) for nx, ny in sub[["nx", "ny"]].drop_duplicates().itertuples(index=False)
-                for k in KERNELS if ((sub.kernel == k) & (sub.nx == nx) & (sub.ny == ny)).any()]
+        grids = sub[["nx", "ny"]].drop_duplicates().itertuples(index=False)
+        cols = [(nx, ny, k) for nx, ny in grids for k in KERNELS
+                if ((sub.kernel == k) & (sub.nx == nx) & (sub.ny == ny)).any()]
         lines += [f"## {example}", "", f"![{example}](figures/support_sweep_{example}.png)", "",
                   "Eq. (15) L2 error (%); *few* = too few neighbours", ""]
         rows = []

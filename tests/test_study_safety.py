@@ -181,7 +181,8 @@ def test_support_sweep_records_other_errors_as_failed_rows(monkeypatch, tmp_path
     assert frame.first_bad_node.dtype == "Int64"
     support_sweep.report(frame, timing, tmp_path)
     text = (tmp_path / "support_sweep.md").read_text()
-    assert "## Runs that failed (2)" in text and "| example3 | 5×10 | rsgf | 1.7 | MemoryError" in text
+    assert "## Runs that failed (2)" in text
+    assert "| example3 | 5×10 | rsgf | 1.7 | MemoryError: no memory left |" in text
     assert "| 1.7 | *failed* | *failed* |" in text
 
 
@@ -353,3 +354,13 @@ def test_claims_rejects_a_bad_csv_in_one_line(tmp_path, capsys, name, content, m
 def test_parse_grids_names_the_option():
     with pytest.raises(ValueError, match="malformed grid '5x²' in --timing-grid"):
         parse_grids("5x²", "--timing-grid")
+
+
+def test_claim_4_is_not_checked_without_a_rate_from_distinct_finished_grids():
+    runs = synthetic_runs([0.4, 0.2, 0.1, 0.05]).assign(problem="example3")
+    assert claims.claim_quadratic(runs)[0] == claims.HOLDS   # rate 2.00 exactly
+    assert claims.claim_quadratic(runs.assign(problem="exp_xy"))[0] == claims.NOT_CHECKED
+    assert claims.claim_quadratic(runs.iloc[[0, 1, 2, 3, 3]])[0] == claims.NOT_CHECKED
+    runs.loc[2:, "failure"] = "SolveError: residual too large"
+    verdict, text = claims.claim_quadratic(runs)
+    assert verdict == claims.NOT_CHECKED and "fitted rate — over the grids" in text[0]
