@@ -2,7 +2,10 @@
 
 The same quadrature serves the FEM solution (interpolated by its basis) and
 the SSPH field (``Solution.evaluate`` at the quadrature points), so both
-methods are measured by one yardstick.
+methods are measured by one yardstick. Everything it is given or computes
+from the problem (values, gradients, the exact solution and gradient at the
+points) is checked for shape, realness and finiteness before it is summed,
+so a wrong shape cannot be broadcast into a wrong norm.
 
 Examples
 --------
@@ -17,7 +20,44 @@ True
 """
 
 import numpy as np
-from skfem import Basis, ElementQuad0, ElementTriP0, MeshQuad
+from skfem import Basis, ElementQuad0, ElementTriP0, MeshQuad1, MeshTri1
+from skfem.quadrature import get_quadrature
+
+import sspheat
+from sspheat._validation import check_finite, field_values, integer_at_least, real_array
+
+
+def check_problem(problem):
+    """Raise TypeError unless ``problem`` is a :class:`sspheat.problems.Problem`."""
+    if not isinstance(problem, sspheat.problems.Problem):
+        raise TypeError(f"problem must be a sspheat.problems.Problem, got {type(problem).__name__}")
+    return problem
+
+
+def point_values(values, n, name):
+    """``values`` as a finite real float array of shape (n,); a scalar is taken as constant."""
+    return field_values(real_array(values, name), n, name)
+
+
+def evaluate(function, x, y, name):
+    """``function(x, y)`` at the 1-D coordinate arrays ``x``, ``y``, checked by :func:`point_values`.
+
+    This is how every callable of a problem is called, by FEM as by
+    ``sspheat.solve_poisson``: with 1-D arrays, returning one value per point
+    or a scalar.
+    """
+    return point_values(function(x, y), x.size, f"{name}(x, y)")
+
+
+def check_intorder(intorder, refdom):
+    """Return ``intorder`` as an int >= 1 for which scikit-fem has a rule on ``refdom``."""
+    intorder = integer_at_least(intorder, 1, "intorder")
+    try:
+        get_quadrature(refdom, intorder)
+    except NotImplementedError:
+        raise ValueError(f"scikit-fem has no quadrature rule of degree {intorder} on "
+                         f"{refdom.__name__} (intorder={intorder}); use a lower intorder") from None
+    return intorder
 
 
 class ErrorQuadrature:
@@ -25,14 +65,21 @@ class ErrorQuadrature:
 
     Parameters
     ----------
-    mesh : skfem.Mesh
+    mesh : skfem.MeshTri or skfem.MeshQuad
     intorder : int
-        Degree of the quadrature rule on each cell.
+        Degree (>= 1) of the quadrature rule on each cell. For the error of a
+        degree-p approximation use at least ``2 * p + 2``: lower rules
+        misstate the norms (see :func:`fem_reference.solve_poisson`).
     """
 
     def __init__(self, mesh, intorder=6):
-        element = ElementQuad0() if isinstance(mesh, MeshQuad) else ElementTriP0()
-        basis = Basis(mesh, element, intorder=intorder)
+        if not isinstance(mesh, (MeshTri1, MeshQuad1)):
+            raise TypeError("mesh must be a scikit-fem triangle or quadrilateral mesh "
+                            f"(skfem.MeshTri, skfem.MeshQuad), got {type(mesh).__name__}")
+        self.intorder = check_intorder(intorder, mesh.elem.refdom)
+        """Degree of the quadrature rule."""
+        element = ElementQuad0() if isinstance(mesh, MeshQuad1) else ElementTriP0()
+        basis = Basis(mesh, element, intorder=self.intorder)
         global_points = basis.mapping.F(basis.quadrature[0])   # (2, cells, qp)
         self._shape = global_points.shape[1:]
         self.points = global_points.reshape(2, -1).T
@@ -41,9 +88,13 @@ class ErrorQuadrature:
         """Quadrature weights (reference weights times |det J|), shape (K,)."""
 
     def l2_error(self, values, problem):
-        """``||u - T||_L2`` for ``values`` of u at :attr:`points`."""
-        exact = problem.exact(*self.points.T)
-        return float(np.sqrt(np.sum(self.weights * (np.asarray(values) - exact) ** 2)))
+        """``||u - T||_L2`` for ``values`` of u at :attr:`points`, shape (K,)."""
+        if check_problem(problem).exact is None:
+            raise ValueError(f"problem {problem.name!r} has no exact solution, so its L2 error "
+                             "cannot be computed")
+        values = point_values(values, len(self.points), "values")
+        exact = evaluate(problem.exact, *self.points.T, "exact")
+        return float(np.sqrt(np.sum(self.weights * (values - exact) ** 2)))
 
     def h1_seminorm_error(self, gradients, problem):
         """``||grad u - grad T||_L2`` for ``gradients`` of u at :attr:`points`, shape (K, 2).
@@ -51,9 +102,24 @@ class ErrorQuadrature:
         Returns NaN when the problem has no exact gradient (e.g. Example 1,
         whose solution is not in H1).
         """
-        if problem.gradient is None:
+        if check_problem(problem).gradient is None:
             return float("nan")
-        gx, gy = problem.gradient(*self.points.T)
-        gradients = np.asarray(gradients)
+        n = len(self.points)
+        gradients = real_array(gradients, "gradients")
+        if gradients.shape != (n, 2):
+            raise ValueError(f"gradients must have shape ({n}, 2), one (du/dx, du/dy) row per "
+                             f"quadrature point, got shape {gradients.shape}")
+        check_finite(gradients, "gradients")
+        gx, gy = self._exact_gradient(problem)
         squared = (gradients[:, 0] - gx) ** 2 + (gradients[:, 1] - gy) ** 2
         return float(np.sqrt(np.sum(self.weights * squared)))
+
+    def _exact_gradient(self, problem):
+        pair = problem.gradient(*self.points.T)
+        try:
+            gx, gy = pair
+        except (TypeError, ValueError) as exc:
+            raise ValueError("gradient(x, y) must return a pair (dT/dx, dT/dy) with one value "
+                             f"of each per point; unpacking what it returned failed ({exc})") from None
+        n = len(self.points)
+        return point_values(gx, n, "gradient(x, y)[0]"), point_values(gy, n, "gradient(x, y)[1]")

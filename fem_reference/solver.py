@@ -5,26 +5,40 @@ boundary; Dirichlet values are interpolated at every boundary DOF
 (``basis.doflocs``, so P2/Q2 edge midpoints get their own values), then
 ``condense`` and ``solve``.
 
+Nothing is returned that was not checked: the problem's source and Dirichlet
+data (shape, realness, finiteness), the linear solve (its relative residual,
+recorded in :attr:`FEMResult.residual`, and that CG converged) and the
+solution (finite).
+
+The solver names and the size at which ``solver="auto"`` switches to AMG are
+those of :mod:`sspheat.solvers`. The FEM crossover was measured on its own and
+agrees: SuperLU and AMG both took 0.06 s for P1 at 20,000 DOFs, and 0.50 s and
+0.34 s at 100,000 (the performance report: direct faster at 10^4 DOFs, AMG at
+3x10^4).
+
 Examples
 --------
 >>> import fem_reference, sspheat
 >>> res = fem_reference.solve_poisson(sspheat.problems.example3(), nx=17, ny=37, element="P2")
->>> res.dofs, bool(res.l2_error < 1e-5)
-(2409, True)
+>>> res.dofs, bool(res.l2_error < 1e-5), bool(res.residual < 1e-13)
+(2409, True, True)
 """
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse.linalg as spla
 from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2, LinearForm,
                    asm, condense, solve)
 from skfem.models.poisson import laplace
-from skfem.utils import solver_iter_pcg
 
 import sspheat
+from sspheat._validation import integer_at_least, one_of, relative_tolerance
+from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
-from .errors import ErrorQuadrature
+from .errors import ErrorQuadrature, check_intorder, check_problem, evaluate
 from .mesh import tensor_mesh
 
 ELEMENTS = {
@@ -34,14 +48,33 @@ ELEMENTS = {
     "Q2": ("quad", ElementQuad2, 2),
 }
 """Element name -> (cell, scikit-fem element, polynomial degree)."""
-SOLVERS = ("auto", "direct", "amg")
-DEFAULT_RTOL = {1: 1e-10, 2: 1e-12}
-"""CG tolerance by degree. Measured on exp_xy: at 10^6 nodes P1 reached the direct solver's
-error with 1e-10; at 3x10^5 nodes P2 stopped at an Eq. (15) error of 1.1e-7 % with 1e-10,
-against 6.3e-10 % with 1e-12."""
-AUTO_DIRECT_LIMIT = 20_000
-"""DOFs above which ``solver="auto"`` uses AMG-preconditioned CG: the measured crossover, where
-SuperLU and AMG both took 0.06 s for P1 at 20,000 DOFs, and 0.50 s and 0.34 s at 100,000."""
+RTOL_FLOOR = 1e-12
+"""Tightest default CG tolerance: round-off leaves the true relative residual at 1e-14 to
+2e-14 on these systems (measured on exp_xy, P1 and P2 at 3x10^4 to 5x10^5 DOFs, for CG and
+for SuperLU alike, growing slowly with N), so tighter targets are not reliably reachable."""
+CG_MAXITER = 200
+"""Most CG iterations per solve. Measured to the default tolerances on exp_xy: P1 needs at
+most 11 (10^6 DOFs), P2 54 (4x10^6 DOFs); a solve that needs 200 is not converging."""
+
+
+def default_rtol(degree):
+    """Default CG tolerance for elements of polynomial ``degree``: ``max(10^-(8 + 2 degree), 1e-12)``.
+
+    The error of a degree-p element falls as h^(p+1), so higher degrees need a
+    tighter solve. The rule passes through the two measured tolerances (exp_xy,
+    Eq. (15) error against the direct solver's): 1e-10 is enough for P1 up to
+    10^6 DOFs (relative change of the L2 error 2e-5 at 5x10^5 DOFs, 1.3e-3 with
+    1e-8); P2 needs 1e-12 (at 1.2x10^6 DOFs its Eq. (15) error was 1.1e-7 %
+    with 1e-10 against 6.3e-10 % with 1e-12). Degree 3 and above get
+    :data:`RTOL_FLOOR`, the tightest tolerance round-off lets CG reach.
+
+    Examples
+    --------
+    >>> default_rtol(1), default_rtol(2), default_rtol(3)
+    (1e-10, 1e-12, 1e-12)
+    """
+    degree = integer_at_least(degree, 1, "degree")
+    return max(10.0 ** -(8 + 2 * degree), RTOL_FLOOR)
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +96,8 @@ class FEMResult:
         Seconds for ``"mesh"``, ``"basis"``, ``"assembly"``, ``"solve"`` and ``"errors"``.
     solver, iterations
         The linear solver used and its iteration count (0 for direct).
+    residual : float
+        Relative residual ``||b - A x|| / ||b||`` of the solved (condensed) system.
     """
 
     element: str
@@ -76,28 +111,129 @@ class FEMResult:
     timings: dict
     solver: str
     iterations: int
+    residual: float
     basis: object = field(repr=False)
     solution: np.ndarray = field(repr=False)
 
 
+def _relative_residual(A, x, b):
+    return float(np.linalg.norm(b - A @ x) / (np.linalg.norm(b) or 1.0))
+
+
 class _AMGConjugateGradient:
     """scikit-fem solver: CG preconditioned by pyamg smoothed aggregation, to relative
-    residual ``rtol``; ``iterations`` counts the CG iterations of the last solve."""
+    residual ``rtol`` in at most :data:`CG_MAXITER` iterations, or RuntimeError;
+    ``iterations`` counts the CG iterations of the last solve."""
 
     def __init__(self, rtol):
         self.rtol = rtol
         self.iterations = 0
 
-    def __call__(self, A, b, **kwargs):
+    def __call__(self, A, b):
         import pyamg
 
-        hierarchy = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
-        counter = []
-        cg = solver_iter_pcg(M=hierarchy.aspreconditioner(), rtol=self.rtol, atol=0.0,
-                             callback=lambda xk: counter.append(1))
-        x = cg(A, b, **kwargs)
+        if b.size == 0:   # no interior DOF: nothing to solve, and nothing for pyamg to coarsen
+            return b.copy()
+        preconditioner = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
+        M = preconditioner.aspreconditioner()
+        counter, x = [], None
+        # scipy's CG stops on its recursively updated residual, which round-off can carry
+        # below the true one; a restart from the last iterate starts from the true residual
+        for _ in range(3):
+            x, _info = spla.cg(A, b, x0=x, M=M, rtol=self.rtol,
+                               atol=0.0, maxiter=CG_MAXITER - len(counter),
+                               callback=lambda xk: counter.append(1))
+            residual = _relative_residual(A, x, b)
+            if residual <= self.rtol or len(counter) >= CG_MAXITER:
+                break
         self.iterations = len(counter)
+        if residual > self.rtol:
+            raise RuntimeError(
+                f"AMG-preconditioned CG did not converge: relative residual {residual:.1e} "
+                f"after {self.iterations} iterations (at most {CG_MAXITER}), above rtol="
+                f"{self.rtol:g}. Use solver='direct', or an rtol of at least {RTOL_FLOOR:g} "
+                "(round-off keeps the residual above about 1e-14)")
         return x
+
+
+def _error_intorder(intorder, element):
+    """Quadrature degree of the error integrals: ``2 * degree + 4`` unless given.
+
+    Below ``2 * degree + 2`` the rule misstates the norms. Measured on exp_xy at
+    33x65 against the default rule: P1 with 3 gives an L2 error 9 % low, P2 with
+    4 17 % low, and Q2 with 3 an H1-seminorm error 57 times too small (its
+    points are the superconvergent Gauss points); with ``2 * degree + 2`` the
+    L2 errors agree with the default's to 3e-5.
+    """
+    _, element_type, degree = ELEMENTS[element]
+    if intorder is None:
+        return 2 * degree + 4
+    intorder = check_intorder(intorder, element_type.refdom)
+    if intorder < 2 * degree + 2:
+        raise ValueError(f"intorder={intorder} is too low for {element}: the error norms of a "
+                         f"degree-{degree} element need a rule of degree at least "
+                         f"{2 * degree + 2} (2 * degree + 2), lower ones misstate them; omit "
+                         f"intorder for the default {2 * degree + 4}")
+    return intorder
+
+
+def _check_rtol(rtol, degree):
+    """The CG tolerance: ``default_rtol(degree)`` unless given, else a number in (0, 1)."""
+    return default_rtol(degree) if rtol is None else relative_tolerance(rtol, "rtol")
+
+
+def _warn_if_loose(rtol, element, degree):
+    """Warn when an AMG tolerance is looser than the default, which could limit the error.
+
+    The default is the loosest tolerance measured not to: at 5x10^5 DOFs on
+    exp_xy, rtol=1e-6 made the P1 L2 error 2.8 times the direct solver's, and
+    rtol=1e-8 made the P2 one 8 times.
+    """
+    default = default_rtol(degree)
+    if rtol > default:
+        warnings.warn(f"rtol={rtol:g} is looser than {default:g}, the default for {element}: "
+                      "the AMG solve's algebraic error can then exceed the discretisation "
+                      "error and inflate the error norms (measured: rtol=1e-6 made the P1 L2 "
+                      "error 2.8 times the direct solver's at 5x10^5 DOFs); leave rtol at its "
+                      "default unless you have checked against solver='direct'",
+                      UserWarning, stacklevel=3)
+
+
+def _assemble(problem, basis):
+    """Stiffness matrix, load vector, and a DOF vector holding the Dirichlet data."""
+    # the source is called with 1-D arrays, like sspheat.solve_poisson calls it, and
+    # checked before scikit-fem could broadcast a wrongly shaped result over the cells
+    x, y = basis.mapping.F(basis.quadrature[0])   # each (cells, quadrature points)
+    source = evaluate(problem.source, x.ravel(), y.ravel(), "source").reshape(x.shape)
+
+    @LinearForm
+    def load(v, w):
+        return -w.source * v
+
+    A = asm(laplace, basis)
+    b = asm(load, basis, source=source)
+    dofs = basis.zeros()
+    boundary = basis.get_dofs().all()
+    dofs[boundary] = evaluate(problem.dirichlet, *basis.doflocs[:, boundary], "dirichlet")
+    return A, b, dofs, boundary
+
+
+def _solve_checked(A, b, dofs, boundary, linear, degree):
+    """Solve the condensed system; return the full DOF vector and its relative residual."""
+    A_inner, b_inner, dofs, interior = condense(A, b, x=dofs, D=boundary)
+    dofs = solve(A_inner, b_inner, dofs, interior, solver=linear)
+    bad = ~np.isfinite(dofs)
+    if bad.any():
+        raise RuntimeError(f"the FEM solution has {int(bad.sum())} NaN or infinite value(s) "
+                           "although the data were finite: the data are too large for double "
+                           "precision, or the linear solve broke down")
+    residual = _relative_residual(A_inner, dofs[interior], b_inner)
+    # the direct solve must be as accurate as the CG tolerance measured not to limit the
+    # error; measured direct residuals are 5e-16 to 1.6e-14 (P1 to Q2, 150 to 5x10^5 DOFs)
+    if linear is None and residual > default_rtol(degree):
+        raise RuntimeError(f"the direct solve's relative residual is {residual:.1e}, above "
+                           f"{default_rtol(degree):g}: the solution cannot be trusted")
+    return dofs, residual
 
 
 def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, errors=None,
@@ -107,72 +243,72 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
     Parameters
     ----------
     problem : sspheat.problems.Problem
+        Its ``source`` is called with 1-D arrays of the x and y coordinates of
+        the quadrature points, its ``dirichlet`` with those of the boundary
+        DOFs, as ``sspheat.solve_poisson`` calls them: each must return one
+        finite real value per point (an array of the same length), or a
+        scalar for a constant. Anything else (another shape, complex values,
+        NaN) raises, naming the function.
     nx, ny : int
         Grid vertices along x and y (>= 2), the same as ``sspheat.uniform_grid``.
     element : {"P1", "P2", "Q1", "Q2"}
-    solver : {"auto", "direct", "amg"}
+    solver : {"direct", "amg", "auto"}
         SuperLU, pyamg smoothed-aggregation preconditioned CG to relative
         residual ``rtol``, or direct up to ``AUTO_DIRECT_LIMIT`` DOFs and AMG above.
+        A direct solve whose relative residual exceeds ``default_rtol(degree)``,
+        or a CG that does not reach ``rtol`` in ``CG_MAXITER`` iterations,
+        raises RuntimeError.
     rtol : float, optional
-        CG tolerance; by default ``DEFAULT_RTOL`` of the element's degree, tight
-        enough that the solve never limits the discretisation error.
+        CG tolerance, in (0, 1); by default :func:`default_rtol` of the
+        element's degree, tight enough that the solve never limits the
+        discretisation error. A looser one gives a UserWarning when AMG is used.
     errors : bool, optional
         Compute the error norms; by default when the problem has an exact
         solution. True without an exact solution is an error.
     intorder : int, optional
-        Quadrature degree of the error integrals; ``2 * degree + 4`` by default.
+        Quadrature degree of the error integrals; ``2 * degree + 4`` by default,
+        at least ``2 * degree + 2`` (lower rules misstate the norms).
     """
-    if not isinstance(problem, sspheat.problems.Problem):
-        raise TypeError(f"problem must be a sspheat.problems.Problem, got {type(problem).__name__}")
-    if element not in ELEMENTS:
-        raise ValueError(f"unknown element {element!r}; choose one of {', '.join(ELEMENTS)}")
-    if solver not in SOLVERS:
-        raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
-    for name, n in (("nx", nx), ("ny", ny)):
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ValueError(f"{name} must be an integer >= 2 (grid vertices along that side), "
-                             f"got {n!r}")
+    check_problem(problem)
+    one_of(element, tuple(ELEMENTS), "element")
+    one_of(solver, SOLVERS, "solver")
+    nx, ny = integer_at_least(nx, 2, "nx"), integer_at_least(ny, 2, "ny")
+    cell, element_type, degree = ELEMENTS[element]
+    rtol = _check_rtol(rtol, degree)
+    order = _error_intorder(intorder, element)
     if errors is None:
         errors = problem.exact is not None
+    elif not isinstance(errors, (bool, np.bool_)):
+        raise TypeError(f"errors must be True, False or None (the default), got {errors!r}")
     elif errors and problem.exact is None:
         raise ValueError(f"problem {problem.name!r} has no exact solution, so its errors cannot "
                          "be computed; pass errors=False")
-    cell, element_type, degree = ELEMENTS[element]
-    rtol = DEFAULT_RTOL[degree] if rtol is None else rtol
 
     t0 = time.perf_counter()
     mesh = tensor_mesh(nx, ny, problem.a, problem.b, cell)
     t1 = time.perf_counter()
     basis = Basis(mesh, element_type())
     t2 = time.perf_counter()
-
-    @LinearForm
-    def load(v, w):
-        return -problem.source(w.x[0], w.x[1]) * v
-
-    A = asm(laplace, basis)
-    b = asm(load, basis)
-    x = basis.zeros()
-    boundary = basis.get_dofs().all()
-    x[boundary] = problem.dirichlet(*basis.doflocs[:, boundary])
+    A, b, x, boundary = _assemble(problem, basis)
     t3 = time.perf_counter()
 
     use_amg = solver == "amg" or (solver == "auto" and basis.N > AUTO_DIRECT_LIMIT)
+    if use_amg:
+        _warn_if_loose(rtol, element, degree)
     linear = _AMGConjugateGradient(rtol) if use_amg else None
-    x = solve(*condense(A, b, x=x, D=boundary), solver=linear)
+    x, residual = _solve_checked(A, b, x, boundary, linear, degree)
     t4 = time.perf_counter()
 
     nodal = x[basis.nodal_dofs[0]]
     points = mesh.p.T
     l2 = h1 = l2_nodal = max_nodal = float("nan")
     if errors:
-        order = intorder or 2 * degree + 4
         quad = ErrorQuadrature(mesh, order)
         # same mesh and rule as quad, hence the same quadrature points in the same order
         field = Basis(mesh, element_type(), intorder=order).interpolate(x)
         l2 = quad.l2_error(np.asarray(field).ravel(), problem)
         h1 = quad.h1_seminorm_error(field.grad.reshape(2, -1).T, problem)
-        exact = problem.exact(*points.T)
+        exact = evaluate(problem.exact, *points.T, "exact")
         l2_nodal = sspheat.l2_error_percent(nodal, exact)
         max_nodal = sspheat.max_error(nodal, exact)
     t5 = time.perf_counter()
@@ -181,5 +317,4 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
                "errors": t5 - t4}
     return FEMResult(element, points, nodal, l2, h1, l2_nodal, max_nodal, int(basis.N), timings,
                      "amg" if use_amg else "direct", linear.iterations if use_amg else 0,
-                     basis, x)
-
+                     residual, basis, x)

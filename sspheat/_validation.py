@@ -90,3 +90,50 @@ def evaluate_field(function, x, y, name):
     if not callable(function):
         raise TypeError(f"{name} must be a callable f(x, y), got {type(function).__name__}")
     return field_values(function(x, y), x.size, f"{name}(x, y)")
+
+
+def real_array(values, name):
+    """Return ``values`` as a float array, refusing complex and non-numeric values.
+
+    ``np.asarray(values, dtype=float)`` drops the imaginary part of complex
+    values with only a ``ComplexWarning`` and parses strings as numbers; both
+    would turn a caller's mistake into a silently wrong answer. Booleans are
+    numbers here (0 and 1), as in numpy arithmetic.
+
+    Examples
+    --------
+    >>> real_array([1, 2.5, True], "values")
+    array([1. , 2.5, 1. ])
+    >>> real_array([1 + 2j], "source(x, y)")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    TypeError: source(x, y) must be real numbers, got complex values (dtype complex128); ...
+    """
+    try:
+        arr = np.asarray(values)
+    except ValueError as exc:   # a ragged sequence
+        raise TypeError(f"{name} must be an array of real numbers; could not convert it "
+                        f"({exc})") from None
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be real numbers, got complex values (dtype {arr.dtype}); "
+                        "pass the real part (np.real) if that is what you mean")
+    if arr.dtype.kind in "biuf":
+        return arr.astype(float, copy=False)
+    # an object array would convert strings such as "1.5" too: accept only real numbers
+    if arr.dtype.kind == "O" and all(isinstance(v, numbers.Real) for v in arr.flat):
+        return arr.astype(float)
+    got = "values that are not real numbers" if arr.dtype.kind == "O" else f"dtype {arr.dtype}"
+    raise TypeError(f"{name} must be an array of real numbers, got {got}")
+
+
+def relative_tolerance(value, name):
+    """Return ``value`` as a float, raising unless it is a finite number with 0 < value < 1.
+
+    A relative residual of 1 or more is met by the zero vector, so such a
+    tolerance would let an iterative solver stop before doing anything.
+    """
+    value = positive_number(value, name)
+    if value >= 1.0:
+        raise ValueError(f"{name} must be a relative tolerance between 0 and 1 (exclusive), "
+                         f"got {value!r}: a relative residual of 1 or more is met by x = 0")
+    return value

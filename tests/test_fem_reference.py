@@ -1,5 +1,7 @@
 """The scikit-fem reference: convergence rates, exactness, the nodal-norm trap, export, bad input."""
 
+import warnings
+
 import meshio
 import numpy as np
 import pytest
@@ -124,14 +126,170 @@ def test_export_rejects_bad_paths(tmp_path):
 
 @pytest.mark.parametrize("kw, error, match", [
     (dict(element="P3"), ValueError, "unknown element 'P3'"),
-    (dict(nx=1), ValueError, "nx must be an integer >= 2"),
-    (dict(ny=0), ValueError, "ny must be an integer >= 2"),
+    (dict(nx=1), ValueError, "nx must be at least 2"),
+    (dict(ny=0), ValueError, "ny must be at least 2"),
+    (dict(nx=5.0), TypeError, "nx must be an integer"),
     (dict(solver="lu"), ValueError, "unknown solver 'lu'"),
+    (dict(intorder=-3), ValueError, "intorder must be at least 1"),
+    (dict(intorder=0), ValueError, "intorder must be at least 1"),
+    (dict(intorder=6.0), TypeError, "intorder must be an integer"),
+    (dict(intorder=3), ValueError, r"intorder=3 is too low for P1.*at least 4"),
+    (dict(element="Q2", intorder=5), ValueError, r"intorder=5 is too low for Q2.*at least 6"),
+    (dict(intorder=20), ValueError, "no quadrature rule of degree 20 on RefTri"),
+    (dict(rtol=0.0), ValueError, "rtol must be a finite number > 0"),
+    (dict(rtol=-1e-8), ValueError, "rtol must be a finite number > 0"),
+    (dict(rtol=float("nan")), ValueError, "rtol must be a finite number > 0"),
+    (dict(rtol=1.0), ValueError, "rtol must be a relative tolerance between 0 and 1"),
+    (dict(rtol=10, solver="amg"), ValueError, "rtol must be a relative tolerance between 0 and 1"),
+    (dict(rtol="1e-8"), TypeError, "rtol must be a positive number"),
+    (dict(errors="yes"), TypeError, "errors must be True, False or None"),
 ])
 def test_bad_arguments(kw, error, match):
     args = dict(nx=5, ny=9) | kw
     with pytest.raises(error, match=match):
         fem_reference.solve_poisson(problems.example3(), **args)
+
+
+def _problem(**callables):
+    """Example 3 with some of its callables replaced."""
+    p = problems.example3()
+    fields = dict(source=p.source, exact=p.exact, dirichlet=p.dirichlet, gradient=p.gradient)
+    return problems.Problem("modified", **(fields | callables), a=p.a, b=p.b)
+
+
+@pytest.mark.parametrize("source", [
+    lambda x, y: np.exp(x[:, None]) + np.exp(y[:, None]),   # (K, 1): would broadcast
+    lambda x, y: np.exp(x[:1]) + np.exp(y[:1]),              # one value for every point
+    lambda x, y: np.ones((x.size, 2)),
+])
+def test_wrong_shape_source_is_refused_naming_the_source(source):
+    with pytest.raises(ValueError, match=r"source\(x, y\) must have shape \(\d+,\)"):
+        fem_reference.solve_poisson(_problem(source=source), 5, 9)
+
+
+def test_source_is_called_with_1d_arrays_and_a_scalar_means_a_constant():
+    calls = []
+
+    def source(x, y):
+        calls.append((x.shape, y.shape))
+        return -2.0
+
+    exact = lambda x, y: 1 - x**2 + 0 * y   # noqa: E731  (Txx + Tyy = -2)
+    res = fem_reference.solve_poisson(problems.Problem("scalar", source=source, exact=exact),
+                                      5, 5, element="P2")
+    assert all(len(sx) == 1 and sx == sy for sx, sy in calls)
+    assert res.max_nodal_error < 1e-12
+
+
+@pytest.mark.parametrize("name, function, error, match", [
+    ("source", lambda x, y: np.exp(x) + 0j, TypeError, r"source\(x, y\) must be real numbers"),
+    ("source", lambda x, y: np.where(x > 0.5, np.nan, 1.0), ValueError,
+     r"source\(x, y\) contains \d+ NaN"),
+    ("source", lambda x, y: np.full(x.shape, "1.0"), TypeError, r"source\(x, y\) must be an array"),
+    ("dirichlet", lambda x, y: np.where(x == 0, np.nan, np.exp(x) + np.exp(y)), ValueError,
+     r"dirichlet\(x, y\) contains \d+ NaN"),
+    ("dirichlet", lambda x, y: np.full(x.shape, np.inf), ValueError,
+     r"dirichlet\(x, y\) contains \d+ NaN or infinite"),
+    ("dirichlet", lambda x, y: (np.exp(x) + np.exp(y)) * (1 + 1e-3j), TypeError,
+     r"dirichlet\(x, y\) must be real numbers"),
+    ("dirichlet", lambda x, y: np.zeros(3), ValueError, r"dirichlet\(x, y\) must have shape"),
+    ("exact", lambda x, y: (np.exp(x) + np.exp(y)).astype(complex), TypeError,
+     r"exact\(x, y\) must be real numbers"),
+    ("exact", lambda x, y: np.exp(x[:, None]), ValueError, r"exact\(x, y\) must have shape"),
+    ("gradient", lambda x, y: np.exp(x), ValueError, r"gradient\(x, y\) must return a pair"),
+    ("gradient", lambda x, y: (np.exp(x), np.exp(y)[:, None]), ValueError,
+     r"gradient\(x, y\)\[1\] must have shape"),
+    ("gradient", lambda x, y: (np.exp(x), np.exp(y) * np.nan), ValueError,
+     r"gradient\(x, y\)\[1\] contains"),
+])
+def test_bad_problem_data_are_refused_naming_the_function(name, function, error, match):
+    with pytest.raises(error, match=match):
+        fem_reference.solve_poisson(_problem(**{name: function}), 5, 9)
+
+
+def test_error_quadrature_checks_what_it_is_given():
+    quad = fem_reference.ErrorQuadrature(fem_reference.tensor_mesh(5, 9, 1.0, 2.0), intorder=4)
+    p = problems.example3()
+    exact = p.exact(*quad.points.T)
+    grad = np.column_stack(p.gradient(*quad.points.T))
+    assert quad.l2_error(exact, p) == 0.0 and quad.h1_seminorm_error(grad, p) == 0.0
+    with pytest.raises(ValueError, match=r"values must have shape \(\d+,\)"):
+        quad.l2_error(exact[:-1], p)
+    with pytest.raises(ValueError, match="values contains 1 NaN"):
+        quad.l2_error(np.where(np.arange(exact.size) == 3, np.nan, exact), p)
+    with pytest.raises(TypeError, match="values must be real numbers"):
+        quad.l2_error(exact + 0j, p)
+    with pytest.raises(ValueError, match=r"gradients must have shape \(\d+, 2\)"):
+        quad.h1_seminorm_error(grad.T, p)
+    with pytest.raises(ValueError, match="gradients contains"):
+        quad.h1_seminorm_error(grad * np.inf, p)
+    with pytest.raises(ValueError, match="has no exact solution"):
+        quad.l2_error(exact, problems.Problem("no_exact", source=p.source, dirichlet=p.exact))
+    with pytest.raises(TypeError, match="sspheat.problems.Problem"):
+        quad.l2_error(exact, "example3")
+
+
+@pytest.mark.parametrize("mesh, intorder, error, match", [
+    ("tri", -1, ValueError, "intorder must be at least 1"),
+    ("tri", 0, ValueError, "intorder must be at least 1"),
+    ("tri", 20, ValueError, "no quadrature rule of degree 20"),
+    ("tri", 2.5, TypeError, "intorder must be an integer"),
+    (np.zeros((3, 2)), 6, TypeError, "mesh must be a scikit-fem triangle or quadrilateral mesh"),
+])
+def test_error_quadrature_bad_arguments(mesh, intorder, error, match):
+    mesh = fem_reference.tensor_mesh(3, 3) if isinstance(mesh, str) else mesh
+    with pytest.raises(error, match=match):
+        fem_reference.ErrorQuadrature(mesh, intorder)
+
+
+def test_default_tolerance_covers_every_degree():
+    from fem_reference.solver import RTOL_FLOOR, default_rtol
+
+    # the two measured tolerances, and the floor above the round-off level beyond them
+    assert default_rtol(1) == 1e-10 and default_rtol(2) == 1e-12
+    assert [default_rtol(p) for p in (3, 4, 10)] == [RTOL_FLOOR] * 3
+    with pytest.raises(ValueError, match="degree must be at least 1"):
+        default_rtol(0)
+
+
+def test_loose_amg_tolerance_warns_and_the_default_does_not():
+    problem = problems.exp_xy()
+    with pytest.warns(UserWarning, match=r"rtol=0.001 is looser than 1e-10.*discretisation error"):
+        loose = fem_reference.solve_poisson(problem, 33, 65, solver="amg", rtol=1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tight = fem_reference.solve_poisson(problem, 33, 65, solver="amg")
+        # rtol does not apply to the direct solver, so it cannot limit anything there
+        fem_reference.solve_poisson(problem, 33, 65, solver="direct", rtol=1e-3)
+    # the risk the warning names is real: measured 2026-12-13, 3.07 times the L2 error
+    assert loose.l2_error > 2 * tight.l2_error
+
+
+def test_solves_record_a_small_residual():
+    # measured 2026-12-13: 5.5e-16 (P1) and 1.2e-15 (P2) on 9x17, direct; AMG stops below rtol
+    for element in ("P1", "P2"):
+        res = fem_reference.solve_poisson(problems.exp_xy(), 9, 17, element=element)
+        assert res.solver == "direct" and 0 < res.residual < 1e-14
+    res = fem_reference.solve_poisson(problems.exp_xy(), 17, 33, solver="amg")
+    assert res.solver == "amg" and 0 < res.residual <= 1e-10
+
+
+def test_cg_that_does_not_converge_raises(monkeypatch):
+    monkeypatch.setattr(fem_reference.solver, "CG_MAXITER", 2)   # exp_xy on 17x33 needs 8
+    with pytest.raises(RuntimeError, match=r"CG did not converge.*after 2 iterations"):
+        fem_reference.solve_poisson(problems.exp_xy(), 17, 33, solver="amg")
+
+
+@pytest.mark.parametrize("damage, match", [
+    (lambda x: x * (1 + 1e-6), "direct solve's relative residual is"),
+    (lambda x: x * np.nan, "FEM solution has .* NaN or infinite"),
+])
+def test_a_bad_direct_solve_is_caught(monkeypatch, damage, match):
+    from skfem import solve
+
+    monkeypatch.setattr(fem_reference.solver, "solve", lambda *args, **kw: damage(solve(*args, **kw)))
+    with pytest.raises(RuntimeError, match=match):
+        fem_reference.solve_poisson(problems.exp_xy(), 9, 17)
 
 
 def test_errors_without_exact_solution_are_refused():
