@@ -30,7 +30,8 @@ from sspheat._validation import check_finite, field_values, integer_at_least, re
 def check_problem(problem):
     """Raise TypeError unless ``problem`` is a :class:`sspheat.problems.Problem`."""
     if not isinstance(problem, sspheat.problems.Problem):
-        raise TypeError(f"problem must be a sspheat.problems.Problem, got {type(problem).__name__}")
+        raise TypeError("problem must be a sspheat.problems.Problem, got "
+                        f"{type(problem).__name__}")
     return problem
 
 
@@ -40,7 +41,7 @@ def point_values(values, n, name):
 
 
 def evaluate(function, x, y, name):
-    """``function(x, y)`` at the 1-D coordinate arrays ``x``, ``y``, checked by :func:`point_values`.
+    """``function(x, y)`` at 1-D coordinate arrays ``x``, ``y``, checked by :func:`point_values`.
 
     This is how every callable of a problem is called, by FEM as by
     ``sspheat.solve_poisson``: with 1-D arrays, returning one value per point
@@ -56,7 +57,8 @@ def check_intorder(intorder, refdom):
         get_quadrature(refdom, intorder)
     except NotImplementedError:
         raise ValueError(f"scikit-fem has no quadrature rule of degree {intorder} on "
-                         f"{refdom.__name__} (intorder={intorder}); use a lower intorder") from None
+                         f"{refdom.__name__} (intorder={intorder}); use a lower "
+                         "intorder") from None
     return intorder
 
 
@@ -120,6 +122,7 @@ class ErrorQuadrature:
             gx, gy = pair
         except (TypeError, ValueError) as exc:
             raise ValueError("gradient(x, y) must return a pair (dT/dx, dT/dy) with one value "
-                             f"of each per point; unpacking what it returned failed ({exc})") from None
+                             "of each per point; unpacking what it returned failed "
+                             f"({exc})") from None
         n = len(self.points)
         return point_values(gx, n, "gradient(x, y)[0]"), point_values(gy, n, "gradient(x, y)[1]")

@@ -51,14 +51,15 @@ ELEMENTS = {
 RTOL_FLOOR = 1e-12
 """Tightest default CG tolerance: round-off leaves the true relative residual at 1e-14 to
 2e-14 on these systems (measured on exp_xy, P1 and P2 at 3x10^4 to 5x10^5 DOFs, for CG and
-for SuperLU alike, growing slowly with N), so tighter targets are not reliably reachable."""
+for SuperLU alike, growing slowly with N), so tighter targets are not reliably reachable;
+P2 with 1e-12 ended at 6.2e-13 at 1.2x10^6 DOFs."""
 CG_MAXITER = 200
 """Most CG iterations per solve. Measured to the default tolerances on exp_xy: P1 needs at
 most 11 (10^6 DOFs), P2 54 (4x10^6 DOFs); a solve that needs 200 is not converging."""
 
 
 def default_rtol(degree):
-    """Default CG tolerance for elements of polynomial ``degree``: ``max(10^-(8 + 2 degree), 1e-12)``.
+    """Default CG tolerance for elements of ``degree`` p: ``max(10^-(8 + 2p), RTOL_FLOOR)``.
 
     The error of a degree-p element falls as h^(p+1), so higher degrees need a
     tighter solve. The rule passes through the two measured tolerances (exp_xy,
@@ -66,7 +67,9 @@ def default_rtol(degree):
     10^6 DOFs (relative change of the L2 error 2e-5 at 5x10^5 DOFs, 1.3e-3 with
     1e-8); P2 needs 1e-12 (at 1.2x10^6 DOFs its Eq. (15) error was 1.1e-7 %
     with 1e-10 against 6.3e-10 % with 1e-12). Degree 3 and above get
-    :data:`RTOL_FLOOR`, the tightest tolerance round-off lets CG reach.
+    :data:`RTOL_FLOOR`, which CG reaches reliably (50 to 100 times above the
+    round-off level); whether it limits a degree-3 error on very fine meshes
+    has not been measured (no element here has degree 3).
 
     Examples
     --------
@@ -138,11 +141,12 @@ class _AMGConjugateGradient:
         M = preconditioner.aspreconditioner()
         counter, x = [], None
         # scipy's CG stops on its recursively updated residual, which round-off can carry
-        # below the true one; a restart from the last iterate starts from the true residual
+        # below the true one; a restart from the last iterate (at most two) starts from the
+        # true residual. Convergence is judged on the true residual, not on CG's info.
         for _ in range(3):
-            x, _info = spla.cg(A, b, x0=x, M=M, rtol=self.rtol,
-                               atol=0.0, maxiter=CG_MAXITER - len(counter),
-                               callback=lambda xk: counter.append(1))
+            x, _ = spla.cg(A, b, x0=x, M=M, rtol=self.rtol, atol=0.0,
+                           maxiter=CG_MAXITER - len(counter),
+                           callback=lambda xk: counter.append(1))
             residual = _relative_residual(A, x, b)
             if residual <= self.rtol or len(counter) >= CG_MAXITER:
                 break
@@ -185,9 +189,10 @@ def _check_rtol(rtol, degree):
 def _warn_if_loose(rtol, element, degree):
     """Warn when an AMG tolerance is looser than the default, which could limit the error.
 
-    The default is the loosest tolerance measured not to: at 5x10^5 DOFs on
-    exp_xy, rtol=1e-6 made the P1 L2 error 2.8 times the direct solver's, and
-    rtol=1e-8 made the P2 one 8 times.
+    The default was measured not to (see :func:`default_rtol`); looser ones
+    were measured to: at 5x10^5 DOFs on exp_xy, rtol=1e-6 made the P1 L2 error
+    2.8 times the direct solver's, rtol=1e-8 the P2 one 8 times, and at 2x10^3
+    DOFs rtol=1e-3 the P1 one 3 times.
     """
     default = default_rtol(degree)
     if rtol > default:

@@ -185,7 +185,8 @@ def test_source_is_called_with_1d_arrays_and_a_scalar_means_a_constant():
     ("source", lambda x, y: np.exp(x) + 0j, TypeError, r"source\(x, y\) must be real numbers"),
     ("source", lambda x, y: np.where(x > 0.5, np.nan, 1.0), ValueError,
      r"source\(x, y\) contains \d+ NaN"),
-    ("source", lambda x, y: np.full(x.shape, "1.0"), TypeError, r"source\(x, y\) must be an array"),
+    ("source", lambda x, y: np.full(x.shape, "1.0"), TypeError,
+     r"source\(x, y\) must be an array"),
     ("dirichlet", lambda x, y: np.where(x == 0, np.nan, np.exp(x) + np.exp(y)), ValueError,
      r"dirichlet\(x, y\) contains \d+ NaN"),
     ("dirichlet", lambda x, y: np.full(x.shape, np.inf), ValueError,
@@ -287,7 +288,8 @@ def test_cg_that_does_not_converge_raises(monkeypatch):
 def test_a_bad_direct_solve_is_caught(monkeypatch, damage, match):
     from skfem import solve
 
-    monkeypatch.setattr(fem_reference.solver, "solve", lambda *args, **kw: damage(solve(*args, **kw)))
+    monkeypatch.setattr(fem_reference.solver, "solve",
+                        lambda *args, **kw: damage(solve(*args, **kw)))
     with pytest.raises(RuntimeError, match=match):
         fem_reference.solve_poisson(problems.exp_xy(), 9, 17)
 
