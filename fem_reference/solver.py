@@ -156,7 +156,7 @@ class _AMGConjugateGradient:
                 f"AMG-preconditioned CG did not converge: relative residual {residual:.1e} "
                 f"after {self.iterations} iterations (at most {CG_MAXITER}), above rtol="
                 f"{self.rtol:g}. Use solver='direct', or an rtol of at least {RTOL_FLOOR:g} "
-                "(round-off keeps the residual above about 1e-14)")
+                "(round-off keeps it above 1e-16 to 1e-14, growing with the mesh)")
         return x
 
 

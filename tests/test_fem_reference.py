@@ -281,6 +281,22 @@ def test_cg_that_does_not_converge_raises(monkeypatch):
         fem_reference.solve_poisson(problems.exp_xy(), 17, 33, solver="amg")
 
 
+def test_cg_below_round_off_restarts_twice_then_raises(monkeypatch):
+    import scipy.sparse.linalg as spla
+
+    calls, cg = [], spla.cg
+
+    def counting_cg(*args, **kw):
+        calls.append(kw["maxiter"])
+        return cg(*args, **kw)
+
+    monkeypatch.setattr(spla, "cg", counting_cg)
+    # measured 2026-12-13: the true residual stops at 4.5e-16 on this mesh
+    with pytest.raises(RuntimeError, match=r"did not converge.*above rtol=1e-16"):
+        fem_reference.solve_poisson(problems.exp_xy(), 17, 33, solver="amg", rtol=1e-16)
+    assert len(calls) == 3 and calls[0] == fem_reference.solver.CG_MAXITER > calls[1] > calls[2]
+
+
 @pytest.mark.parametrize("damage, match", [
     (lambda x: x * (1 + 1e-6), "direct solve's relative residual is"),
     (lambda x: x * np.nan, "FEM solution has .* NaN or infinite"),
