@@ -12,6 +12,11 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from sspheat._validation import as_points
+
+from .errors import check_problem, evaluate, point_values
+from .solver import FEMResult
+
 FORMATS = (".vtu", ".xdmf")
 
 
@@ -29,9 +34,9 @@ def _check_path(path):
 
 
 def _point_data(temperature, exact):
-    data = {"temperature": np.asarray(temperature, float)}
+    data = {"temperature": temperature}
     if exact is not None:
-        data["error"] = data["temperature"] - np.asarray(exact, float)
+        data["error"] = temperature - exact
     return data
 
 
@@ -41,10 +46,14 @@ def _points3d(points):
 
 def export_fem(result, path, problem=None):
     """Write a :class:`FEMResult` to ``path`` (.vtu, or .xdmf with h5py)."""
+    if not isinstance(result, FEMResult):
+        raise TypeError(f"result must be a FEMResult, got {type(result).__name__}")
     path = _check_path(path)
     mesh = result.basis.mesh
     cell = "quad" if mesh.t.shape[0] == 4 else "triangle"
-    exact = problem.exact(*result.points.T) if problem is not None and problem.exact else None
+    exact = None
+    if problem is not None and check_problem(problem).exact is not None:
+        exact = evaluate(problem.exact, *result.points.T, "exact")
     meshio.Mesh(_points3d(result.points), [(cell, mesh.t.T)],
                 point_data=_point_data(result.nodal_temperature, exact)).write(path)
     return path
@@ -53,7 +62,9 @@ def export_fem(result, path, problem=None):
 def export_point_cloud(points, temperature, path, exact=None):
     """Write nodal SSPH values at ``points`` (M, 2) as a vertex cloud to ``path``."""
     path = _check_path(path)
-    points = np.asarray(points, float)
+    points = as_points(points)
+    temperature = point_values(temperature, len(points), "temperature")
+    exact = None if exact is None else point_values(exact, len(points), "exact")
     cells = [("vertex", np.arange(len(points)).reshape(-1, 1))]
     meshio.Mesh(_points3d(points), cells, point_data=_point_data(temperature, exact)).write(path)
     return path

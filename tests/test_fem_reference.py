@@ -310,6 +310,23 @@ def test_a_bad_direct_solve_is_caught(monkeypatch, damage, match):
         fem_reference.solve_poisson(problems.exp_xy(), 9, 17)
 
 
+def test_export_and_mesh_check_their_input(tmp_path):
+    points = sspheat.uniform_grid(3, 3, 1.0, 1.0).points
+    with pytest.raises(TypeError, match="temperature must be real numbers"):
+        fem_reference.export_point_cloud(points, np.ones(9) + 1j, tmp_path / "c.vtu")
+    with pytest.raises(ValueError, match=r"exact must have shape \(9,\)"):
+        fem_reference.export_point_cloud(points, np.ones(9), tmp_path / "c.vtu", exact=np.ones(8))
+    with pytest.raises(TypeError, match="result must be a FEMResult"):
+        fem_reference.export_fem(points, tmp_path / "f.vtu")
+    with pytest.raises(ValueError, match="unknown cell 'hex'"):
+        fem_reference.tensor_mesh(3, 3, cell="hex")
+    with pytest.raises(ValueError, match="nx must be at least 2"):
+        fem_reference.tensor_mesh(1, 3)
+    with pytest.raises(ValueError, match="b must be a finite number > 0"):
+        fem_reference.tensor_mesh(3, 3, 1.0, -2.0)
+    assert not list(tmp_path.iterdir())
+
+
 def test_errors_without_exact_solution_are_refused():
     problem = problems.Problem("no_exact", source=lambda x, y: 1 + 0 * x,
                                dirichlet=lambda x, y: 0 * x)
