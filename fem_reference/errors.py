@@ -24,7 +24,8 @@ from skfem import Basis, ElementQuad0, ElementTriP0, MeshQuad1, MeshTri1
 from skfem.quadrature import get_quadrature
 
 import sspheat
-from sspheat._validation import check_finite, field_values, integer_at_least, real_array
+from sspheat._validation import (check_finite, evaluate_field, field_values, integer_at_least,
+                                 real_array)
 
 
 def check_problem(problem):
@@ -33,21 +34,6 @@ def check_problem(problem):
         raise TypeError("problem must be a sspheat.problems.Problem, got "
                         f"{type(problem).__name__}")
     return problem
-
-
-def point_values(values, n, name):
-    """``values`` as a finite real float array of shape (n,); a scalar is taken as constant."""
-    return field_values(real_array(values, name), n, name)
-
-
-def evaluate(function, x, y, name):
-    """``function(x, y)`` at 1-D coordinate arrays ``x``, ``y``, checked by :func:`point_values`.
-
-    This is how every callable of a problem is called, by FEM as by
-    ``sspheat.solve_poisson``: with 1-D arrays, returning one value per point
-    or a scalar.
-    """
-    return point_values(function(x, y), x.size, f"{name}(x, y)")
 
 
 def check_intorder(intorder, refdom):
@@ -94,8 +80,8 @@ class ErrorQuadrature:
         if check_problem(problem).exact is None:
             raise ValueError(f"problem {problem.name!r} has no exact solution, so its L2 error "
                              "cannot be computed")
-        values = point_values(values, len(self.points), "values")
-        exact = evaluate(problem.exact, *self.points.T, "exact")
+        values = field_values(values, len(self.points), "values")
+        exact = evaluate_field(problem.exact, *self.points.T, "exact")
         return float(np.sqrt(np.sum(self.weights * (values - exact) ** 2)))
 
     def h1_seminorm_error(self, gradients, problem):
@@ -125,4 +111,4 @@ class ErrorQuadrature:
                              "of each per point; unpacking what it returned failed "
                              f"({exc})") from None
         n = len(self.points)
-        return point_values(gx, n, "gradient(x, y)[0]"), point_values(gy, n, "gradient(x, y)[1]")
+        return field_values(gx, n, "gradient(x, y)[0]"), field_values(gy, n, "gradient(x, y)[1]")

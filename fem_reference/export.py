@@ -12,9 +12,9 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from sspheat._validation import as_points
+from sspheat._validation import as_points, evaluate_field, field_values
 
-from .errors import check_problem, evaluate, point_values
+from .errors import check_problem
 from .solver import FEMResult
 
 FORMATS = (".vtu", ".xdmf")
@@ -53,7 +53,7 @@ def export_fem(result, path, problem=None):
     cell = "quad" if mesh.t.shape[0] == 4 else "triangle"
     exact = None
     if problem is not None and check_problem(problem).exact is not None:
-        exact = evaluate(problem.exact, *result.points.T, "exact")
+        exact = evaluate_field(problem.exact, *result.points.T, "exact")
     meshio.Mesh(_points3d(result.points), [(cell, mesh.t.T)],
                 point_data=_point_data(result.nodal_temperature, exact)).write(path)
     return path
@@ -63,8 +63,8 @@ def export_point_cloud(points, temperature, path, exact=None):
     """Write nodal SSPH values at ``points`` (M, 2) as a vertex cloud to ``path``."""
     path = _check_path(path)
     points = as_points(points)
-    temperature = point_values(temperature, len(points), "temperature")
-    exact = None if exact is None else point_values(exact, len(points), "exact")
+    temperature = field_values(temperature, len(points), "temperature")
+    exact = None if exact is None else field_values(exact, len(points), "exact")
     cells = [("vertex", np.arange(len(points)).reshape(-1, 1))]
     meshio.Mesh(_points3d(points), cells, point_data=_point_data(temperature, exact)).write(path)
     return path

@@ -35,10 +35,10 @@ from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2
 from skfem.models.poisson import laplace
 
 import sspheat
-from sspheat._validation import integer_at_least, one_of, relative_tolerance
+from sspheat._validation import evaluate_field, integer_at_least, one_of, relative_tolerance
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
-from .errors import ErrorQuadrature, check_intorder, check_problem, evaluate
+from .errors import ErrorQuadrature, check_intorder, check_problem
 from .mesh import tensor_mesh
 
 ELEMENTS = {
@@ -209,7 +209,7 @@ def _assemble(problem, basis):
     # the source is called with 1-D arrays, like sspheat.solve_poisson calls it, and
     # checked before scikit-fem could broadcast a wrongly shaped result over the cells
     x, y = basis.mapping.F(basis.quadrature[0])   # each (cells, quadrature points)
-    source = evaluate(problem.source, x.ravel(), y.ravel(), "source").reshape(x.shape)
+    source = evaluate_field(problem.source, x.ravel(), y.ravel(), "source").reshape(x.shape)
 
     @LinearForm
     def load(v, w):
@@ -219,7 +219,7 @@ def _assemble(problem, basis):
     b = asm(load, basis, source=source)
     dofs = basis.zeros()
     boundary = basis.get_dofs().all()
-    dofs[boundary] = evaluate(problem.dirichlet, *basis.doflocs[:, boundary], "dirichlet")
+    dofs[boundary] = evaluate_field(problem.dirichlet, *basis.doflocs[:, boundary], "dirichlet")
     return A, b, dofs, boundary
 
 
@@ -313,7 +313,7 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
         field = Basis(mesh, element_type(), intorder=order).interpolate(x)
         l2 = quad.l2_error(np.asarray(field).ravel(), problem)
         h1 = quad.h1_seminorm_error(field.grad.reshape(2, -1).T, problem)
-        exact = evaluate(problem.exact, *points.T, "exact")
+        exact = evaluate_field(problem.exact, *points.T, "exact")
         l2_nodal = sspheat.l2_error_percent(nodal, exact)
         max_nodal = sspheat.max_error(nodal, exact)
     t5 = time.perf_counter()

@@ -9,27 +9,6 @@ import numbers
 import numpy as np
 
 
-def real_array(values, name):
-    """``values`` as a float array, refusing complex, non-numeric and ragged input.
-
-    Complex values are refused rather than silently losing their imaginary part,
-    and strings rather than parsed.
-    """
-    try:
-        arr = np.asarray(values)
-    except ValueError as exc:   # ragged nested sequences
-        raise ValueError(f"{name} must be a rectangular array of numbers ({exc})") from None
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name} must be real numbers, got complex values")
-    if arr.dtype.kind not in "biufO":
-        raise TypeError(f"{name} must be an array of numbers, got dtype {arr.dtype}")
-    try:
-        return arr.astype(float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of numbers; could not convert it "
-                        f"({exc})") from None
-
-
 def as_points(points, name="points"):
     """Return ``points`` as a finite float array of shape (K, 2)."""
     arr = real_array(points, name)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ._validation import integer_at_least, one_of, positive_number
+from ._validation import integer_at_least, one_of, relative_tolerance
 
 SOLVERS = ("direct", "amg", "auto")
 AUTO_DIRECT_LIMIT = 20_000
@@ -79,9 +79,7 @@ class SolveInfo:
 def check_solver_options(solver, rtol, maxiter):
     """Validate the solver options up front; warn where rtol could limit the accuracy."""
     one_of(solver, SOLVERS, "solver")
-    rtol = positive_number(rtol, "rtol")
-    if rtol >= 1.0:
-        raise ValueError(f"rtol must be below 1 (a relative residual), got {rtol:g}")
+    rtol = relative_tolerance(rtol, "rtol")
     if rtol > WARN_RTOL and solver != "direct":
         warnings.warn(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
                       "the accuracy, not the discretisation", UserWarning, stacklevel=3)

@@ -15,7 +15,7 @@ EX3 = sspheat.problems.example3()
     (np.zeros((4, 3)), r"shape \(K, 2\)"),
     (np.zeros(4), r"shape \(K, 2\)"),
     ([[0.0, 0.0]], "at least two points"),
-    ([["a", "b"], [1, 2]], "array of numbers"),
+    ([["a", "b"], [1, 2]], "array of real numbers"),
 ])
 def test_nodeset_rejects_bad_points(points, match):
     n = len(points) if np.ndim(points) else 1

@@ -56,7 +56,7 @@ def test_exactly_singular_and_non_finite_systems_raise():
         solve_linear(nearly, np.array([1.0, 2.0]), solver="direct")
 
 
-@pytest.mark.parametrize("rtol, match", [(10.0, "below 1"), (0.0, "> 0"), (float("nan"), "> 0"),
+@pytest.mark.parametrize("rtol, match", [(10.0, "between 0 and 1"), (0.0, "> 0"), (float("nan"), "> 0"),
                                          ("1e-8", "positive number")])
 def test_bad_rtol_is_refused_before_any_work(rtol, match):
     p = problems.example3()
