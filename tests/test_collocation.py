@@ -1,11 +1,15 @@
 """SSPH collocation on the paper's examples: exactness, error thresholds, convergence rates."""
 
+import time
+
 import numpy as np
+import pandas as pd
 import pytest
 from conftest import fitted_rate
 
 import sspheat
 from sspheat import problems
+from studies import convergence, thresholds
 
 QUADRATIC = problems.Problem("quadratic", source=lambda x, y: 2.0 - 6.0 + 0 * x,
                              exact=lambda x, y: 1 + x - 2 * y + x**2 - 3 * y**2 + 0.5 * x * y,
@@ -30,34 +34,48 @@ def test_quadratic_solution_is_exact(fraction, boundary_rows):
     np.testing.assert_allclose(sol.evaluate(xy), QUADRATIC.exact(*xy.T), rtol=1e-9)
 
 
-# Eq. (15) errors in percent, measured on 2026-12-13 (uniform grids, d = 2, nodal
-# Dirichlet rows, SuperLU); each test allows 2 % above the measured value.
-MEASURED_L2 = {
-    ("example1", "rsgf"): (4.924238e+00, 2.893248e+00, 1.383735e+00),
-    ("example1", "rgf"): (6.557220e+00, 3.814294e+00, 1.853254e+00),
-    ("example2", "rsgf"): (3.855301e-01, 1.224665e-01, 3.155705e-02),
-    ("example2", "rgf"): (3.892727e-01, 1.227591e-01, 3.157565e-02),
-    ("example3", "rsgf"): (2.228427e-02, 6.550423e-03, 1.609159e-03),
-    ("example3", "rgf"): (2.250303e-02, 6.566256e-03, 1.610118e-03),
-}
-PAPER_GRIDS = ((5, 10), (9, 18), (17, 37))
-MARGIN = 1.02
+# The paper's examples on the paper's grids, against the measured Eq. (15) errors of
+# tests/regression_thresholds.csv (derived by studies/thresholds.py from the quick convergence
+# study, whose SSPH cases are these: uniform grids, d = 2, nodal Dirichlet rows, SuperLU). That
+# file allows 5 % above the measured value; these cases, the paper's own, get a tighter band of
+# 2 % each way: not worse, and not suspiciously better either (a big drop means the method
+# changed, not improved).
+PAPER_GRIDS = tuple(convergence.PAPER_GRIDS)
+PAPER_CASES = [(name, kernel) for name in ("example1", "example2", "example3")
+               for kernel in ("rsgf", "rgf")]
+BAND = 1.02
 
 
-@pytest.mark.parametrize("case", sorted(MEASURED_L2))
-def test_paper_examples_on_paper_grids_stay_below_measured_errors(case):
+def measured_paper_errors():
+    table = pd.read_csv(thresholds.THRESHOLDS)
+    rows = table[(table.method == "ssph") & (table.kind == "max_error")
+                 & (table.error == "l2_nodal_percent")]
+    return {(r.problem, r.variant, r.nx, r.ny): r.measured for r in rows.itertuples()}
+
+
+def test_regression_thresholds_cover_the_paper_cases():
+    measured = measured_paper_errors()
+    missing = [(name, kernel, nx, ny) for name, kernel in PAPER_CASES for nx, ny in PAPER_GRIDS
+               if (name, kernel, nx, ny) not in measured]
+    assert not missing, f"tests/regression_thresholds.csv lacks {missing}"
+
+
+@pytest.mark.parametrize("case", PAPER_CASES, ids="/".join)
+def test_paper_examples_on_paper_grids_match_measured_errors(case):
     name, kernel = case
     problem = problems.get_problem(name)
-    for (nx, ny), measured in zip(PAPER_GRIDS, MEASURED_L2[case]):
+    measured = measured_paper_errors()
+    for nx, ny in PAPER_GRIDS:
+        expected = measured[(name, kernel, nx, ny)]
         _, _, err = solve(problem, nx, ny, kernel=kernel, support_factor=2.0)
-        assert err <= MARGIN * measured, f"{name}/{kernel} {nx}x{ny}: {err:.6e} % > {MARGIN} x {measured:.6e} %"
-        # and not suspiciously better: a big drop means the method changed, not improved
-        assert err >= measured / MARGIN, f"{name}/{kernel} {nx}x{ny}: {err:.6e} % far below {measured:.6e} %"
+        assert err <= BAND * expected, f"{name}/{kernel} {nx}x{ny}: {err:.6e} % > {BAND} x {expected:.6e} %"
+        assert err >= expected / BAND, f"{name}/{kernel} {nx}x{ny}: {err:.6e} % far below {expected:.6e} %"
 
 
 RATE_GRIDS = ((9, 18), (17, 37), (33, 73))
-# Measured fitted rates (log L2 against log Delta): example2 1.864, example3 1.914 for
-# both kernels; example1 (corner singularities of the discontinuous data) 0.952-0.963.
+# What theory allows, whatever the golden file says: second order for the smooth examples,
+# first order for example1 (corner singularities of its discontinuous data). The measured
+# rates, and the tighter floors derived from them, are in tests/regression_thresholds.csv.
 MIN_RATE = {"example1": 0.9, "example2": 1.8, "example3": 1.8}
 
 
@@ -87,14 +105,65 @@ def test_amg_solver_matches_direct_solver():
 
 
 def test_solution_records_timings_and_matrix():
+    start = time.perf_counter()
     nodes, sol, _ = solve(problems.example3(), 9, 18)
+    wall = time.perf_counter() - start
     assert set(sol.timings) == {"operators", "assembly", "solve", "search", "weights", "matrices"}
+    assert all(np.isfinite(t) and t > 0 for t in sol.timings.values()), sol.timings
     parts = sol.timings["search"] + sol.timings["weights"] + sol.timings["matrices"]
     assert parts <= sol.timings["operators"]
+    assert sol.timings["operators"] + sol.timings["assembly"] + sol.timings["solve"] <= wall
     assert sol.matrix.shape == (nodes.interior.size, nodes.interior.size)
     np.testing.assert_array_equal(sol.unknowns, nodes.interior)
     np.testing.assert_allclose(sol.matrix @ sol.temperature[sol.unknowns], sol.rhs, atol=1e-9)
     assert sol.laplacian.shape == (nodes.interior.size, len(nodes))
+
+
+def quadratic_gradient(x, y):
+    return np.column_stack([1 + 2 * x + 0.5 * y, -2 - 6 * y + 0.5 * x])
+
+
+def test_gradient_of_a_quadratic_solution_is_exact_inside(rng):
+    nodes = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    sol = sspheat.solve_poisson(nodes, QUADRATIC.source, QUADRATIC.dirichlet)
+    points = np.vstack([rng.uniform([0.2, 0.2], [0.8, 1.8], size=(50, 2)),
+                        nodes.points[nodes.interior]])
+    gradient = sol.gradient(points)
+    assert gradient.shape == (len(points), 2)
+    scale = np.abs(quadratic_gradient(*points.T)).max()
+    # measured: 1.1e-13 of the scale
+    np.testing.assert_allclose(gradient, quadratic_gradient(*points.T), rtol=0, atol=1e-11 * scale)
+
+
+def test_gradient_on_the_boundary_needs_grown_stencils():
+    nodes = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    sol = sspheat.solve_poisson(nodes, QUADRATIC.source, QUADRATIC.dirichlet)
+    corner = nodes.points[:1]
+    with pytest.raises(sspheat.StencilError, match="stencil_policy='grow'"):
+        sol.gradient(corner)
+    np.testing.assert_allclose(sol.gradient(corner, stencil_policy="grow"),
+                               quadratic_gradient(*corner.T), atol=1e-10)
+
+
+# exp_xy (not separable): largest gradient error at a lattice of 91 interior points that are
+# nodes of none of these grids, measured on 2026-12-13: 2.033e-2, 5.122e-3, 1.272e-3, a fitted
+# rate of 1.999 (the 9x18 grid is not yet asymptotic). Margins as in the regression thresholds.
+GRADIENT_GRIDS = ((17, 37), (33, 73), (65, 145))
+GRADIENT_FINEST_ERROR, GRADIENT_RATE = 1.2716e-3, 1.999
+
+
+def test_gradient_converges_at_second_order():
+    problem = problems.exp_xy()
+    x, y = np.meshgrid(np.linspace(0.2, 0.8, 7), np.linspace(0.2, 1.8, 13))
+    points = np.column_stack([x.ravel(), y.ravel()]) + 0.013
+    exact = np.column_stack(problem.gradient(*points.T))
+    spacing, errors = [], []
+    for nx, ny in GRADIENT_GRIDS:
+        nodes, sol, _ = solve(problem, nx, ny)
+        spacing.append(nodes.spacing.min())
+        errors.append(np.abs(sol.gradient(points) - exact).max())
+    assert errors[-1] <= thresholds.ERROR_MARGIN * GRADIENT_FINEST_ERROR, errors
+    assert fitted_rate(spacing, errors) >= GRADIENT_RATE - thresholds.RATE_MARGIN, errors
 
 
 def test_amg_on_the_full_system_with_ssph_boundary_rows():
