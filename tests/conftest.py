@@ -1,5 +1,16 @@
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# Property tests (tests/test_properties.py) run a fixed, derandomised set of examples in CI, so
+# a failure reproduces on every machine; HYPOTHESIS_PROFILE=explore searches further at random.
+settings.register_profile("ci", max_examples=25, deadline=None, derandomize=True, database=None,
+                          print_blob=True)
+settings.register_profile("explore", max_examples=500, deadline=None, database=None,
+                          print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def fitted_rate(spacing, errors):
