@@ -115,3 +115,20 @@ def test_readme_prints_the_fem_errors_of_the_regression_case(run):
     dofs, _, timings = lines["FEM P2 dofs"].partition(" seconds: ")
     assert int(dofs) == (2 * 17 - 1) * (2 * 37 - 1)   # P2 on the 17x37 vertices: one dof a node
     assert_timings(ast.literal_eval(timings), FEM_STEPS, wall)
+
+
+DOCUMENTS = ["README.md", *sorted(f"docs/{p.name}" for p in (REPO / "docs").glob("*.md"))]
+
+
+@pytest.mark.parametrize("document", DOCUMENTS)
+def test_documents_link_only_to_files_of_the_project(document):
+    # a clone has nothing outside the repository (the paper's notes once lived in ../shared)
+    path = REPO / document
+    text = path.read_text()
+    assert "../shared" not in text and "shared/paper" not in text
+    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text)
+    local = [t for t in targets if not re.match(r"[a-z]+:", t)]
+    assert local, f"{document} links to nothing in the project"
+    missing = [t for t in local if not (path.parent / t).resolve().is_file()]
+    assert not missing, f"{document} links to missing files: {missing}"
+    assert all((path.parent / t).resolve().is_relative_to(REPO) for t in local)
