@@ -171,7 +171,7 @@ def test_exact_translation_and_scaling_change_nothing(grid, shift, power, kernel
 # errors of 1e9 % and more, on grown stencils or with the constant kernel even on uniform grids:
 # issue 13, section 1), and garbage is not invariant; until solve_poisson refuses those itself,
 # draws whose base solution is off by more than TRUSTED_ERROR_PERCENT are skipped. Stronger jitter
-# and 1:14 grids are left out for the same reason: there most draws are garbage today.
+# and 1:14 grids are left out for the same reason: there nearly half the draws are garbage today.
 GENERAL_RTOL = 1e-6
 TRUSTED_ERROR_PERCENT = 10.0
 WELL_CONDITIONED = perturbed_grids(max_fraction=0.15, paper_aspect=True)
@@ -321,7 +321,8 @@ def test_non_finite_source_or_boundary_values_are_refused(data, bad, which):
                    "NaN or infinite")
 
 
-@given(hnp.array_shapes(min_dims=1, max_dims=2, max_side=4), st.sampled_from(["source", "dirichlet"]))
+@given(hnp.array_shapes(min_dims=1, max_dims=2, max_side=4),
+       st.sampled_from(["source", "dirichlet"]))
 def test_fields_of_the_wrong_shape_are_refused(shape, which):
     # a field is evaluated at the 112 interior or the 50 boundary nodes: no shape drawn here
     # fits (a scalar would, and is broadcast by design)
