@@ -88,7 +88,7 @@ class Kernel:
 
 
 BUILTIN = {
-    # G in closed form, NOTES.md: 1/(3 + e^-4) and 1/(1 - 5 e^-4).
+    # G in closed form (docs/paper.md): 1/(3 + e^-4) and 1/(1 - 5 e^-4).
     "rsgf": Kernel("rsgf", revised_super_gauss, 1.0 / (3.0 + np.exp(-4.0))),
     "rgf": Kernel("rgf", revised_gauss, 1.0 / (1.0 - 5.0 * np.exp(-4.0))),
     "gaussian": Kernel("gaussian", truncated_gaussian, 1.0 / (1.0 - np.exp(-4.0))),

@@ -149,6 +149,9 @@ def _normalisation(points):
     origin = points.min(axis=0)
     with np.errstate(over="ignore"):
         extent = float(np.max(points.max(axis=0) - origin))
+    if extent == 0.0:
+        raise ValueError(f"duplicate nodes: all {len(points)} points are at ({points[0, 0]:.12g}, "
+                         f"{points[0, 1]:.12g}); remove all but one")
     low, high = EXTENT_RANGE
     if not low <= extent <= high:
         raise ValueError(f"the points span {extent:.3g} (largest side of their bounding box), "

@@ -1,6 +1,6 @@
 """Dirichlet problems for the Poisson equation Txx + Tyy = p on [0, a] x [0, b].
 
-The paper's three examples, read as in ``shared/paper/NOTES.md``, and
+The paper's three examples, read as in ``docs/paper.md``, and
 problems it never tried: smooth ones that are not separable (so that finite
 elements on tensor grids are not nodally exact) and ones with a non-smooth
 source, to test the paper's claim 5. Each is a :class:`Problem`; users build

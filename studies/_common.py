@@ -25,7 +25,7 @@ from sspheat.basis import DEFAULT_SUPPORT_FACTOR
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "reports"
 PAPER_GRIDS = [(5, 10), (9, 18), (17, 37)]
-"""The paper's grids, nodes along x by nodes along y (NOTES.md)."""
+"""The paper's grids, nodes along x by nodes along y (docs/paper.md)."""
 SUPPORT_FACTOR = DEFAULT_SUPPORT_FACTOR
 """The paper's scaling factor d = 2 (support radius 2Δ, h = Δ), which it finds optimal."""
 MAX_GRID_NODES = 4_000_000

@@ -1,4 +1,4 @@
-"""The paper's claims (shared/paper/NOTES.md), checked against the measured studies.
+"""The paper's claims (docs/paper.md), checked against the measured studies.
 
     python -m studies.claims
 

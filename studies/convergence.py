@@ -253,7 +253,7 @@ def report(frame, rates, out, grids):
         "the coarsest, from the cases that finished (at least 2, of distinct Δ); pairwise rates "
         "are between successive grids.",
         "- Examples 2 and 3 are separable, so FEM Q1 (and almost P1) is nodally exact on tensor "
-        "meshes: compare the continuous norms, and the non-separable problems (NOTES.md).",
+        "meshes: compare the continuous norms, and the non-separable problems (docs/paper.md).",
         "- Example 1's solution is not in H1 (its boundary data jump at two corners): no H1 error.",
         "",
     ]

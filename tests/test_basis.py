@@ -163,12 +163,8 @@ def test_weights_on_all_cores_equal_weights_on_one(monkeypatch):
         np.testing.assert_array_equal(parallel[name].indices, serial[name].indices)
 
 
-# sspheat.basis._csr_matrices gives every operator of one call the same index arrays, whose
-# rows are in stencil order, not column order. scipy sorts indices in place (sort_indices,
-# sum_duplicates, abs(), eliminate_zeros, ...), permuting one matrix's data and the shared
-# indices, so every other operator of that call silently becomes wrong: measured, dx of x off
-# by 2.4 after abs() of the value operator. Remove the marker with the fix in basis.py.
-@pytest.mark.xfail(strict=True, reason="operators of one call share index arrays (basis.py)")
+# scipy sorts a CSR matrix's indices in place (sort_indices, sum_duplicates, abs): operators
+# of one call must not share their index arrays, or one such call scrambles the others
 @pytest.mark.parametrize("in_place", ["sort_indices", "sum_duplicates", "abs"])
 def test_operators_of_one_call_are_independent_matrices(in_place):
     nodes = sspheat.perturbed_grid(10, 17, 1.0, 2.0, fraction=0.3, seed=34852)

@@ -54,7 +54,7 @@ def test_nodal_norm_trap_on_separable_problems():
 
     Measured 2026-12-13 on 17x33, Example 3: Eq. (15) at the vertices is 7.98e-13 % for Q1
     and 4.36e-8 % for P1, yet the continuous L2 error is 2.56e-3 for both. This is not a bug;
-    it is why the reports give continuous norms and non-separable problems (NOTES.md).
+    it is why the reports give continuous norms and non-separable problems (docs/paper.md).
     """
     problem = problems.example3()
     q1 = fem_reference.solve_poisson(problem, 17, 33, element="Q1")

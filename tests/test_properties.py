@@ -109,11 +109,11 @@ def test_every_operator_reproduces_quadratics_on_random_nodes(grid, quadratic, k
 # (b) invariance under translation, scaling and permutation of the nodes
 
 def temperatures(points, boundary, source, dirichlet, settings):
-    """solve_poisson's temperatures, or the type of the ValueError it raised."""
+    """solve_poisson's temperatures, or the type of the error by which it refused to solve."""
     try:
         return sspheat.solve_poisson(sspheat.NodeSet(points, boundary), source, dirichlet,
                                      **settings).temperature
-    except ValueError as error:
+    except (ValueError, sspheat.SolveError) as error:
         return type(error)
 
 
@@ -167,23 +167,17 @@ def test_exact_translation_and_scaling_change_nothing(grid, shift, power, kernel
 # and 1.5e-8 in a search of 500 more (SSPH boundary rows at a scale of 1e-3, where the PDE rows
 # grow by 1e6 and the boundary rows do not, 2026-12-13).
 #
-# Invariance is asserted for solutions the method vouches for. Some draws give garbage (Eq. (15)
-# errors of 1e9 % and more, on grown stencils or with the constant kernel even on uniform grids:
-# issue 13, section 1), and garbage is not invariant; until solve_poisson refuses those itself,
-# draws whose base solution is off by more than TRUSTED_ERROR_PERCENT are skipped. Stronger jitter
-# and 1:14 grids are left out for the same reason: there nearly half the draws are garbage today.
+# Where the method refuses a solve (a SolveError: on grown stencils, or with the constant kernel
+# even on uniform grids, the matrix can be numerically singular), the transformed solve must
+# refuse too. Before the solve checked itself, such draws returned errors of 1e9 % and more,
+# which are not invariant; now every draw is kept (500 random draws per test pass).
 GENERAL_RTOL = 1e-6
-TRUSTED_ERROR_PERCENT = 10.0
 WELL_CONDITIONED = perturbed_grids(max_fraction=0.15, paper_aspect=True)
 
 
 def trusted_base(nodes, settings):
-    """The temperatures on ``nodes``, or the ValueError type; skips untrustworthy solutions."""
-    base = temperatures(nodes.points, nodes.boundary, PROBLEM.source, PROBLEM.dirichlet, settings)
-    if not isinstance(base, type):
-        exact = PROBLEM.exact(*nodes.points.T)
-        assume(sspheat.l2_error_percent(base, exact) < TRUSTED_ERROR_PERCENT)
-    return base
+    """The temperatures on ``nodes``, or the type of the error refusing them."""
+    return temperatures(nodes.points, nodes.boundary, PROBLEM.source, PROBLEM.dirichlet, settings)
 
 
 @given(WELL_CONDITIONED, st.tuples(st.floats(-10, 10), st.floats(-10, 10)), SETTINGS)

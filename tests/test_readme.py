@@ -16,7 +16,7 @@ import time
 import pandas as pd
 import pytest
 
-from studies import thresholds
+from studies import convergence, thresholds
 from studies._common import REPO
 
 FLOAT = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -59,7 +59,7 @@ def limits(problem, method, variant, nx, ny):
     rows = table[(table.problem == problem) & (table.method == method)
                  & (table.variant == variant) & (table.nx == nx) & (table.ny == ny)
                  & (table.kind == "max_error")].set_index("error")
-    assert set(thresholds.ERRORS) <= set(rows.index), f"no thresholds for {method} {variant}"
+    assert set(convergence.ERRORS) <= set(rows.index), f"no thresholds for {method} {variant}"
     return rows
 
 

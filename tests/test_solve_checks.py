@@ -189,12 +189,3 @@ def test_complex_source_is_refused():
     with pytest.raises(TypeError, match="source.*complex"):
         sspheat.solve_poisson(sspheat.uniform_grid(5, 5), lambda x, y: x + 1j, p.dirichlet)
 
-
-def test_operators_do_not_share_index_arrays():
-    # scipy sorts a CSR matrix's indices in place (abs(), max()): an operator that shared
-    # them with another would be scrambled by it
-    nodes = sspheat.perturbed_grid(9, 9, fraction=0.2, seed=1)
-    ops = sspheat.ssph_operators(nodes, at_nodes=nodes.interior, derivatives=("dx", "laplacian"))
-    before = ops["laplacian"].toarray()
-    abs(ops["dx"]).max()
-    np.testing.assert_array_equal(ops["laplacian"].toarray(), before)
