@@ -20,10 +20,11 @@ Examples
 True
 """
 
-from . import kernels, problems
+from . import domains, kernels, problems
 from .basis import SSPHOperators, StencilError, ssph_operators
 from .collocation import Solution, solve_poisson
 from .kernels import Kernel, revised_gauss, revised_super_gauss
+from .node_generation import mesh_nodes, scattered_nodes
 from .nodes import NodeSet, perturbed_grid, uniform_grid
 from .norms import l2_error_percent, max_error
 from .problems import Problem
@@ -32,6 +33,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Kernel", "NodeSet", "Problem", "SSPHOperators", "Solution", "StencilError",
-    "kernels", "l2_error_percent", "max_error", "perturbed_grid", "problems",
-    "revised_gauss", "revised_super_gauss", "solve_poisson", "ssph_operators", "uniform_grid",
+    "domains", "kernels", "l2_error_percent", "max_error", "mesh_nodes", "perturbed_grid",
+    "problems", "revised_gauss", "revised_super_gauss", "scattered_nodes", "solve_poisson",
+    "ssph_operators", "uniform_grid",
 ]

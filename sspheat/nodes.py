@@ -1,4 +1,4 @@
-"""Node sets: particle positions, which of them lie on the boundary, and their spacing.
+"""Node sets: particle positions, which of them lie on the boundary, their tags, normals and spacing.
 
 Examples
 --------
@@ -8,6 +8,8 @@ Examples
 ((50, 2), 26)
 >>> round(float(nodes.spacing.min()), 4)   # Delta = min(dx, dy) = 2/9
 0.2222
+>>> str(nodes.tags[2]), nodes.normals[2].tolist(), str(nodes.tags[7])   # bottom edge; interior
+('bottom', [0.0, -1.0], '')
 """
 
 from dataclasses import dataclass, field
@@ -27,6 +29,16 @@ class NodeSet:
         Particle coordinates.
     boundary : array_like of bool, shape (M,)
         True where a particle carries a boundary condition.
+    tags : array_like of str, shape (M,), optional
+        The boundary part each particle lies on (such as ``"left"``, see
+        :mod:`sspheat.domains`): a non-empty string on boundary particles,
+        ``""`` exactly on the others. Default: ``"boundary"`` on every
+        boundary particle.
+    normals : array_like, shape (M, 2), optional
+        Outward unit normal of the boundary at each boundary particle, NaN at
+        the others. At a corner, node generators in this package give the
+        normalised mean of the unit normals of the two boundary pieces that
+        meet there. Default: NaN everywhere (normals unknown).
 
     Attributes
     ----------
@@ -41,11 +53,15 @@ class NodeSet:
     ------
     ValueError
         On non-finite coordinates, a boundary mask of the wrong length, fewer
-        than two particles, or two particles at the same position.
+        than two particles, two particles at the same position, tags that are
+        empty on a boundary particle or not empty on another, or normals that
+        are not of unit length on boundary particles or not NaN elsewhere.
     """
 
     points: np.ndarray
     boundary: np.ndarray
+    tags: np.ndarray = None
+    normals: np.ndarray = None
     spacing: np.ndarray = field(init=False, repr=False)
     search: BucketGrid | KDTree = field(init=False, repr=False)
 
@@ -60,11 +76,13 @@ class NodeSet:
                 raise ValueError("boundary must be a boolean mask (True on boundary nodes)")
             boundary = boundary.astype(bool)
         boundary = boundary.copy()
+        tags, normals = _tags_and_normals(self.tags, self.normals, boundary)
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
         search = neighbour_search(points)
         spacing = _nearest_neighbour_distance(search, points)
-        for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing)):
+        for name, arr in (("points", points), ("boundary", boundary), ("tags", tags),
+                          ("normals", normals), ("spacing", spacing)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "search", search)
@@ -80,6 +98,51 @@ class NodeSet:
     def __repr__(self):
         return (f"NodeSet({len(self)} points, {int(self.boundary.sum())} on the boundary, "
                 f"spacing {self.spacing.min():.4g}..{self.spacing.max():.4g})")
+
+
+UNIT_TOLERANCE = 1e-9
+"""Largest accepted deviation of a boundary normal's length from 1."""
+
+
+def _tags_and_normals(tags, normals, boundary):
+    """Validated per-node tags and normals, with the defaults of :class:`NodeSet`."""
+    m = boundary.shape[0]
+    if tags is None:
+        tags = np.where(boundary, "boundary", "")
+    else:
+        tags = np.asarray(tags)
+        if tags.shape != (m,):
+            raise ValueError(f"tags must hold one string per point, shape ({m},), "
+                             f"got shape {tags.shape}")
+        if tags.dtype.kind != "U":
+            if not all(isinstance(t, str) for t in tags.tolist()):
+                raise TypeError("tags must be strings: a boundary part's name on boundary "
+                                "nodes, \"\" on the others")
+            tags = tags.astype(str)
+        wrong = np.flatnonzero((tags == "") == boundary)
+        if wrong.size:
+            i = int(wrong[0])
+            raise ValueError(f"node {i} is {'on' if boundary[i] else 'off'} the boundary but "
+                             f"has tag {str(tags[i])!r}; tags must be \"\" exactly at the "
+                             f"nodes off the boundary ({wrong.size} node(s) disagree)")
+        tags = tags.copy()
+    if normals is None:
+        return tags, np.full((m, 2), np.nan)
+    normals = np.array(normals, dtype=float)
+    if normals.shape != (m, 2):
+        raise ValueError(f"normals must have shape ({m}, 2), one vector per point, "
+                         f"got shape {normals.shape}")
+    length = np.hypot(normals[:, 0], normals[:, 1])
+    off_unit = np.flatnonzero(boundary & ~(np.abs(length - 1.0) <= UNIT_TOLERANCE))
+    if off_unit.size:
+        i = int(off_unit[0])
+        raise ValueError(f"normals must be unit vectors on boundary nodes; node {i} has "
+                         f"{normals[i].tolist()} ({off_unit.size} node(s) affected)")
+    not_nan = np.flatnonzero(~boundary & ~np.isnan(normals).all(axis=1))
+    if not_nan.size:
+        raise ValueError(f"normals must be NaN at nodes off the boundary; node "
+                         f"{int(not_nan[0])} has {normals[not_nan[0]].tolist()}")
+    return tags, normals
 
 
 def _nearest_neighbour_distance(search, points):
@@ -105,7 +168,13 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     Returns
     -------
     NodeSet
-        Node ``j * nx + i`` sits at ``(i a / (nx - 1), j b / (ny - 1))``.
+        Node ``j * nx + i`` sits at ``(i a / (nx - 1), j b / (ny - 1))``. The
+        edges are tagged as by :func:`sspheat.domains.rectangle`: ``"bottom"``,
+        ``"right"``, ``"top"``, ``"left"``, and each corner takes the tag of
+        the edge that leaves it counterclockwise (``(0, 0)`` is ``"bottom"``,
+        ``(a, 0)`` ``"right"``, ``(a, b)`` ``"top"``, ``(0, b)`` ``"left"``).
+        Normals are outward; at a corner, the normalised mean of its two
+        edges' normals, ``(+-1, +-1) / sqrt(2)``.
     """
     nx = integer_at_least(nx, 3, "nx")
     ny = integer_at_least(ny, 3, "ny")
@@ -114,7 +183,16 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
     i, j = np.meshgrid(np.arange(nx), np.arange(ny))
     boundary = (i == 0) | (i == nx - 1) | (j == 0) | (j == ny - 1)
-    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel())
+    normals = np.stack([(i == nx - 1).astype(float) - (i == 0),
+                        (j == ny - 1).astype(float) - (j == 0)], axis=-1).reshape(-1, 2)
+    with np.errstate(invalid="ignore"):   # interior nodes: 0 / 0 gives the NaN they need
+        normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
+    # later assignments win: each corner ends up with the edge leaving it counterclockwise
+    tags = np.full((ny, nx), "", dtype="<U6")
+    tags[:, 0], tags[:, -1], tags[-1, :], tags[0, :] = "left", "right", "top", "bottom"
+    tags[0, -1], tags[-1, 0] = "right", "left"
+    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(), tags.ravel(),
+                   normals)
 
 
 def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0):
@@ -141,4 +219,4 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0):
     rng = np.random.default_rng(seed)
     offsets = rng.uniform(-fraction, fraction, size=grid.points.shape) * step
     points = grid.points + np.where(grid.boundary[:, None], 0.0, offsets)
-    return NodeSet(points, grid.boundary)
+    return NodeSet(points, grid.boundary, grid.tags, grid.normals)

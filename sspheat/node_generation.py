@@ -1,0 +1,467 @@
+"""Node sets on general domains: scattered (Poisson-disk) nodes at a spacing, and mesh vertices.
+
+:func:`scattered_nodes` puts nodes along the boundary of a
+:class:`sspheat.domains.Domain` at a given spacing (corners included) and
+fills the inside with blue-noise (Poisson-disk) nodes at that spacing,
+which may vary over the domain. :func:`mesh_nodes` takes the vertices of a
+mesh, with its boundary, tags and normals. Both return a
+:class:`sspheat.NodeSet` with ``boundary``, ``tags`` and ``normals`` filled,
+boundary nodes first for scattered nodes, the mesh's own order for mesh nodes.
+
+Examples
+--------
+>>> import numpy as np, sspheat
+>>> from sspheat import domains
+>>> nodes = sspheat.scattered_nodes(domains.disc(), spacing=0.1, seed=1)
+>>> len(nodes), int(nodes.boundary.sum()), sorted(set(nodes.tags.tolist()))
+(339, 63, ['', 'circle'])
+>>> bool(nodes.spacing.min() >= MIN_DISTANCE * 0.1)
+True
+"""
+
+import math
+import numbers
+
+import numpy as np
+from numba import njit
+
+from .domains import Domain, Spacing, corner_normals, mesh_boundary
+from .nodes import NodeSet
+
+MIN_DISTANCE = 0.85
+"""beta of the guarantee ``|x - y| >= beta min(s(x), s(y))`` of :func:`scattered_nodes`."""
+POOL_DENSITY = 2.0
+"""Intensity of the first pass's candidates: a Poisson process of ``POOL_DENSITY / (beta s)^2``."""
+MAX_GAP_PASSES = 20
+"""Upper bound on the passes that fill the gaps left by the first pass (3 or 4 were needed
+from 10^4 to 10^6 nodes)."""
+JITTER = 0.25
+"""A gap-filling candidate first tries a random point up to this many exclusion radii into
+the gap from a corner (12 % of the interior nodes then end at exactly beta s from their
+nearest neighbour, against 82 % without it, measured at 10^5 nodes)."""
+DIRTY_REACH = 4.0
+"""After a gap-filling pass by circle crossings, the next looks for gaps within this many
+exclusion radii of the nodes just added."""
+MAX_CELLS = 4 * 10 ** 6
+"""Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
+MAX_NODES = 10 ** 7
+"""Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2)."""
+PROBES = 4096
+"""Random points at which the spacing is sampled before the nodes are placed."""
+BOX_WASTE = 16
+"""Bound on the ratio of points drawn in the bounding box to first-pass candidates kept, which
+caps the first pass's cost under a strongly graded spacing (the gap passes fill in)."""
+CHUNK = 2 ** 18
+"""Points drawn in the bounding box at once: bounds the memory of the first pass."""
+
+
+def scattered_nodes(domain, spacing, seed=0):
+    """Boundary nodes at a spacing and Poisson-disk (blue-noise) nodes inside.
+
+    Parameters
+    ----------
+    domain : sspheat.domains.Domain
+    spacing : float or callable
+        Target distance between neighbouring nodes: a number, or a function
+        ``spacing(x, y)`` of coordinate arrays for graded nodes (finer where
+        it is smaller). It must be positive and finite in the domain, and
+        somewhere at most the domain's :attr:`~sspheat.domains.Domain.inradius`.
+    seed : int
+        Seed of the random generator: the same seed gives the same nodes.
+
+    Returns
+    -------
+    NodeSet
+        The boundary nodes of :meth:`Domain.boundary_nodes` first (tags and
+        outward normals from it), then the interior nodes (tag ``""``, normal NaN).
+
+    Notes
+    -----
+    With s the spacing function and beta = :data:`MIN_DISTANCE`, the nodes satisfy:
+
+    - every interior node x lies in the open domain, and
+      ``|x - y| >= beta * min(s(x), s(y))`` for every other node y, interior
+      or on the boundary (checked exactly for each accepted node);
+    - boundary nodes are at most one local spacing apart along each boundary
+      piece (exactly ``L / ceil(L / s)`` at constant s), corners included.
+
+    - on a constant spacing the set is maximal: every point of the domain
+      lies within beta s of a node (no disc of radius beta s is free of
+      nodes); on a graded one every point lies within beta s(y) of some node
+      y, up to gaps that the passes may miss where s changes by a large
+      factor within a few spacings.
+
+    The interior is filled in passes, each of which visits its candidates in
+    turn and keeps every one that conflicts with no node so far (exact
+    checks on a grid of cells, compiled). The first pass draws a Poisson
+    process of candidates of intensity ``POOL_DENSITY / (beta s)^2`` in a
+    random order (random sequential adsorption). Its gaps, the regions outside
+    every node's exclusion circle (radius beta s), are bounded by arcs of
+    those circles, so each later pass proposes, for every crossing of two
+    circles that no third covers, a random point up to ``JITTER * beta s``
+    into the gap and then the crossing itself. Passes stop when no gap is
+    left, or after :data:`MAX_GAP_PASSES`. Measured at 10^5 nodes on a
+    constant spacing: about area / s^2 nodes (0.99 of that), the
+    nearest-neighbour distance between beta s and 1.7 beta s, median 1.03 beta s.
+
+    Raises
+    ------
+    TypeError
+        ``domain`` not a Domain, ``spacing`` neither number nor callable, ``seed`` not an int.
+    ValueError
+        A spacing that is not positive and finite, larger than the domain, or
+        so small that more than :data:`MAX_NODES` nodes would be needed.
+
+    Examples
+    --------
+    Nodes graded toward the re-entrant corner of the L-shape:
+
+    >>> import numpy as np, sspheat
+    >>> from sspheat import domains
+    >>> graded = sspheat.scattered_nodes(domains.l_shape(),
+    ...                                  lambda x, y: 0.02 + 0.15 * np.hypot(x, y))
+    >>> near = np.hypot(*graded.points.T) < 0.2
+    >>> bool(near.sum() > 0.2 * len(graded))   # 1 % of the area, over 20 % of the nodes
+    True
+    """
+    if not isinstance(domain, Domain):
+        raise TypeError(f"domain must be a sspheat.domains.Domain (for example "
+                        f"domains.rectangle()), got {type(domain).__name__}")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise TypeError(f"seed must be an integer, got {seed!r}")
+    spacing = Spacing(spacing)
+    if spacing.constant is not None:
+        domain.check_spacing(np.array([spacing.constant]))
+    rng = np.random.default_rng(seed)
+    probes = _uniform_points(domain, PROBES, rng)
+    probe_spacing = spacing(probes)
+    domain.check_spacing(probe_spacing)
+    estimate = domain.area * float(np.mean(probe_spacing ** -2.0))
+    if estimate > MAX_NODES:
+        raise ValueError(f"this spacing needs about {estimate:.3g} nodes, more than MAX_NODES = "
+                         f"{MAX_NODES:.3g}; use a larger spacing")
+    boundary = domain.boundary_nodes(spacing)
+    boundary_spacing = spacing(boundary.points)
+    interior = _interior_nodes(domain, spacing, boundary.points, boundary_spacing,
+                               min(probe_spacing.min(), boundary_spacing.min()), rng)
+    n_b, n_i = len(boundary.points), len(interior)
+    return NodeSet(np.concatenate([boundary.points, interior]),
+                   np.arange(n_b + n_i) < n_b,
+                   np.concatenate([boundary.tags, np.full(n_i, "")]),
+                   np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]))
+
+
+def _uniform_points(domain, count, rng, limit=None):
+    """About ``count`` independent uniform points in the domain (drawn in its bounding box).
+
+    With ``limit``, exactly ``limit`` points are drawn in the box and those
+    inside are returned, in chunks of :data:`CHUNK`.
+    """
+    xmin, ymin, xmax, ymax = domain.bounding_box
+    if limit is None:
+        box_share = (xmax - xmin) * (ymax - ymin) / domain.area
+        limit = int(np.ceil(2 * count * box_share)) + 64
+    kept = []
+    for start in range(0, limit, CHUNK):
+        size = min(CHUNK, limit - start)
+        box = np.column_stack([rng.uniform(xmin, xmax, size), rng.uniform(ymin, ymax, size)])
+        kept.append(box[domain.contains(box)])
+    points = np.concatenate(kept)
+    return points if count is None else points[:count]
+
+
+def _interior_nodes(domain, spacing, fixed, fixed_spacing, finest, rng):
+    """Poisson-disk nodes inside the domain, apart from the ``fixed`` (boundary) nodes."""
+    grid = _Grid(domain, fixed, fixed_spacing, finest)
+    # the pool's points are independent, so their order is already a random one
+    grid.add(*_first_pass_pool(domain, spacing, finest, rng))
+    since = 0
+    for _ in range(MAX_GAP_PASSES):
+        candidates, candidate_spacing = _gap_candidates(domain, spacing, grid, since, rng)
+        since = grid.count
+        if not grid.add(candidates, candidate_spacing).any():
+            break
+    return grid.points[len(fixed):grid.count]
+
+
+def _gap_candidates(domain, spacing, grid, since, rng):
+    """A random point into each gap from each of its corners, then the corners, in random orders."""
+    corners, away = grid.gap_corners(since)
+    inside = domain.contains(corners)
+    corners, away = corners[inside], away[inside]
+    corner_spacing = spacing(corners)
+    step = JITTER * MIN_DISTANCE * corner_spacing * rng.random(len(corners))
+    jittered = corners + step[:, None] * away
+    jittered = jittered[domain.contains(jittered)]
+    order = np.concatenate([rng.permutation(len(jittered)),
+                            len(jittered) + rng.permutation(len(corners))])
+    return (np.concatenate([jittered, corners])[order],
+            np.concatenate([spacing(jittered), corner_spacing])[order])
+
+
+class _Grid:
+    """The nodes so far, in square cells of the domain's bounding box, for conflict checks."""
+
+    def __init__(self, domain, fixed, fixed_spacing, finest):
+        xmin, ymin, xmax, ymax = domain.bounding_box
+        self.origin = np.array([xmin, ymin])
+        # at most one node per cell where the spacing is finest; the scan around a node of a
+        # coarser spacing visits more cells, but there are fewer such nodes per unit area
+        self.cell = max(MIN_DISTANCE * finest, np.sqrt((xmax - xmin) * (ymax - ymin) / MAX_CELLS))
+        self.shape = (int((xmax - xmin) // self.cell) + 1, int((ymax - ymin) // self.cell) + 1)
+        self.points, self.spacing, self.count = fixed.copy(), fixed_spacing.copy(), len(fixed)
+        self.head = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
+        self.next = np.full(len(fixed), -1, dtype=np.int64)
+        _insert(self.points, self.origin, self.cell, self.shape[0], self.shape[1], self.head,
+                self.next, 0, len(fixed))
+
+    def gap_corners(self, since=0):
+        """Candidates where two nodes' exclusion circles cross outside all the others'.
+
+        Only near nodes ``since`` and later: a gap left by a pass lies next to
+        a node that the pass added (its corners were all refused because of one).
+        """
+        ncx, ncy = self.shape
+        order, start = _cell_sort(self.points, self.count, self.origin, self.cell, ncx, ncy)
+        dirty = np.zeros(ncx * ncy, dtype=bool)
+        _mark_cells(self.points, self.spacing, since, self.count, DIRTY_REACH * MIN_DISTANCE,
+                    self.origin, self.cell, ncx, ncy, dirty)
+        args = (self.points[order], MIN_DISTANCE * self.spacing[order], start, dirty,
+                self.origin, self.cell, ncx, ncy)
+        out = np.empty((max(self.count - since, 16), 4))
+        found = _gap_corners(*args, out)
+        if found > len(out):
+            out = np.empty((found, 4))
+            _gap_corners(*args, out)
+        return out[:found, :2], out[:found, 2:]
+
+    def add(self, candidates, candidate_spacing):
+        """Visit the candidates in order, keeping each that conflicts with no node so far.
+
+        Returns which candidates became nodes.
+        """
+        capacity = self.count + len(candidates)
+        if capacity > len(self.points):
+            grow = capacity - len(self.points)
+            self.points = np.concatenate([self.points, np.empty((grow, 2))])
+            self.spacing = np.concatenate([self.spacing, np.empty(grow)])
+            self.next = np.concatenate([self.next, np.full(grow, -1, dtype=np.int64)])
+        accepted = np.zeros(len(candidates), dtype=bool)
+        self.count = _add_greedily(candidates, candidate_spacing, self.points, self.spacing,
+                                   self.count, self.origin, self.cell, self.shape[0],
+                                   self.shape[1], self.head, self.next, MIN_DISTANCE, accepted)
+        return accepted
+
+
+def _first_pass_pool(domain, spacing, finest, rng):
+    """Candidates of intensity ``POOL_DENSITY / (beta s)^2``: box points, thinned by (s_ref / s)^2."""
+    xmin, ymin, xmax, ymax = domain.bounding_box
+    box_area = (xmax - xmin) * (ymax - ymin)
+    reference = MIN_DISTANCE * finest
+    drawn = POOL_DENSITY * box_area / reference ** 2
+    if spacing.constant is None:
+        # a graded spacing thins the coarse parts out; bound the points drawn for that
+        drawn = min(drawn, BOX_WASTE * POOL_DENSITY * domain.area / reference ** 2)
+        reference = np.sqrt(POOL_DENSITY * box_area / drawn)
+    pool = _uniform_points(domain, None, rng, limit=int(drawn) + 1)
+    pool_spacing = spacing(pool)
+    keep = rng.random(len(pool)) < (reference / (MIN_DISTANCE * pool_spacing)) ** 2
+    return pool[keep], pool_spacing[keep]
+
+
+@njit(cache=True)
+def _cell_range(v, r, origin, cell, n):
+    low = int(math.floor((v - r - origin) / cell))
+    high = int(math.floor((v + r - origin) / cell))
+    return max(low, 0), min(high, n - 1)
+
+
+@njit(cache=True)
+def _insert(points, origin, cell, ncx, ncy, head, nxt, first, last):
+    """Link nodes first..last-1 into the cells' lists."""
+    for i in range(first, last):
+        cx = min(max(int(math.floor((points[i, 0] - origin[0]) / cell)), 0), ncx - 1)
+        cy = min(max(int(math.floor((points[i, 1] - origin[1]) / cell)), 0), ncy - 1)
+        b = cy * ncx + cx
+        nxt[i] = head[b]
+        head[b] = i
+
+
+@njit(cache=True)
+def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin, cell, ncx,
+                  ncy, head, nxt, beta, accepted):
+    """Append, in order, each candidate with no node y such that |x - y| < beta min(s_x, s_y).
+
+    Every node y that could conflict lies within beta s_x of x, so scanning
+    the cells that the disc of that radius reaches (one cell of slack against
+    round-off in the binning) finds them all: the check is exact.
+    """
+    for c in range(candidates.shape[0]):
+        x, y, s = candidates[c, 0], candidates[c, 1], candidate_spacing[c]
+        r = beta * s
+        x0, x1 = _cell_range(x, r + cell, origin[0], cell, ncx)
+        y0, y1 = _cell_range(y, r + cell, origin[1], cell, ncy)
+        free = True
+        for cy in range(y0, y1 + 1):
+            for cx in range(x0, x1 + 1):
+                j = head[cy * ncx + cx]
+                while j >= 0:
+                    limit = beta * min(s, spacing[j])
+                    if (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2 < limit * limit:
+                        free = False
+                        break
+                    j = nxt[j]
+                if not free:
+                    break
+            if not free:
+                break
+        if free:
+            points[count, 0], points[count, 1], spacing[count] = x, y, s
+            _insert(points, origin, cell, ncx, ncy, head, nxt, count, count + 1)
+            accepted[c] = True
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def _cell_sort(points, count, origin, cell, ncx, ncy):
+    """Counting sort of nodes 0..count-1 by cell: ``order`` and the cells' ``start`` offsets."""
+    ids = np.empty(count, dtype=np.int64)
+    start = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for i in range(count):
+        cx = min(max(int(math.floor((points[i, 0] - origin[0]) / cell)), 0), ncx - 1)
+        cy = min(max(int(math.floor((points[i, 1] - origin[1]) / cell)), 0), ncy - 1)
+        ids[i] = cy * ncx + cx
+        start[ids[i] + 1] += 1
+    for b in range(ncx * ncy):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(count, dtype=np.int64)
+    for i in range(count):
+        order[fill[ids[i]]] = i
+        fill[ids[i]] += 1
+    return order, start
+
+
+@njit(cache=True)
+def _covered(px, py, i, j, reach, xy, radius, start, origin, cell, ncx, ncy):
+    """Whether a node other than i and j has p strictly inside its exclusion circle."""
+    x0, x1 = _cell_range(px, reach + cell, origin[0], cell, ncx)
+    y0, y1 = _cell_range(py, reach + cell, origin[1], cell, ncy)
+    for cy in range(y0, y1 + 1):
+        for k in range(start[cy * ncx + x0], start[cy * ncx + x1 + 1]):
+            if k != i and k != j and (xy[k, 0] - px) ** 2 + (xy[k, 1] - py) ** 2 < radius[k] ** 2:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _gap_corners(xy, radius, start, dirty, origin, cell, ncx, ncy, out):
+    """Crossings of two exclusion circles that no other node's circle covers.
+
+    ``xy`` and ``radius`` (beta s) are sorted by cell (``start``). A gap, a
+    region outside every node's circle, is bounded by arcs of those circles
+    (the boundary nodes' circles cover the boundary), so its corners are such
+    crossings. Each pair is handled at its node of larger radius, and only
+    for nodes in ``dirty`` cells. The circles are enlarged by 1e-9 so that
+    the crossings clear both nodes after round-off. Fills ``out`` as far as
+    it goes; returns the number found.
+    """
+    found = 0
+    grow = 1.0 + 1e-9
+    for b in range(ncx * ncy):
+        if not dirty[b]:
+            continue
+        for i in range(start[b], start[b + 1]):
+            xi, yi, ri = xy[i, 0], xy[i, 1], radius[i] * grow
+            x0, x1 = _cell_range(xi, 2 * ri + cell, origin[0], cell, ncx)
+            y0, y1 = _cell_range(yi, 2 * ri + cell, origin[1], cell, ncy)
+            for cy in range(y0, y1 + 1):
+                for j in range(start[cy * ncx + x0], start[cy * ncx + x1 + 1]):
+                    rj = radius[j] * grow
+                    if j == i or rj > ri or (rj == ri and j > i):
+                        continue
+                    dx, dy = xy[j, 0] - xi, xy[j, 1] - yi
+                    d = math.sqrt(dx * dx + dy * dy)
+                    if not ri - rj < d < ri + rj:
+                        continue
+                    a = (ri * ri - rj * rj + d * d) / (2 * d)
+                    h = math.sqrt(max(ri * ri - a * a, 0.0))
+                    mx, my = xi + a * dx / d, yi + a * dy / d
+                    for sign in (-1.0, 1.0):
+                        px, py = mx - sign * h * dy / d, my + sign * h * dx / d
+                        if not _covered(px, py, i, j, ri, xy, radius, start, origin, cell,
+                                        ncx, ncy):
+                            if found < out.shape[0]:
+                                # the gap opens away from both centres
+                                wx = (px - xi) / ri + (px - xy[j, 0]) / rj
+                                wy = (py - yi) / ri + (py - xy[j, 1]) / rj
+                                w = math.sqrt(wx * wx + wy * wy)
+                                out[found, 0], out[found, 1] = px, py
+                                out[found, 2], out[found, 3] = wx / w, wy / w
+                            found += 1
+    return found
+
+
+@njit(cache=True)
+def _mark_cells(points, spacing, first, last, reach, origin, cell, ncx, ncy, dirty):
+    """Mark the cells within ``reach * spacing`` of nodes first..last-1."""
+    for i in range(first, last):
+        x0, x1 = _cell_range(points[i, 0], reach * spacing[i], origin[0], cell, ncx)
+        y0, y1 = _cell_range(points[i, 1], reach * spacing[i], origin[1], cell, ncy)
+        for cy in range(y0, y1 + 1):
+            for cx in range(x0, x1 + 1):
+                dirty[cy * ncx + cx] = True
+
+
+def mesh_nodes(mesh):
+    """The vertices of a 2D mesh as a NodeSet, with its boundary, tags and normals.
+
+    Parameters
+    ----------
+    mesh : skfem.Mesh, meshio.Mesh, str or os.PathLike
+        A scikit-fem ``MeshTri``/``MeshQuad``, a meshio mesh of triangles or
+        quads, or the path of a mesh file meshio reads (such as a gmsh .msh).
+
+    Returns
+    -------
+    NodeSet
+        The vertices in the mesh's order. Boundary nodes are the vertices of
+        the boundary facets; each takes the tag of the boundary facet that
+        leaves it with the mesh on the left (tags as in
+        :func:`sspheat.domains.from_mesh`), and its normal is the normalised
+        mean of the outward unit normals of its two boundary facets.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError, TypeError
+        A missing or unreadable file, a mesh without triangle or quad cells
+        (hence without boundary information), vertices that no cell uses, or
+        a boundary that touches itself.
+
+    Examples
+    --------
+    >>> import skfem, sspheat
+    >>> nodes = sspheat.mesh_nodes(skfem.MeshTri().refined(2).with_defaults())
+    >>> len(nodes), int(nodes.boundary.sum()), str(nodes.tags[0]), nodes.normals[0].round(4).tolist()
+    (25, 16, 'bottom', [-0.7071, -0.7071])
+    """
+    boundary = mesh_boundary(mesh)
+    unused = np.flatnonzero(~boundary.used)
+    if unused.size:
+        x, y = boundary.points[unused[0]]
+        raise ValueError(f"{unused.size} mesh vertices belong to no triangle or quad (the first "
+                         f"is {int(unused[0])} at ({x:.6g}, {y:.6g})); remove them, for example "
+                         "with meshio's Mesh.remove_orphaned_nodes()")
+    n = len(boundary.points)
+    on_boundary = np.zeros(n, dtype=bool)
+    tags = np.full(n, "", dtype=object)
+    normals = np.full((n, 2), np.nan)
+    for loop, loop_tags in zip(boundary.loops, boundary.tags):
+        facets = boundary.points[np.roll(loop, -1)] - boundary.points[loop]
+        facet_normals = np.column_stack([facets[:, 1], -facets[:, 0]])
+        facet_normals /= np.hypot(facet_normals[:, 0], facet_normals[:, 1])[:, None]
+        on_boundary[loop] = True
+        tags[loop] = loop_tags
+        normals[loop] = corner_normals(facet_normals)
+    return NodeSet(boundary.points, on_boundary, tags.astype(str), normals)
