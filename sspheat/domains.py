@@ -70,7 +70,7 @@ from ._validation import as_points, check_finite, positive_number
 MIN_CIRCLE_NODES = 3
 """Fewest nodes on a circle, however coarse the spacing."""
 CIRCLE_SEGMENTS = 256
-"""Sides of the polygons that stand for circles in the geometric checks and :attr:`Domain.inradius`."""
+"""Sides of the polygons that stand for circles in the geometric checks and the inradius."""
 SAMPLES_PER_SPACING = 8
 """Resolution of a variable spacing along a boundary piece: samples per local spacing."""
 MAX_SAMPLES_PER_PIECE = 2 ** 16
@@ -393,7 +393,7 @@ class CircleLoop:
         return (x - r, y - r, x + r, y + r)
 
     def inside(self, points, closed):
-        """Whether points are inside the circle: strictly, or with the circle itself if ``closed``."""
+        """Whether points are inside the circle: strictly, or with the circle if ``closed``."""
         squared = (points[:, 0] - self.center[0]) ** 2 + (points[:, 1] - self.center[1]) ** 2
         return squared <= self.radius ** 2 if closed else squared < self.radius ** 2
 
@@ -593,7 +593,7 @@ class Domain:
         return BoundaryNodes(points, tags.astype(str), normals)
 
     def check_spacing(self, values):
-        """Raise unless some of the spacing ``values`` fits in the domain (is at most :attr:`inradius`)."""
+        """Raise unless one of the spacing ``values`` is at most :attr:`inradius`."""
         smallest = float(np.min(values))
         # the inradius is computed to 1e-3 of the domain's size: do not refuse on that error
         if smallest > self.inradius + 1e-3 * self._size:
@@ -813,12 +813,14 @@ def _read_mesh(mesh_or_path):
 def _read_file(path, meshio):
     if not os.path.isfile(path):
         raise FileNotFoundError(f"mesh file {os.fspath(path)!r} does not exist")
+    # .msh is also an ANSYS suffix; naming the format makes meshio raise instead of exiting
+    fmt = "gmsh" if os.fspath(path).lower().endswith(".msh") else None
     try:
-        return meshio.read(path)
-    except Exception as exc:   # meshio raises many kinds on a malformed file; name them all
+        return meshio.read(path, file_format=fmt)
+    except (Exception, SystemExit) as exc:   # meshio exits when no reader accepts a file
         raise ValueError(f"could not read {os.fspath(path)!r} as a mesh "
                          f"({type(exc).__name__}: {exc}); pass a gmsh .msh or another "
-                         "format meshio reads") from exc
+                         "format meshio reads") from None
 
 
 def _skfem_parts(mesh):

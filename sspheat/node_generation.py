@@ -85,11 +85,11 @@ def scattered_nodes(domain, spacing, seed=0):
     - boundary nodes are at most one local spacing apart along each boundary
       piece (exactly ``L / ceil(L / s)`` at constant s), corners included.
 
-    - on a constant spacing the set is maximal: every point of the domain
-      lies within beta s of a node (no disc of radius beta s is free of
-      nodes); on a graded one every point lies within beta s(y) of some node
-      y, up to gaps that the passes may miss where s changes by a large
-      factor within a few spacings.
+    - no gap is left: every point of the domain lies within beta s(y) of
+      some node y. On a constant spacing the set is then maximal (no disc of
+      radius beta s is free of nodes); on a graded one, a node of a spacing
+      finer than its neighbours' may still fit in a few places (measured: 0
+      to 2 spots among 490 nodes of the L-shape graded 0.02 to 0.17).
 
     The interior is filled in passes, each of which visits its candidates in
     turn and keeps every one that conflicts with no node so far (exact
@@ -254,7 +254,7 @@ class _Grid:
 
 
 def _first_pass_pool(domain, spacing, finest, rng):
-    """Candidates of intensity ``POOL_DENSITY / (beta s)^2``: box points, thinned by (s_ref / s)^2."""
+    """Candidates of intensity ``POOL_DENSITY / (beta s)^2``, box points thinned by (s0 / s)^2."""
     xmin, ymin, xmax, ymax = domain.bounding_box
     box_area = (xmax - xmin) * (ymax - ymin)
     reference = MIN_DISTANCE * finest
@@ -443,8 +443,10 @@ def mesh_nodes(mesh):
     --------
     >>> import skfem, sspheat
     >>> nodes = sspheat.mesh_nodes(skfem.MeshTri().refined(2).with_defaults())
-    >>> len(nodes), int(nodes.boundary.sum()), str(nodes.tags[0]), nodes.normals[0].round(4).tolist()
-    (25, 16, 'bottom', [-0.7071, -0.7071])
+    >>> len(nodes), int(nodes.boundary.sum())
+    (25, 16)
+    >>> str(nodes.tags[0]), nodes.normals[0].round(4).tolist()   # the corner (0, 0)
+    ('bottom', [-0.7071, -0.7071])
     """
     boundary = mesh_boundary(mesh)
     unused = np.flatnonzero(~boundary.used)

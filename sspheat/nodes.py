@@ -1,4 +1,4 @@
-"""Node sets: particle positions, which of them lie on the boundary, their tags, normals and spacing.
+"""Node sets: particle positions, which lie on the boundary, their tags, normals and spacing.
 
 Examples
 --------

@@ -1,0 +1,283 @@
+"""Scattered and mesh node sets: spacing guarantees, tags, normals, reproducibility, SSPH."""
+
+import meshio
+import numpy as np
+import pytest
+import skfem
+from scipy.spatial import Delaunay, cKDTree
+
+import sspheat
+from sspheat import domains
+from sspheat.domains import Spacing
+from sspheat.node_generation import MIN_DISTANCE
+
+from test_domains import DOMAINS, square_with_hole_mesh, write_gmsh
+
+
+def graded(x, y):
+    """Fine (0.02) at the origin, the L-shape's re-entrant corner, coarse (0.17) far from it."""
+    return 0.02 + 0.15 * np.hypot(x, y) / np.sqrt(2)
+
+
+CASES = {**{name: (domain, 0.08) for name, domain in DOMAINS.items()},
+         "l_shape_graded": (domains.l_shape(), graded)}
+NODES = {name: sspheat.scattered_nodes(domain, spacing) for name, (domain, spacing) in
+         CASES.items()}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_nodes_keep_the_stated_minimum_distance(name):
+    domain, spacing = CASES[name]
+    nodes = NODES[name]
+    s = Spacing(spacing)(nodes.points)
+    pairs = cKDTree(nodes.points).query_pairs(s.max(), output_type="ndarray")
+    i, j = pairs.T
+    with_interior = ~(nodes.boundary[i] & nodes.boundary[j])
+    distance = np.hypot(*(nodes.points[i] - nodes.points[j]).T)
+    ratio = distance / (MIN_DISTANCE * np.minimum(s[i], s[j]))
+    assert ratio[with_interior].min() >= 1.0 - 1e-12
+    # the bound is reached: the nodes are packed, not merely far apart
+    assert ratio[with_interior].min() < 1.0 + 1e-6
+
+
+def empty_circles(points):
+    """Centres and radii of the circumcircles of the Delaunay triangles: the empty circles."""
+    triangles = Delaunay(points).simplices
+    a, b, c = (points[triangles[:, k]] for k in range(3))
+    ab, ac = b - a, c - a
+    ab2, ac2 = (ab ** 2).sum(axis=1), (ac ** 2).sum(axis=1)
+    cross = 2 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+    offset = np.column_stack([ac[:, 1] * ab2 - ab[:, 1] * ac2,
+                              ab[:, 0] * ac2 - ac[:, 0] * ab2]) / cross[:, None]
+    return a + offset, np.hypot(*offset.T)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_no_gap_is_left(name):
+    """The nodes' exclusion circles (radius beta s(y)) cover the domain; no node of the local
+    spacing fits in between, up to a few spots on a graded spacing."""
+    domain, spacing = CASES[name]
+    nodes = NODES[name]
+    p, s = nodes.points, Spacing(spacing)(nodes.points)
+    centres, radii = empty_circles(p)
+    inside = domain.contains(centres)
+    centres, radii = centres[inside], radii[inside]
+    tree = cKDTree(p)
+    # the centres of the empty circles are where the distance to the nodes peaks
+    near = tree.query_ball_point(centres, MIN_DISTANCE * s.max())
+    covered = [(np.hypot(*(p[j] - x).T) / (MIN_DISTANCE * s[j])).min() for x, j in
+               zip(centres, near)]
+    assert max(covered) < 1 + 1e-9   # measured: 1 on constant spacings, 0.96-0.97 graded
+    s_centre = Spacing(spacing)(centres)
+    near = tree.query_ball_point(centres, MIN_DISTANCE * s_centre)
+    fits = [(np.hypot(*(p[j] - x).T) >= MIN_DISTANCE * np.minimum(sx, s[j]) * (1 + 1e-9)).all()
+            for x, sx, j in zip(centres, s_centre, near)]
+    if callable(spacing):
+        # a node of a finer spacing than its neighbours' may fit closer to them than they
+        # cover: measured 0 to 2 such spots in 490 nodes over seeds 0 to 4
+        assert sum(fits) <= 0.01 * len(nodes)
+    else:
+        assert not any(fits)
+        assert radii.max() <= MIN_DISTANCE * spacing * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_boundary_nodes_come_first_and_match_the_domain(name):
+    domain, spacing = CASES[name]
+    nodes = NODES[name]
+    points, tags, normals = domain.boundary_nodes(spacing)
+    n = len(points)
+    assert np.array_equal(nodes.boundary, np.arange(len(nodes)) < n)
+    assert np.array_equal(nodes.points[:n], points)
+    assert np.array_equal(nodes.tags[:n], tags) and (nodes.tags[n:] == "").all()
+    assert np.array_equal(nodes.normals[:n], normals) and np.isnan(nodes.normals[n:]).all()
+    assert domain.contains(nodes.points[n:]).all()
+
+
+def test_tagged_nodes_lie_on_their_boundary():
+    disc, ring, square = NODES["disc"], NODES["annulus"], NODES["rectangle"]
+    assert np.allclose(np.hypot(*(disc.points[disc.tags == "circle"] - (0.5, -0.5)).T), 1.0,
+                       rtol=0, atol=1e-15)
+    for tag, radius in [("inner", 0.5), ("outer", 1.0)]:
+        assert np.allclose(np.hypot(*ring.points[ring.tags == tag].T), radius, rtol=0, atol=1e-15)
+    x, y = square.points.T
+    for tag, on in [("left", x == 0), ("right", x == 1), ("bottom", y == 0), ("top", y == 2)]:
+        assert on[square.tags == tag].all() and (square.tags == tag).sum() >= 13
+    assert not (((x == 0) | (x == 1) | (y == 0) | (y == 2)) & ~square.boundary).any()
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_normals_are_unit_and_outward(name):
+    domain, _ = CASES[name]
+    nodes = NODES[name]
+    p, n = nodes.points[nodes.boundary], nodes.normals[nodes.boundary]
+    assert np.allclose(np.hypot(*n.T), 1.0, rtol=0, atol=1e-14)
+    assert not domain.contains(p + 1e-6 * n).any() and domain.contains(p - 1e-6 * n).all()
+
+
+def test_same_seed_same_nodes_other_seed_other_nodes():
+    domain, spacing = CASES["l_shape_graded"]
+    again = sspheat.scattered_nodes(domain, spacing, seed=0)
+    other = sspheat.scattered_nodes(domain, spacing, seed=1)
+    assert np.array_equal(again.points, NODES["l_shape_graded"].points)
+    interior = ~other.boundary
+    assert len(other) != len(again) or not np.array_equal(other.points, again.points)
+    # different, not merely reordered: few interior nodes of one seed are near one of the other
+    distance, _ = cKDTree(again.points[~again.boundary]).query(other.points[interior])
+    assert (distance < 1e-3).mean() < 0.05
+
+
+def test_node_count_is_about_area_over_spacing_squared():
+    # measured 1.05 to 1.20 at spacing 0.08 on the six domains (boundary nodes add most of the
+    # excess); 0.99 at 10^5 nodes on the unit square
+    for name in DOMAINS:
+        domain, spacing = CASES[name]
+        assert 0.95 < len(NODES[name]) / (domain.area / spacing ** 2) < 1.4
+
+
+def test_graded_spacing_gives_denser_nodes_where_asked():
+    nodes = NODES["l_shape_graded"]
+    r = np.hypot(*nodes.points.T)
+    near, far = (r < 0.25), (r > 1.0)
+    area_near = 0.75 * np.pi * 0.25 ** 2
+    area_far = domains.l_shape().area - 0.75 * np.pi * 1.0 ** 2
+    density_near, density_far = near.sum() / area_near, far.sum() / area_far
+    # the spacing is about 0.039 near and 0.14 far: (0.14 / 0.039)^2 = 13
+    assert density_near > 8 * density_far
+    # and each region is about as dense as its own spacing asks
+    mean_near = np.mean(1 / graded(*nodes.points[near].T) ** 2)
+    assert 0.7 < density_near / mean_near < 1.5
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_ssph_operators_are_exact_for_quadratics_at_interior_nodes(name, rng):
+    nodes = NODES[name]
+    c = rng.normal(size=6)
+    x, y = nodes.points.T
+    f = c[0] + c[1] * x + c[2] * y + c[3] * x * x + c[4] * x * y + c[5] * y * y
+    ops = sspheat.ssph_operators(nodes, at_nodes=nodes.interior,
+                                 derivatives=("laplacian", "dx", "dy"), stencil_policy="grow")
+    xi, yi = nodes.points[nodes.interior].T
+    scale = np.abs(c).sum() * max(1.0, np.abs(nodes.points).max()) ** 2
+    # measured: at most 2e-12 relative on every case
+    assert np.abs(ops["laplacian"] @ f - 2 * (c[3] + c[5])).max() < 1e-6 * scale
+    assert np.abs(ops["dx"] @ f - (c[1] + 2 * c[3] * xi + c[4] * yi)).max() < 1e-6 * scale
+    assert np.abs(ops["dy"] @ f - (c[2] + c[4] * xi + 2 * c[5] * yi)).max() < 1e-6 * scale
+
+
+@pytest.mark.parametrize("spacing, error, match", [
+    (0.0, ValueError, "spacing must be a finite number > 0"),
+    (-1.0, ValueError, "spacing must be a finite number > 0"),
+    (np.inf, ValueError, "spacing must be a finite number > 0"),
+    (None, TypeError, "spacing must be a positive number or a function"),
+    (1.5, ValueError, "spacing 1.5 is larger than the domain"),
+    (lambda x, y: 3.0 + 0 * x, ValueError, "spacing 3 is larger than the domain"),
+    (lambda x, y: x, ValueError, r"spacing\(x, y\) returned -?[0-9.e-]+ at"),
+    (lambda x, y: np.where(x > 0, np.nan, 0.1), ValueError, r"returned nan at"),
+    (1e-5, ValueError, r"needs about 3.14e\+10 nodes, more than MAX_NODES"),
+])
+def test_scattered_nodes_reject_bad_spacing(spacing, error, match):
+    with pytest.raises(error, match=match):
+        sspheat.scattered_nodes(domains.disc(), spacing)
+
+
+def test_scattered_nodes_reject_bad_domain_and_seed():
+    with pytest.raises(TypeError, match="domain must be a sspheat.domains.Domain"):
+        sspheat.scattered_nodes("disc", 0.1)
+    with pytest.raises(TypeError, match="seed must be an integer"):
+        sspheat.scattered_nodes(domains.disc(), 0.1, seed=0.5)
+
+
+# --- mesh nodes ----------------------------------------------------------------------------
+
+def check_mesh_normals(nodes, domain):
+    p, n = nodes.points[nodes.boundary], nodes.normals[nodes.boundary]
+    assert np.allclose(np.hypot(*n.T), 1.0, rtol=0, atol=1e-14)
+    assert not domain.contains(p + 1e-6 * n).any() and domain.contains(p - 1e-6 * n).all()
+
+
+@pytest.mark.parametrize("mesh", [skfem.MeshTri().refined(3).with_defaults(),
+                                  skfem.MeshQuad().refined(3).with_defaults()],
+                         ids=["tri", "quad"])
+def test_mesh_nodes_of_a_scikit_fem_mesh(mesh):
+    nodes = sspheat.mesh_nodes(mesh)
+    assert np.array_equal(nodes.points, mesh.p.T)
+    assert np.array_equal(np.flatnonzero(nodes.boundary), np.sort(mesh.boundary_nodes()))
+    x, y = nodes.points.T
+    corner = np.isin(x, [0, 1]) & np.isin(y, [0, 1])
+    for tag, on, normal in [("left", x == 0, (-1, 0)), ("right", x == 1, (1, 0)),
+                            ("bottom", y == 0, (0, -1)), ("top", y == 1, (0, 1))]:
+        assert on[nodes.tags == tag].all()
+        assert np.allclose(nodes.normals[(nodes.tags == tag) & ~corner], normal)
+    # corners as for domains: the edge leaving counterclockwise, the bisector
+    origin = np.flatnonzero((x == 0) & (y == 0))[0]
+    assert nodes.tags[origin] == "bottom"
+    assert np.allclose(nodes.normals[origin], -np.sqrt(0.5))
+    check_mesh_normals(nodes, domains.from_mesh(mesh))
+
+
+def test_mesh_nodes_of_a_gmsh_file_written_by_meshio(tmp_path):
+    mesh = square_with_hole_mesh()
+    path = tmp_path / "plate.msh"
+    on_hole = np.flatnonzero(np.abs(mesh.p[:, mesh.facets].mean(axis=1) - 0.5).max(axis=0)
+                             < 0.2)
+    hole = np.intersect1d(on_hole, mesh.boundary_facets())
+    write_gmsh(path, mesh, {"hole": hole})
+    nodes = sspheat.mesh_nodes(path)
+    assert np.allclose(nodes.points, mesh.p.T)
+    assert set(nodes.tags.tolist()) == {"", "hole", "boundary"}
+    at_hole = nodes.tags == "hole"
+    assert at_hole.sum() == 8
+    # normals at the hole point into it, toward its centre
+    towards = np.einsum("ij,ij->i", nodes.normals[at_hole], 0.5 - nodes.points[at_hole])
+    assert (towards > 0).all()
+    check_mesh_normals(nodes, domains.from_mesh(path))
+
+
+def test_mesh_nodes_reject_meshes_without_boundary_information(tmp_path):
+    with pytest.raises(ValueError, match="no boundary information"):
+        sspheat.mesh_nodes(meshio.Mesh(np.random.default_rng(0).random((4, 2)), []))
+    with pytest.raises(ValueError, match="no boundary information"):
+        sspheat.mesh_nodes(meshio.Mesh(np.eye(3)[:, :2], [("line", np.array([[0, 1], [1, 2]]))]))
+    orphan = meshio.Mesh(np.array([[0, 0], [1, 0], [0, 1], [5, 5]], dtype=float),
+                         [("triangle", np.array([[0, 1, 2]]))])
+    with pytest.raises(ValueError, match="1 mesh vertices belong to no triangle or quad"):
+        sspheat.mesh_nodes(orphan)
+    unreadable = tmp_path / "broken.msh"
+    unreadable.write_text("not a mesh at all")
+    with pytest.raises(ValueError, match="could not read"):
+        sspheat.mesh_nodes(unreadable)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        sspheat.mesh_nodes(tmp_path / "nowhere.msh")
+    bowtie = meshio.Mesh(np.array([[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]], dtype=float),
+                         [("triangle", np.array([[0, 1, 2], [0, 3, 4]]))])
+    with pytest.raises(ValueError, match="boundary touches itself at vertex 0"):
+        sspheat.mesh_nodes(bowtie)
+
+
+# --- NodeSet tags and normals --------------------------------------------------------------
+
+POINTS = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.5]]
+
+
+def test_nodeset_defaults_for_tags_and_normals():
+    nodes = sspheat.NodeSet(POINTS, [True, True, False])
+    assert nodes.tags.tolist() == ["boundary", "boundary", ""]
+    assert np.isnan(nodes.normals).all() and nodes.normals.shape == (3, 2)
+    with pytest.raises(ValueError):
+        nodes.tags[0] = "x"
+
+
+@pytest.mark.parametrize("tags, normals, error, match", [
+    (["a", "b"], None, ValueError, r"one string per point, shape \(3,\)"),
+    (["a", "", ""], None, ValueError, "node 1 is on the boundary but has tag ''"),
+    (["a", "b", "c"], None, ValueError, "node 2 is off the boundary but has tag 'c'"),
+    ([1, 2, 3], None, TypeError, "tags must be strings"),
+    (None, np.zeros((3, 3)), ValueError, r"normals must have shape \(3, 2\)"),
+    (None, [[0, -1], [0, -2], [np.nan, np.nan]], ValueError, "boundary nodes; node 1 has"),
+    (None, [[0, -1], [np.nan, 0], [np.nan, np.nan]], ValueError, "unit vectors on boundary nodes"),
+    (None, [[0, -1], [0, -1], [0, 1]], ValueError, "NaN at nodes off the boundary; node 2"),
+])
+def test_nodeset_rejects_bad_tags_and_normals(tags, normals, error, match):
+    with pytest.raises(error, match=match):
+        sspheat.NodeSet(POINTS, [True, True, False], tags=tags, normals=normals)
