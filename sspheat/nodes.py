@@ -1,4 +1,4 @@
-"""Node sets: particle positions, which of them lie on the boundary, and their spacing.
+"""Node sets: particle positions, which lie on the boundary, their tags, normals and spacing.
 
 Geometry is done in coordinates normalised by the node set's extent (see
 :attr:`NodeSet.scale`): the method is scale-invariant, and normalising keeps
@@ -12,6 +12,8 @@ Examples
 ((50, 2), 26)
 >>> round(float(nodes.spacing.min()), 4)   # Delta = min(dx, dy) = 2/9
 0.2222
+>>> str(nodes.tags[2]), nodes.normals[2].tolist(), str(nodes.tags[7])   # bottom edge; interior
+('bottom', [0.0, -1.0], '')
 """
 
 import numbers
@@ -53,6 +55,16 @@ class NodeSet:
         Particle coordinates.
     boundary : array_like of bool, shape (M,)
         True where a particle carries a boundary condition.
+    tags : array_like of str, shape (M,), optional
+        The boundary part each particle lies on (such as ``"left"``, see
+        :mod:`sspheat.domains`): a non-empty string on boundary particles,
+        ``""`` exactly on the others. Default: ``"boundary"`` on every
+        boundary particle.
+    normals : array_like, shape (M, 2), optional
+        Outward unit normal of the boundary at each boundary particle, NaN at
+        the others. At a corner, node generators in this package give the
+        normalised mean of the unit normals of the two boundary pieces that
+        meet there. Default: NaN everywhere (normals unknown).
     spacing_rule : {"neighbours", "nearest"}, keyword-only
         How Delta, the unit of the support radius, is measured per particle:
 
@@ -86,12 +98,16 @@ class NodeSet:
     ValueError
         On non-finite coordinates, a boundary mask of the wrong length, fewer
         than two particles, two particles at the same position (closer than
-        :data:`DUPLICATE_TOLERANCE` of the extent), or an extent outside
-        :data:`EXTENT_RANGE`.
+        :data:`DUPLICATE_TOLERANCE` of the extent), an extent outside
+        :data:`EXTENT_RANGE`, tags that are empty on a boundary particle or not
+        empty on another, or normals that are not of unit length on boundary
+        particles or not NaN elsewhere.
     """
 
     points: np.ndarray
     boundary: np.ndarray
+    tags: np.ndarray = None
+    normals: np.ndarray = None
     spacing_rule: str = field(default="neighbours", kw_only=True)
     spacing: np.ndarray = field(init=False, repr=False)
     origin: np.ndarray = field(init=False, repr=False)
@@ -101,6 +117,7 @@ class NodeSet:
     def __post_init__(self):
         points = as_points(self.points, "points").copy()
         boundary = _boundary_mask(self.boundary, points.shape[0])
+        tags, normals = _tags_and_normals(self.tags, self.normals, boundary)
         one_of(self.spacing_rule, SPACING_RULES, "spacing_rule")
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
@@ -108,8 +125,8 @@ class NodeSet:
         unit = (points - origin) / scale
         search = neighbour_search(unit)
         spacing = scale * _unit_spacing(search, unit, points, self.spacing_rule)
-        for name, arr in (("points", points), ("boundary", boundary), ("spacing", spacing),
-                          ("origin", origin)):
+        for name, arr in (("points", points), ("boundary", boundary), ("tags", tags),
+                          ("normals", normals), ("spacing", spacing), ("origin", origin)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "scale", scale)
@@ -160,6 +177,51 @@ def _normalisation(points):
     return origin, float(2.0 ** np.ceil(np.log2(extent)))
 
 
+UNIT_TOLERANCE = 1e-9
+"""Largest accepted deviation of a boundary normal's length from 1."""
+
+
+def _tags_and_normals(tags, normals, boundary):
+    """Validated per-node tags and normals, with the defaults of :class:`NodeSet`."""
+    m = boundary.shape[0]
+    if tags is None:
+        tags = np.where(boundary, "boundary", "")
+    else:
+        tags = np.asarray(tags)
+        if tags.shape != (m,):
+            raise ValueError(f"tags must hold one string per point, shape ({m},), "
+                             f"got shape {tags.shape}")
+        if tags.dtype.kind != "U":
+            if not all(isinstance(t, str) for t in tags.tolist()):
+                raise TypeError("tags must be strings: a boundary part's name on boundary "
+                                "nodes, \"\" on the others")
+            tags = tags.astype(str)
+        wrong = np.flatnonzero((tags == "") == boundary)
+        if wrong.size:
+            i = int(wrong[0])
+            raise ValueError(f"node {i} is {'on' if boundary[i] else 'off'} the boundary but "
+                             f"has tag {str(tags[i])!r}; tags must be \"\" exactly at the "
+                             f"nodes off the boundary ({wrong.size} node(s) disagree)")
+        tags = tags.copy()
+    if normals is None:
+        return tags, np.full((m, 2), np.nan)
+    normals = np.array(normals, dtype=float)
+    if normals.shape != (m, 2):
+        raise ValueError(f"normals must have shape ({m}, 2), one vector per point, "
+                         f"got shape {normals.shape}")
+    length = np.hypot(normals[:, 0], normals[:, 1])
+    off_unit = np.flatnonzero(boundary & ~(np.abs(length - 1.0) <= UNIT_TOLERANCE))
+    if off_unit.size:
+        i = int(off_unit[0])
+        raise ValueError(f"normals must be unit vectors on boundary nodes; node {i} has "
+                         f"{normals[i].tolist()} ({off_unit.size} node(s) affected)")
+    not_nan = np.flatnonzero(~boundary & ~np.isnan(normals).all(axis=1))
+    if not_nan.size:
+        raise ValueError(f"normals must be NaN at nodes off the boundary; node "
+                         f"{int(not_nan[0])} has {normals[not_nan[0]].tolist()}")
+    return tags, normals
+
+
 def _unit_spacing(search, unit, points, rule):
     """Delta per particle in normalised coordinates, refusing duplicate particles."""
     nearest, index = search.nearest_other()
@@ -191,7 +253,13 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     -------
     NodeSet
         Node ``j * nx + i`` sits at ``(i a / (nx - 1), j b / (ny - 1))``; its
-        spacing is the paper's nearest-neighbour distance (``spacing_rule="nearest"``).
+        spacing is the paper's nearest-neighbour distance (``spacing_rule="nearest"``). The
+        edges are tagged as by :func:`sspheat.domains.rectangle`: ``"bottom"``,
+        ``"right"``, ``"top"``, ``"left"``, and each corner takes the tag of
+        the edge that leaves it counterclockwise (``(0, 0)`` is ``"bottom"``,
+        ``(a, 0)`` ``"right"``, ``(a, b)`` ``"top"``, ``(0, b)`` ``"left"``).
+        Normals are outward; at a corner, the normalised mean of its two
+        edges' normals, ``(+-1, +-1) / sqrt(2)``.
     """
     nx = integer_at_least(nx, 3, "nx")
     ny = integer_at_least(ny, 3, "ny")
@@ -200,8 +268,16 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
     i, j = np.meshgrid(np.arange(nx), np.arange(ny))
     boundary = (i == 0) | (i == nx - 1) | (j == 0) | (j == ny - 1)
-    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(),
-                   spacing_rule="nearest")
+    normals = np.stack([(i == nx - 1).astype(float) - (i == 0),
+                        (j == ny - 1).astype(float) - (j == 0)], axis=-1).reshape(-1, 2)
+    with np.errstate(invalid="ignore"):   # interior nodes: 0 / 0 gives the NaN they need
+        normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
+    # later assignments win: each corner ends up with the edge leaving it counterclockwise
+    tags = np.full((ny, nx), "", dtype="<U6")
+    tags[:, 0], tags[:, -1], tags[-1, :], tags[0, :] = "left", "right", "top", "bottom"
+    tags[0, -1], tags[-1, 0] = "right", "left"
+    return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(), tags.ravel(),
+                   normals, spacing_rule="nearest")
 
 
 def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="neighbours"):
@@ -233,4 +309,4 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="nei
     rng = np.random.default_rng(seed)
     offsets = rng.uniform(-fraction, fraction, size=grid.points.shape) * step
     points = grid.points + np.where(grid.boundary[:, None], 0.0, offsets)
-    return NodeSet(points, grid.boundary, spacing_rule=spacing_rule)
+    return NodeSet(points, grid.boundary, grid.tags, grid.normals, spacing_rule=spacing_rule)
