@@ -14,8 +14,8 @@ Examples
 
 from .errors import ErrorQuadrature
 from .export import export_fem, export_point_cloud
-from .mesh import tensor_mesh
-from .solver import ELEMENTS, FEMResult, solve_poisson
+from .mesh import node_mesh, tensor_mesh
+from .solver import ELEMENTS, FEMResult, solve_on_nodes, solve_poisson
 
 __all__ = ["ELEMENTS", "ErrorQuadrature", "FEMResult", "export_fem", "export_point_cloud",
-           "solve_poisson", "tensor_mesh"]
+           "node_mesh", "solve_on_nodes", "solve_poisson", "tensor_mesh"]

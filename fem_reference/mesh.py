@@ -39,3 +39,66 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     if cell == "quad":
         return MeshQuad(points, np.vstack([v0, v1, v2, v3]))
     return MeshTri(points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])]))
+
+
+MIN_ANGLE_SINE = 1e-8
+"""Triangles flatter than this (the sine of their smallest angle) are degenerate."""
+
+
+def node_mesh(nodes, domain):
+    """A triangle mesh whose vertices are exactly ``nodes``, in their order, filling ``domain``.
+
+    The Delaunay triangulation of the nodes (in their normalised coordinates),
+    without the triangles whose centroid lies outside the domain: outside a
+    concave corner, across a hole. The result is checked: every node is a
+    vertex, no triangle is degenerate, and the vertices on the mesh's
+    boundary are exactly the node set's boundary nodes (which fails where the
+    boundary nodes are too sparse for the domain's concave parts).
+
+    Parameters
+    ----------
+    nodes : sspheat.NodeSet
+    domain : sspheat.domains.Domain
+
+    Examples
+    --------
+    >>> import sspheat
+    >>> from sspheat import domains
+    >>> ring = domains.annulus(0.5, 1.0)
+    >>> nodes = sspheat.scattered_nodes(ring, 0.2, seed=0)
+    >>> mesh = node_mesh(nodes, ring)
+    >>> bool((mesh.p.T == nodes.points).all())
+    True
+    """
+    from scipy.spatial import Delaunay
+
+    import sspheat
+
+    if not isinstance(nodes, sspheat.NodeSet):
+        raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    unit = nodes.search.points
+    triangles = Delaunay(unit).simplices
+    triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
+    corners = unit[triangles]
+    edges = np.roll(corners, -1, axis=1) - corners
+    lengths = np.linalg.norm(edges, axis=2)
+    twice_area = np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
+    # sine of the smallest angle: 2 area / (product of the two longest sides)
+    sine = twice_area / (np.prod(lengths, axis=1) / lengths.min(axis=1))
+    if triangles.size == 0 or np.any(sine < MIN_ANGLE_SINE):
+        raise ValueError("the nodes give degenerate triangles in the domain (collinear nodes "
+                         "along a boundary?); use a finer or more regular node set")
+    mesh = MeshTri(nodes.points.T.copy(), triangles.T.copy())
+    unused = np.setdiff1d(np.arange(len(nodes)), triangles)
+    on_boundary = np.zeros(len(nodes), dtype=bool)
+    on_boundary[mesh.boundary_nodes()] = True
+    mismatch = np.flatnonzero(on_boundary != nodes.boundary)
+    if unused.size or mismatch.size:
+        i = int(unused[0] if unused.size else mismatch[0])
+        raise ValueError(f"the triangulation of the nodes in the domain does not match the node "
+                         f"set: node {i} at ({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}) "
+                         f"is {'in no triangle' if unused.size else 'misplaced on or off the boundary'}"
+                         f" ({unused.size} unused, {mismatch.size} mismatched node(s)); the "
+                         "boundary nodes are too sparse for the domain's concave parts, or do "
+                         "not lie on its boundary")
+    return mesh

@@ -39,7 +39,7 @@ from sspheat._validation import evaluate_field, integer_at_least, one_of, relati
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
 from .errors import ErrorQuadrature, check_intorder, check_problem
-from .mesh import tensor_mesh
+from .mesh import node_mesh, tensor_mesh
 
 ELEMENTS = {
     "P1": ("tri", ElementTriP1, 1),
@@ -48,6 +48,8 @@ ELEMENTS = {
     "Q2": ("quad", ElementQuad2, 2),
 }
 """Element name -> (cell, scikit-fem element, polynomial degree)."""
+TRIANGLE_ELEMENTS = tuple(name for name, (cell, _, _) in ELEMENTS.items() if cell == "tri")
+"""The elements of :func:`solve_on_nodes`, which triangulates the nodes."""
 RTOL_FLOOR = 1e-12
 """Tightest default CG tolerance: round-off leaves the true relative residual at 1e-14 to
 2e-14 on these systems (measured on exp_xy, P1 and P2 at 3x10^4 to 5x10^5 DOFs, for CG and
@@ -275,11 +277,53 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
         at least ``2 * degree + 2`` (lower rules misstate the norms).
     """
     check_problem(problem)
-    one_of(element, tuple(ELEMENTS), "element")
-    one_of(solver, SOLVERS, "solver")
     nx, ny = integer_at_least(nx, 2, "nx"), integer_at_least(ny, 2, "ny")
-    cell, element_type, degree = ELEMENTS[element]
-    rtol = _check_rtol(rtol, degree)
+    one_of(element, tuple(ELEMENTS), "element")
+    options = _options(problem, element, solver, rtol, errors, intorder)
+    start = time.perf_counter()
+    mesh = tensor_mesh(nx, ny, problem.a, problem.b, ELEMENTS[element][0])
+    return _solve_on_mesh(problem, mesh, element, time.perf_counter() - start, *options)
+
+
+def solve_on_nodes(problem, nodes, element="P1", solver="auto", rtol=None, errors=None,
+                   intorder=None):
+    """Solve ``problem`` by FEM on a triangulation whose vertices are exactly ``nodes``.
+
+    The triangulation (:func:`fem_reference.node_mesh`) is constrained to the
+    problem's domain, and vertex i is node i, so ``nodal_temperature`` lines
+    up with an SSPH solution on the same :class:`sspheat.NodeSet`.
+
+    Parameters
+    ----------
+    problem : sspheat.problems.Problem
+        On any domain (``problem.domain``).
+    nodes : sspheat.NodeSet
+        Its boundary nodes must be the vertices on the triangulation's boundary.
+    element : {"P1", "P2"}
+    solver, rtol, errors, intorder
+        As in :func:`solve_poisson`.
+
+    Examples
+    --------
+    >>> import fem_reference, sspheat
+    >>> p = sspheat.problems.disc_exp_xy()
+    >>> nodes = sspheat.scattered_nodes(p.domain, 0.1, seed=1)
+    >>> res = fem_reference.solve_on_nodes(p, nodes, element="P2")
+    >>> bool(res.l2_nodal_percent < 1e-3), res.points.shape == nodes.points.shape
+    (True, True)
+    """
+    check_problem(problem)
+    one_of(element, TRIANGLE_ELEMENTS, "element")
+    options = _options(problem, element, solver, rtol, errors, intorder)
+    start = time.perf_counter()
+    mesh = node_mesh(nodes, problem.domain)
+    return _solve_on_mesh(problem, mesh, element, time.perf_counter() - start, *options)
+
+
+def _options(problem, element, solver, rtol, errors, intorder):
+    """The validated (solver, rtol, errors, intorder) of a solve, before any work."""
+    one_of(solver, SOLVERS, "solver")
+    rtol = _check_rtol(rtol, ELEMENTS[element][2])
     order = _error_intorder(intorder, element)
     if errors is None:
         errors = problem.exact is not None
@@ -288,9 +332,11 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
     elif errors and problem.exact is None:
         raise ValueError(f"problem {problem.name!r} has no exact solution, so its errors cannot "
                          "be computed; pass errors=False")
+    return solver, rtol, bool(errors), order
 
-    t0 = time.perf_counter()
-    mesh = tensor_mesh(nx, ny, problem.a, problem.b, cell)
+
+def _solve_on_mesh(problem, mesh, element, mesh_seconds, solver, rtol, errors, order):
+    _, element_type, degree = ELEMENTS[element]
     t1 = time.perf_counter()
     basis = Basis(mesh, element_type())
     t2 = time.perf_counter()
@@ -318,7 +364,7 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
         max_nodal = sspheat.max_error(nodal, exact)
     t5 = time.perf_counter()
 
-    timings = {"mesh": t1 - t0, "basis": t2 - t1, "assembly": t3 - t2, "solve": t4 - t3,
+    timings = {"mesh": mesh_seconds, "basis": t2 - t1, "assembly": t3 - t2, "solve": t4 - t3,
                "errors": t5 - t4}
     return FEMResult(element, points, nodal, l2, h1, l2_nodal, max_nodal, int(basis.N), timings,
                      "amg" if use_amg else "direct", linear.iterations if use_amg else 0,

@@ -31,7 +31,7 @@ from ._validation import positive_number
 
 @dataclass(frozen=True)
 class Problem:
-    """A Dirichlet problem ``Txx + Tyy = source`` on the rectangle [0, a] x [0, b].
+    """A Dirichlet problem ``Txx + Tyy = source`` on a domain, by default the rectangle [0, a] x [0, b].
 
     Parameters
     ----------
@@ -46,9 +46,13 @@ class Problem:
         ``gradient(x, y)`` -> (dT/dx, dT/dy) of the exact solution, for
         H1-seminorm errors; None where unknown or where T is not in H1.
     a, b : float
-        Width and height of the domain.
+        Width and height of the rectangle, when no ``domain`` is given.
     smooth : bool
         Whether source and solution are smooth (C-infinity) in the closed domain.
+    domain : sspheat.domains.Domain, optional
+        Where the problem is posed; ``domains.rectangle(a, b)`` by default.
+        Problems on other domains are solved on node sets of that domain
+        (``sspheat.scattered_nodes``), not on grids.
     """
 
     name: str
@@ -59,10 +63,18 @@ class Problem:
     a: float = 1.0
     b: float = 1.0
     smooth: bool = True
+    domain: object = None
 
     def __post_init__(self):
+        from . import domains   # domains import node generation, which imports problems' peers
+
         positive_number(self.a, "a")
         positive_number(self.b, "b")
+        if self.domain is None:
+            object.__setattr__(self, "domain", domains.rectangle(self.a, self.b))
+        elif not isinstance(self.domain, domains.Domain):
+            raise TypeError(f"domain must be a sspheat.domains.Domain, got "
+                            f"{type(self.domain).__name__}")
         for name in ("source", "exact", "dirichlet", "gradient"):
             value = getattr(self, name)
             if value is not None and not callable(value):
@@ -114,8 +126,7 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
         T[inner] = T0 * example1_series(x[inner], y[inner], a, b, tol)
         return T
 
-    return Problem("example1", lambda x, y: np.zeros(np.broadcast(x, y).shape), exact,
-                   dirichlet, None, a, b, smooth=False)
+    return Problem("example1", _zero, exact, dirichlet, None, a, b, smooth=False)
 
 
 def _finite_number(value, name):
@@ -213,7 +224,7 @@ def sin_sinh(a=1.0, b=2.0):
     """A smooth, non-separable harmonic problem: T = sin(pi x/a) sinh(pi y/a) / sinh(pi b/a)."""
     k = np.pi / a
     s = np.sinh(k * b)
-    return Problem("sin_sinh", lambda x, y: np.zeros(np.broadcast(x, y).shape),
+    return Problem("sin_sinh", _zero,
                    lambda x, y: np.sin(k * x) * np.sinh(k * y) / s, None,
                    lambda x, y: (k * np.cos(k * x) * np.sinh(k * y) / s,
                                  k * np.sin(k * x) * np.cosh(k * y) / s), a, b)
@@ -272,7 +283,74 @@ def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
     return Problem(f"disc_{kind}", source, exact, None, gradient, a, b, smooth=False)
 
 
-CATALOGUE = {
+def _power_sine(alpha):
+    """r^alpha sin(alpha theta) with theta in [0, 2 pi) and its gradient: harmonic off r = 0."""
+    def angle(x, y):
+        return np.mod(np.arctan2(y, x), 2 * np.pi)
+
+    def exact(x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        return np.hypot(x, y) ** alpha * np.sin(alpha * angle(x, y))
+
+    def gradient(x, y):
+        # T = Im(z^alpha): (T_x, T_y) = (Im, Re) of alpha z^(alpha - 1), on the same branch
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        r = np.maximum(np.hypot(x, y), np.finfo(float).tiny)
+        d = alpha * r ** (alpha - 1) * np.exp(1j * (alpha - 1) * angle(x, y))
+        return d.imag, d.real
+
+    return exact, gradient
+
+
+def l_shape_corner():
+    """The L-shape with T = r^(2/3) sin(2 theta / 3), p = 0: the re-entrant corner singularity.
+
+    T vanishes on the two edges that meet at the re-entrant corner (the origin);
+    its gradient grows like r^(-1/3) there, so T is in H1 but not H2, and
+    uniform nodes converge at about r^(4/3) in the L2 norm of FEM.
+    """
+    from . import domains
+
+    exact, gradient = _power_sine(2.0 / 3.0)
+    return Problem("l_shape_corner", _zero, exact, None, gradient, smooth=False,
+                   domain=domains.l_shape())
+
+
+def annulus_smooth(r_inner=0.5, r_outer=1.0):
+    """A smooth, non-radial problem on an annulus: T = e^x cos y + x^2 y, p = 2y."""
+    from . import domains
+
+    return Problem("annulus_smooth", lambda x, y: 2.0 * y,
+                   lambda x, y: np.exp(x) * np.cos(y) + x**2 * y, None,
+                   lambda x, y: (np.exp(x) * np.cos(y) + 2 * x * y, -np.exp(x) * np.sin(y) + x**2),
+                   domain=domains.annulus(r_inner, r_outer))
+
+
+def disc_exp_xy(radius=1.0):
+    """The smooth, non-separable T = e^(xy) of :func:`exp_xy`, on a disc centred at the origin."""
+    from . import domains
+
+    p = exp_xy()
+    return Problem("disc_exp_xy", p.source, p.exact, None, p.gradient,
+                   domain=domains.disc(radius))
+
+
+def plate_hole_smooth():
+    """A smooth, non-separable problem on the unit square with a hole of radius 0.25 at its
+    centre: T = sin(2x) cosh(y) + x y, p = -3 sin(2x) cosh(y)."""
+    from . import domains
+
+    return Problem("plate_hole_smooth", lambda x, y: -3.0 * np.sin(2 * x) * np.cosh(y),
+                   lambda x, y: np.sin(2 * x) * np.cosh(y) + x * y, None,
+                   lambda x, y: (2 * np.cos(2 * x) * np.cosh(y) + y, np.sin(2 * x) * np.sinh(y) + x),
+                   domain=domains.plate_with_hole(1.0, 1.0, 0.25))
+
+
+def _zero(x, y):
+    return np.zeros(np.broadcast(x, y).shape)
+
+
+GRID_PROBLEMS = {
     "example1": example1,
     "example2": example2,
     "example3": example3,
@@ -281,11 +359,24 @@ CATALOGUE = {
     "disc_jump": lambda a=1.0, b=2.0: disc_source(a, b, kind="jump"),
     "disc_kink": lambda a=1.0, b=2.0: disc_source(a, b, kind="kink"),
 }
-"""Every built-in problem by name, each a factory of (a, b)."""
+"""The problems on the rectangle [0, a] x [0, b], each a factory of (a, b): they run on grids."""
+DOMAIN_PROBLEMS = {
+    "l_shape_corner": l_shape_corner,
+    "annulus_smooth": annulus_smooth,
+    "disc_exp_xy": disc_exp_xy,
+    "plate_hole_smooth": plate_hole_smooth,
+}
+"""The problems on other domains, each a factory with the domain's own parameters."""
+CATALOGUE = {**GRID_PROBLEMS, **DOMAIN_PROBLEMS}
+"""Every built-in problem by name."""
 
 
-def get_problem(name, a=1.0, b=2.0):
-    """A built-in problem by name (see :data:`CATALOGUE`)."""
+def get_problem(name, **parameters):
+    """A built-in problem by name (see :data:`CATALOGUE`), with its factory's parameters
+    (``a`` and ``b`` for the problems of :data:`GRID_PROBLEMS`)."""
     if name not in CATALOGUE:
         raise ValueError(f"unknown problem {name!r}; choose one of {', '.join(CATALOGUE)}")
-    return CATALOGUE[name](a=a, b=b)
+    try:
+        return CATALOGUE[name](**parameters)
+    except TypeError as exc:
+        raise TypeError(f"problem {name!r} takes other parameters: {exc}") from None

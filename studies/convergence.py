@@ -354,7 +354,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help=f"grids "
                         f"{', '.join(f'{a}x{b}' for a, b in QUICK_GRIDS)} only")
     parser.add_argument("--problems", default=",".join(DEFAULT_PROBLEMS),
-                        help=f"comma-separated, each once, from: {', '.join(problems.CATALOGUE)}")
+                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}")
     parser.add_argument("--methods", default=",".join(METHODS),
                         help=f"comma-separated, each once, from: {', '.join(METHODS)}; "
                              f"problems x methods x grids must make at most {MAX_CASES} cases")
@@ -364,7 +364,7 @@ def main(argv=None):
     try:
         grids = (parse_grids(args.grids) if args.grids is not None
                  else QUICK_GRIDS if args.quick else DEFAULT_GRIDS)
-        problem_names = parse_names(args.problems, list(problems.CATALOGUE), "problem")
+        problem_names = parse_names(args.problems, list(problems.GRID_PROBLEMS), "problem")
         method_names = parse_names(args.methods, list(METHODS), "method")
     except ValueError as exc:
         parser.error(str(exc))

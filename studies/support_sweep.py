@@ -266,7 +266,7 @@ def main(argv=None):
     parser.add_argument("--grids", default=format_grids(PAPER_GRIDS),
                         help="comma-separated NXxNY grids, each once")
     parser.add_argument("--problems", default=",".join(EXAMPLES),
-                        help=f"comma-separated, each once, from: {', '.join(problems.CATALOGUE)}")
+                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}")
     parser.add_argument("--timing-grid", default=format_grids([TIMING_GRID]),
                         help="one NXxNY grid on which the basis cost is timed")
     parser.add_argument("--step", type=float, default=D_STEP,
@@ -279,7 +279,7 @@ def main(argv=None):
         timing_grid = parse_grids(args.timing_grid, "--timing-grid")
         if len(timing_grid) != 1:
             raise ValueError("--timing-grid takes one grid")
-        examples = parse_names(args.problems, list(problems.CATALOGUE), "problem")
+        examples = parse_names(args.problems, list(problems.GRID_PROBLEMS), "problem")
         check_step(args.step)
     except ValueError as exc:
         parser.error(str(exc))

@@ -70,16 +70,26 @@ def test_example1_refuses_tolerances_it_cannot_meet(tol):
         problems.example1(tol=tol)
 
 
+def sample(problem, rng, count, margin):
+    """Points inside the problem's domain, at least ``margin`` from its boundary (and from the
+    circle where disc_source's source is not smooth, and the L-shape's corner)."""
+    x0, y0, x1, y1 = problem.domain.bounding_box
+    x, y = rng.uniform([x0, y0], [x1, y1], size=(20 * count, 2)).T
+    keep = np.ones(x.size, bool)
+    for dx, dy in ((0, 0), (margin, 0), (-margin, 0), (0, margin), (0, -margin)):
+        keep &= problem.domain.contains(np.column_stack([x + dx, y + dy]))
+    if problem.name.startswith("disc_") and problem.name != "disc_exp_xy":
+        keep &= np.abs(np.hypot(x - 0.5, y - 1.0) - 0.3) > 0.01
+    if problem.name == "l_shape_corner":
+        keep &= np.hypot(x, y) > 0.1
+    return x[keep][:count], y[keep][:count]
+
+
 @pytest.mark.parametrize("name", sorted(set(problems.CATALOGUE) - {"example1"}))
 def test_exact_solutions_solve_the_equation(name, rng):
     p = problems.get_problem(name)
-    if p.smooth:
-        x, y = rng.uniform([0.1, 0.1], [0.9, 1.9], size=(40, 2)).T
-    else:   # stay away from the circle where the source jumps and from example1's edges
-        x, y = rng.uniform([0.1, 0.1], [0.9, 1.9], size=(400, 2)).T
-        r = np.hypot(x - 0.5, y - 1.0)
-        keep = np.abs(r - 0.3) > 0.01
-        x, y = x[keep], y[keep]
+    x, y = sample(p, rng, 200, 0.01)
+    assert x.size == 200
     np.testing.assert_allclose(laplacian_fd(p.exact, x, y), p.source(x, y), atol=2e-3)
 
 
@@ -113,8 +123,29 @@ def test_unknown_problem_name():
 @pytest.mark.parametrize("name", sorted(set(problems.CATALOGUE) - {"example1"}))
 def test_gradients_match_finite_differences_of_exact(name, rng):
     p = problems.get_problem(name)
-    x, y = rng.uniform([0.05, 0.05], [0.95, 1.95], size=(100, 2)).T
+    x, y = sample(p, rng, 100, 1e-3)
     step = 1e-6
     gx, gy = p.gradient(x, y)
     np.testing.assert_allclose(gx, (p.exact(x + step, y) - p.exact(x - step, y)) / (2 * step), atol=1e-6)
     np.testing.assert_allclose(gy, (p.exact(x, y + step) - p.exact(x, y - step)) / (2 * step), atol=1e-6)
+
+
+def test_grid_problems_lie_on_their_rectangle_and_domain_problems_on_their_domain():
+    from sspheat import domains
+
+    p = problems.example3(a=1.0, b=3.0)
+    assert p.domain.bounding_box == (0.0, 0.0, 1.0, 3.0) and p.domain.tags == domains.rectangle().tags
+    assert problems.get_problem("annulus_smooth").domain.tags == ("outer", "inner")
+    with pytest.raises(TypeError, match="domain must be a sspheat.domains.Domain"):
+        problems.Problem("p", source=lambda x, y: x, exact=lambda x, y: x, domain="disc")
+    with pytest.raises(TypeError, match="problem 'l_shape_corner' takes other parameters"):
+        problems.get_problem("l_shape_corner", a=2.0)
+
+
+def test_l_shape_solution_vanishes_on_the_reentrant_edges_and_is_singular_at_the_corner():
+    p = problems.l_shape_corner()
+    t = np.linspace(0.01, 1.0, 50)
+    np.testing.assert_allclose(p.exact(t, 0 * t), 0.0, atol=1e-15)    # theta = 0
+    np.testing.assert_allclose(p.exact(0 * t, -t), 0.0, atol=1e-12)   # theta = 3 pi / 2
+    gx, gy = p.gradient(np.array([1e-6]), np.array([1e-6]))
+    assert np.hypot(gx, gy)[0] == pytest.approx(2 / 3 * (np.sqrt(2) * 1e-6) ** (-1 / 3), rel=1e-9)

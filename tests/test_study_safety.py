@@ -48,7 +48,7 @@ MANY_GRIDS = ",".join(f"{n}x{2 * n}" for n in range(5, 17))
     (support_sweep.main, ["--step", "0.001"], "--step must be in [0.01, 0.1]"),
     (support_sweep.main, ["--step", "0.03"], "divide 0.5"),
     (support_sweep.main, ["--step", "nan"], "--step must be in"),
-    (support_sweep.main, ["--step", "0.01", "--problems", ",".join(sspheat.problems.CATALOGUE)],
+    (support_sweep.main, ["--step", "0.01", "--problems", ",".join(sspheat.problems.GRID_PROBLEMS)],
      "make 11,044 cases; one run takes at most 6,000"),
     (support_sweep.main, ["--jobs", "999"], "--jobs 999 is more than the"),
     (support_sweep.main, ["--out", " "], "--out is empty"),

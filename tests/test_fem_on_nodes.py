@@ -1,0 +1,78 @@
+"""The FEM reference on the same scattered nodes as SSPH, on domains other than the rectangle."""
+
+import numpy as np
+import pytest
+
+import fem_reference
+import sspheat
+from sspheat import domains, problems
+
+DOMAINS = {"annulus": domains.annulus(0.5, 1.0), "l_shape": domains.l_shape(),
+           "plate": domains.plate_with_hole(1.0, 1.0, 0.25), "disc": domains.disc(1.0)}
+
+
+def quadratic(x, y):
+    return 1.0 + x - 2 * y + x**2 + 2 * y**2 + 0.5 * x * y
+
+
+def quadratic_problem(domain):
+    # Txx + Tyy = 2 + 4
+    return problems.Problem("quadratic", lambda x, y: np.full(np.shape(x), 6.0), quadratic,
+                            domain=domain)
+
+
+@pytest.mark.parametrize("name", sorted(DOMAINS))
+def test_node_mesh_has_the_nodes_as_vertices_and_fills_the_domain(name):
+    domain = DOMAINS[name]
+    nodes = sspheat.scattered_nodes(domain, 0.1, seed=2)
+    mesh = fem_reference.node_mesh(nodes, domain)
+    np.testing.assert_array_equal(mesh.p.T, nodes.points)
+    assert np.all(domain.contains(mesh.p[:, mesh.t].mean(axis=1).T))
+    on_boundary = np.zeros(len(nodes), bool)
+    on_boundary[mesh.boundary_nodes()] = True
+    np.testing.assert_array_equal(on_boundary, nodes.boundary)
+    p, t = mesh.p, mesh.t
+    area = 0.5 * np.abs((p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
+                        - (p[1, t[1]] - p[1, t[0]]) * (p[0, t[2]] - p[0, t[0]])).sum()
+    # polygonal boundaries are exact; a circle of n nodes is an inscribed n-gon, which misses
+    # about 2 pi^2 / (3 n^2) of its area (the plate's hole, 16 nodes: 0.6 % of the plate)
+    assert area == pytest.approx(domain.area, rel=1e-2)
+
+
+@pytest.mark.parametrize("name", ["annulus", "l_shape"])
+def test_a_quadratic_is_solved_exactly_on_the_same_nodes(name):
+    problem = quadratic_problem(DOMAINS[name])
+    nodes = sspheat.scattered_nodes(problem.domain, 0.08, seed=1)
+    exact = quadratic(*nodes.points.T)
+    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet)
+    np.testing.assert_allclose(sol.temperature, exact, atol=1e-9)
+    fem = fem_reference.solve_on_nodes(problem, nodes, element="P2")
+    np.testing.assert_allclose(fem.nodal_temperature, exact, atol=1e-9)
+    assert fem.l2_error < 1e-10
+
+
+def test_fem_on_nodes_converges_at_its_orders_on_the_annulus():
+    """Measured on annulus_smooth, h = 0.1, 0.05, 0.025 (282 to 3,944 nodes): continuous L2
+    rates in N^(-1/2) of 2.13 (P1) and 3.15 (P2); SSPH's Eq. (15) rate 2.79."""
+    p = problems.annulus_smooth()
+    sizes, errors = [], {"P1": [], "P2": [], "ssph": []}
+    for h in (0.1, 0.05, 0.025):
+        nodes = sspheat.scattered_nodes(p.domain, h, seed=0)
+        sizes.append(len(nodes))
+        for element in ("P1", "P2"):
+            errors[element].append(fem_reference.solve_on_nodes(p, nodes, element).l2_error)
+        sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+        errors["ssph"].append(sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)))
+    for method, low in (("P1", 1.9), ("P2", 2.9), ("ssph", 1.8)):
+        rate = -np.polyfit(0.5 * np.log(sizes), np.log(errors[method]), 1)[0]
+        assert rate > low, (method, rate)
+
+
+def test_a_node_set_whose_boundary_is_not_the_domains_is_refused():
+    domain = DOMAINS["disc"]
+    nodes = sspheat.scattered_nodes(domain, 0.1, seed=0)
+    wrong = sspheat.NodeSet(nodes.points, nodes.boundary & (nodes.points[:, 0] > 0))
+    with pytest.raises(ValueError, match="does not match the node set"):
+        fem_reference.node_mesh(wrong, domain)
+    with pytest.raises(ValueError, match="unknown element 'Q1'"):
+        fem_reference.solve_on_nodes(quadratic_problem(domain), nodes, element="Q1")
