@@ -14,7 +14,7 @@ Examples
 >>> from sspheat import domains
 >>> nodes = sspheat.scattered_nodes(domains.disc(), spacing=0.1, seed=1)
 >>> len(nodes), int(nodes.boundary.sum()), sorted(set(nodes.tags.tolist()))
-(339, 63, ['', 'circle'])
+(350, 63, ['', 'circle'])
 >>> bool(nodes.spacing.min() >= MIN_DISTANCE * 0.1)
 True
 """
@@ -24,6 +24,7 @@ import numbers
 
 import numpy as np
 from numba import njit
+from scipy.spatial import cKDTree
 
 from .domains import Domain, Spacing, corner_normals, mesh_boundary
 from .nodes import NodeSet
@@ -42,17 +43,13 @@ nearest neighbour, against 82 % without it, measured at 10^5 nodes)."""
 DIRTY_REACH = 4.0
 """After a gap-filling pass by circle crossings, the next looks for gaps within this many
 exclusion radii of the nodes just added."""
+CELL_FACTOR = 1.0
 MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
 MAX_NODES = 10 ** 7
 """Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2)."""
 PROBES = 4096
 """Random points at which the spacing is sampled before the nodes are placed."""
-BOX_WASTE = 16
-"""Bound on the ratio of points drawn in the bounding box to first-pass candidates kept, which
-caps the first pass's cost under a strongly graded spacing (the gap passes fill in)."""
-CHUNK = 2 ** 18
-"""Points drawn in the bounding box at once: bounds the memory of the first pass."""
 
 
 def scattered_nodes(domain, spacing, seed=0):
@@ -88,8 +85,8 @@ def scattered_nodes(domain, spacing, seed=0):
     - no gap is left: every point of the domain lies within beta s(y) of
       some node y. On a constant spacing the set is then maximal (no disc of
       radius beta s is free of nodes); on a graded one, a node of a spacing
-      finer than its neighbours' may still fit in a few places (measured: 0
-      to 2 spots among 490 nodes of the L-shape graded 0.02 to 0.17).
+      finer than its neighbours' may still fit in a few places (measured: 1
+      spot among about 490 nodes of the L-shape graded 0.02 to 0.17, seeds 0 to 4).
 
     The interior is filled in passes, each of which visits its candidates in
     turn and keeps every one that conflicts with no node so far (exact
@@ -142,8 +139,8 @@ def scattered_nodes(domain, spacing, seed=0):
                          f"{MAX_NODES:.3g}; use a larger spacing")
     boundary = domain.boundary_nodes(spacing)
     boundary_spacing = spacing(boundary.points)
-    interior = _interior_nodes(domain, spacing, boundary.points, boundary_spacing,
-                               min(probe_spacing.min(), boundary_spacing.min()), rng)
+    interior = _interior_nodes(domain, spacing, boundary.points, boundary_spacing, probes,
+                               probe_spacing, rng)
     n_b, n_i = len(boundary.points), len(interior)
     return NodeSet(np.concatenate([boundary.points, interior]),
                    np.arange(n_b + n_i) < n_b,
@@ -151,30 +148,31 @@ def scattered_nodes(domain, spacing, seed=0):
                    np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]))
 
 
-def _uniform_points(domain, count, rng, limit=None):
-    """About ``count`` independent uniform points in the domain (drawn in its bounding box).
+def _uniform_points(domain, count, rng):
+    """Up to ``count`` independent uniform points in the domain, drawn in its bounding box.
 
-    With ``limit``, exactly ``limit`` points are drawn in the box and those
-    inside are returned, in chunks of :data:`CHUNK`.
+    Twice the expected number of draws are made, so fewer come back only
+    with a negligible probability (the spacing checks work with any number).
     """
     xmin, ymin, xmax, ymax = domain.bounding_box
-    if limit is None:
-        box_share = (xmax - xmin) * (ymax - ymin) / domain.area
-        limit = int(np.ceil(2 * count * box_share)) + 64
-    kept = []
-    for start in range(0, limit, CHUNK):
-        size = min(CHUNK, limit - start)
-        box = np.column_stack([rng.uniform(xmin, xmax, size), rng.uniform(ymin, ymax, size)])
-        kept.append(box[domain.contains(box)])
-    points = np.concatenate(kept)
-    return points if count is None else points[:count]
+    draws = int(np.ceil(2 * count * (xmax - xmin) * (ymax - ymin) / domain.area)) + 64
+    box = np.column_stack([rng.uniform(xmin, xmax, draws), rng.uniform(ymin, ymax, draws)])
+    return box[domain.contains(box)][:count]
 
 
-def _interior_nodes(domain, spacing, fixed, fixed_spacing, finest, rng):
-    """Poisson-disk nodes inside the domain, apart from the ``fixed`` (boundary) nodes."""
-    grid = _Grid(domain, fixed, fixed_spacing, finest)
+def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing, rng):
+    """Poisson-disk nodes inside the domain, apart from the ``fixed`` (boundary) nodes.
+
+    ``probes``: random points of the domain, where the spacing is ``probe_spacing``.
+    """
+    sample = np.concatenate([probe_spacing, fixed_spacing])
+    # cells of side c: a node of spacing s scans about (2 beta s / c)^2 cells holding about
+    # (c / beta s)^2 nodes each; with about 1 / s^2 candidates per unit area, the total is
+    # least for c^4 = 4 beta^4 / mean(s^-4)
+    cell = np.sqrt(2) * MIN_DISTANCE * np.mean(sample ** -4.0) ** -0.25
+    grid = _Grid(domain, fixed, fixed_spacing, CELL_FACTOR * cell)
     # the pool's points are independent, so their order is already a random one
-    grid.add(*_first_pass_pool(domain, spacing, finest, rng))
+    grid.add(*_first_pass_pool(domain, spacing, probes, probe_spacing, rng))
     since = 0
     for _ in range(MAX_GAP_PASSES):
         candidates, candidate_spacing = _gap_candidates(domain, spacing, grid, since, rng)
@@ -202,12 +200,10 @@ def _gap_candidates(domain, spacing, grid, since, rng):
 class _Grid:
     """The nodes so far, in square cells of the domain's bounding box, for conflict checks."""
 
-    def __init__(self, domain, fixed, fixed_spacing, finest):
+    def __init__(self, domain, fixed, fixed_spacing, cell):
         xmin, ymin, xmax, ymax = domain.bounding_box
         self.origin = np.array([xmin, ymin])
-        # at most one node per cell where the spacing is finest; the scan around a node of a
-        # coarser spacing visits more cells, but there are fewer such nodes per unit area
-        self.cell = max(MIN_DISTANCE * finest, np.sqrt((xmax - xmin) * (ymax - ymin) / MAX_CELLS))
+        self.cell = max(cell, np.sqrt((xmax - xmin) * (ymax - ymin) / MAX_CELLS))
         self.shape = (int((xmax - xmin) // self.cell) + 1, int((ymax - ymin) // self.cell) + 1)
         self.points, self.spacing, self.count = fixed.copy(), fixed_spacing.copy(), len(fixed)
         self.head = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
@@ -253,24 +249,43 @@ class _Grid:
         return accepted
 
 
-def _first_pass_pool(domain, spacing, finest, rng):
-    """Candidates of intensity ``POOL_DENSITY / (beta s)^2``, box points thinned by (s0 / s)^2."""
+def _first_pass_pool(domain, spacing, probes, probe_spacing, rng):
+    """Candidates of intensity about ``POOL_DENSITY / (beta s)^2``, in a random order.
+
+    The bounding box is cut into about ``PROBES / 4`` blocks; each block
+    draws a Poisson number of uniform points for the smallest spacing s_b of
+    the probes in it (or of the probe nearest to it), and keeps those inside
+    the domain with probability (s_b / s)^2, so that a graded spacing costs
+    draws in proportion to its nodes, not to its finest part.
+    """
     xmin, ymin, xmax, ymax = domain.bounding_box
-    box_area = (xmax - xmin) * (ymax - ymin)
-    reference = MIN_DISTANCE * finest
-    drawn = POOL_DENSITY * box_area / reference ** 2
-    if spacing.constant is None:
-        # a graded spacing thins the coarse parts out; bound the points drawn for that
-        drawn = min(drawn, BOX_WASTE * POOL_DENSITY * domain.area / reference ** 2)
-        reference = np.sqrt(POOL_DENSITY * box_area / drawn)
-    pool = _uniform_points(domain, None, rng, limit=int(drawn) + 1)
+    width, height = xmax - xmin, ymax - ymin
+    side = np.sqrt(width * height * 4 / PROBES)
+    nx, ny = int(np.ceil(width / side)), int(np.ceil(height / side))
+    size = np.array([width / nx, height / ny])
+    block_of = np.minimum((probes - [xmin, ymin]) // size, [nx - 1, ny - 1]).astype(np.int64)
+    block_of = block_of[:, 1] * nx + block_of[:, 0]
+    finest = np.full(nx * ny, np.inf)
+    np.minimum.at(finest, block_of, probe_spacing)
+    empty = np.flatnonzero(np.isinf(finest))
+    centres = (np.column_stack([empty % nx, empty // nx]) + 0.5) * size + [xmin, ymin]
+    finest[empty] = probe_spacing[cKDTree(probes).query(centres)[1]]
+    counts = rng.poisson(POOL_DENSITY * size.prod() / (MIN_DISTANCE * finest) ** 2)
+    block = np.repeat(np.arange(nx * ny), counts)
+    corner = np.column_stack([block % nx, block // nx]) * size + [xmin, ymin]
+    pool = corner + rng.random((len(block), 2)) * size
+    inside = domain.contains(pool)
+    pool, block = pool[inside], block[inside]
     pool_spacing = spacing(pool)
-    keep = rng.random(len(pool)) < (reference / (MIN_DISTANCE * pool_spacing)) ** 2
-    return pool[keep], pool_spacing[keep]
+    keep = rng.random(len(pool)) < (finest[block] / pool_spacing) ** 2
+    order = rng.permutation(int(keep.sum()))
+    return pool[keep][order], pool_spacing[keep][order]
 
 
 @njit(cache=True)
 def _cell_range(v, r, origin, cell, n):
+    """Cells along one axis that the interval [v - r, v + r] meets, with slack for round-off."""
+    r = r * (1 + 1e-9) + 1e-9 * cell
     low = int(math.floor((v - r - origin) / cell))
     high = int(math.floor((v + r - origin) / cell))
     return max(low, 0), min(high, n - 1)
@@ -293,14 +308,14 @@ def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin,
     """Append, in order, each candidate with no node y such that |x - y| < beta min(s_x, s_y).
 
     Every node y that could conflict lies within beta s_x of x, so scanning
-    the cells that the disc of that radius reaches (one cell of slack against
-    round-off in the binning) finds them all: the check is exact.
+    the cells that the disc of that radius reaches finds them all: the check
+    is exact.
     """
     for c in range(candidates.shape[0]):
         x, y, s = candidates[c, 0], candidates[c, 1], candidate_spacing[c]
         r = beta * s
-        x0, x1 = _cell_range(x, r + cell, origin[0], cell, ncx)
-        y0, y1 = _cell_range(y, r + cell, origin[1], cell, ncy)
+        x0, x1 = _cell_range(x, r, origin[0], cell, ncx)
+        y0, y1 = _cell_range(y, r, origin[1], cell, ncy)
         free = True
         for cy in range(y0, y1 + 1):
             for cx in range(x0, x1 + 1):
@@ -346,8 +361,8 @@ def _cell_sort(points, count, origin, cell, ncx, ncy):
 @njit(cache=True)
 def _covered(px, py, i, j, reach, xy, radius, start, origin, cell, ncx, ncy):
     """Whether a node other than i and j has p strictly inside its exclusion circle."""
-    x0, x1 = _cell_range(px, reach + cell, origin[0], cell, ncx)
-    y0, y1 = _cell_range(py, reach + cell, origin[1], cell, ncy)
+    x0, x1 = _cell_range(px, reach, origin[0], cell, ncx)
+    y0, y1 = _cell_range(py, reach, origin[1], cell, ncy)
     for cy in range(y0, y1 + 1):
         for k in range(start[cy * ncx + x0], start[cy * ncx + x1 + 1]):
             if k != i and k != j and (xy[k, 0] - px) ** 2 + (xy[k, 1] - py) ** 2 < radius[k] ** 2:
@@ -374,8 +389,8 @@ def _gap_corners(xy, radius, start, dirty, origin, cell, ncx, ncy, out):
             continue
         for i in range(start[b], start[b + 1]):
             xi, yi, ri = xy[i, 0], xy[i, 1], radius[i] * grow
-            x0, x1 = _cell_range(xi, 2 * ri + cell, origin[0], cell, ncx)
-            y0, y1 = _cell_range(yi, 2 * ri + cell, origin[1], cell, ncy)
+            x0, x1 = _cell_range(xi, 2 * ri, origin[0], cell, ncx)
+            y0, y1 = _cell_range(yi, 2 * ri, origin[1], cell, ncy)
             for cy in range(y0, y1 + 1):
                 for j in range(start[cy * ncx + x0], start[cy * ncx + x1 + 1]):
                     rj = radius[j] * grow
