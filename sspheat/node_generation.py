@@ -43,7 +43,6 @@ nearest neighbour, against 82 % without it, measured at 10^5 nodes)."""
 DIRTY_REACH = 4.0
 """After a gap-filling pass by circle crossings, the next looks for gaps within this many
 exclusion radii of the nodes just added."""
-CELL_FACTOR = 1.0
 MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
 MAX_NODES = 10 ** 7
@@ -166,11 +165,12 @@ def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing
     ``probes``: random points of the domain, where the spacing is ``probe_spacing``.
     """
     sample = np.concatenate([probe_spacing, fixed_spacing])
-    # cells of side c: a node of spacing s scans about (2 beta s / c)^2 cells holding about
-    # (c / beta s)^2 nodes each; with about 1 / s^2 candidates per unit area, the total is
-    # least for c^4 = 4 beta^4 / mean(s^-4)
+    # cells of side c: a candidate of spacing s scans about (2 beta s / c)^2 cells and about
+    # (c / beta s)^2 nodes in each of the few cells around it; with about 1 / s^2 candidates
+    # per unit area, the work is least for c^4 = 4 beta^4 / mean(s^-4) (sqrt(2) beta s on a
+    # constant spacing; measured as fast as 0.5 to 1.4 times that, on 10^5 nodes)
     cell = np.sqrt(2) * MIN_DISTANCE * np.mean(sample ** -4.0) ** -0.25
-    grid = _Grid(domain, fixed, fixed_spacing, CELL_FACTOR * cell)
+    grid = _Grid(domain, fixed, fixed_spacing, cell)
     # the pool's points are independent, so their order is already a random one
     grid.add(*_first_pass_pool(domain, spacing, probes, probe_spacing, rng))
     since = 0
