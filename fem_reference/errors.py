@@ -80,9 +80,21 @@ class ErrorQuadrature:
         if check_problem(problem).exact is None:
             raise ValueError(f"problem {problem.name!r} has no exact solution, so its L2 error "
                              "cannot be computed")
+        self._check_within(problem)
         values = field_values(values, len(self.points), "values")
         exact = evaluate_field(problem.exact, *self.points.T, "exact")
-        return float(np.sqrt(np.sum(self.weights * (values - exact) ** 2)))
+        return self._norm(values - exact)
+
+    def _check_within(self, problem):
+        """Raise unless the mesh lies in the problem's domain's bounding box."""
+        x0, y0, x1, y1 = problem.domain.bounding_box
+        margin = 1e-9 * max(x1 - x0, y1 - y0)
+        (px0, py0), (px1, py1) = self.points.min(axis=0), self.points.max(axis=0)
+        if px0 < x0 - margin or py0 < y0 - margin or px1 > x1 + margin or py1 > y1 + margin:
+            raise ValueError(f"the mesh spans [{px0:.6g}, {px1:.6g}] x [{py0:.6g}, {py1:.6g}], "
+                             f"outside problem {problem.name!r}'s domain "
+                             f"[{x0:.6g}, {x1:.6g}] x [{y0:.6g}, {y1:.6g}]: mesh the problem's "
+                             "domain")
 
     def h1_seminorm_error(self, gradients, problem):
         """``||grad u - grad T||_L2`` for ``gradients`` of u at :attr:`points`, shape (K, 2).
@@ -92,6 +104,7 @@ class ErrorQuadrature:
         """
         if check_problem(problem).gradient is None:
             return float("nan")
+        self._check_within(problem)
         n = len(self.points)
         gradients = real_array(gradients, "gradients")
         if gradients.shape != (n, 2):
@@ -99,8 +112,19 @@ class ErrorQuadrature:
                              f"quadrature point, got shape {gradients.shape}")
         check_finite(gradients, "gradients")
         gx, gy = self._exact_gradient(problem)
-        squared = (gradients[:, 0] - gx) ** 2 + (gradients[:, 1] - gy) ** 2
-        return float(np.sqrt(np.sum(self.weights * squared)))
+        return self._norm(gradients[:, 0] - gx, gradients[:, 1] - gy)
+
+    def _norm(self, *components):
+        """``sqrt(sum_k w_k |e_k|^2)`` of an error field with these components, scaled by its
+        largest magnitude so that it neither overflows nor underflows."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            largest = max(float(np.max(np.abs(c))) for c in components)
+            if not np.isfinite(largest):
+                raise ValueError("the error overflows the floating-point range")
+            if largest == 0.0:
+                return 0.0
+            squared = sum((c / largest) ** 2 for c in components)
+        return largest * float(np.sqrt(np.sum(self.weights * squared)))
 
     def _exact_gradient(self, problem):
         pair = problem.gradient(*self.points.T)

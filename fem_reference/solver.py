@@ -153,7 +153,7 @@ class _AMGConjugateGradient:
             if residual <= self.rtol or len(counter) >= CG_MAXITER:
                 break
         self.iterations = len(counter)
-        if residual > self.rtol:
+        if not residual <= self.rtol:
             raise RuntimeError(
                 f"AMG-preconditioned CG did not converge: relative residual {residual:.1e} "
                 f"after {self.iterations} iterations (at most {CG_MAXITER}), above rtol="
@@ -237,7 +237,7 @@ def _solve_checked(A, b, dofs, boundary, linear, degree):
     residual = _relative_residual(A_inner, dofs[interior], b_inner)
     # the direct solve must be as accurate as the CG tolerance measured not to limit the
     # error; measured direct residuals are 5e-16 to 1.6e-14 (P1 to Q2, 150 to 5x10^5 DOFs)
-    if linear is None and residual > default_rtol(degree):
+    if linear is None and not residual <= default_rtol(degree):   # NaN fails too
         raise RuntimeError(f"the direct solve's relative residual is {residual:.1e}, above "
                            f"{default_rtol(degree):g}: the solution cannot be trusted")
     return dofs, residual

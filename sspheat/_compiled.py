@@ -150,3 +150,41 @@ def _solve_weights(i, L, P, w, rhs, z, weights):
                 for t in range(T):
                     s += P[j, t] * z[t]
                 weights[i, j, r] = w[i, j] * s
+
+
+@njit(cache=True)
+def largest_angular_gaps(indptr, indices, xy, centres):
+    """Per CSR row, the largest angle between consecutive neighbours around its centre.
+
+    Row i's neighbours are ``xy[indices[indptr[i]:indptr[i + 1]]]`` around
+    ``centres[i]`` (the centre itself, at zero offset, is skipped). A gap of pi
+    or more means every neighbour lies in one closed half-plane: the centre is
+    on the edge of the node cloud. Rows with fewer than two neighbours give 2 pi.
+    """
+    n = indptr.size - 1
+    gaps = np.empty(n)
+    longest = 0
+    for i in range(n):
+        longest = max(longest, indptr[i + 1] - indptr[i])
+    angles = np.empty(longest)   # one buffer, sorted in place (rows hold tens of entries)
+    for i in range(n):
+        count = 0
+        for k in range(indptr[i], indptr[i + 1]):
+            dx = xy[indices[k], 0] - centres[i, 0]
+            dy = xy[indices[k], 1] - centres[i, 1]
+            if dx != 0.0 or dy != 0.0:
+                angle = np.arctan2(dy, dx)
+                m = count
+                while m > 0 and angles[m - 1] > angle:
+                    angles[m] = angles[m - 1]
+                    m -= 1
+                angles[m] = angle
+                count += 1
+        if count < 2:
+            gaps[i] = 2.0 * np.pi
+            continue
+        gap = angles[0] + 2.0 * np.pi - angles[count - 1]
+        for k in range(1, count):
+            gap = max(gap, angles[k] - angles[k - 1])
+        gaps[i] = gap
+    return gaps

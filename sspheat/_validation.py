@@ -105,6 +105,9 @@ def real_array(values, name):
     ...
     TypeError: source(x, y) must be real numbers, got complex values (dtype complex128); ...
     """
+    if np.ma.isMaskedArray(values):
+        raise TypeError(f"{name} is a masked array: its masked values would be used as they are; "
+                        "pass np.ma.filled(values, fill) or drop the masked entries")
     try:
         arr = np.asarray(values)
     except ValueError as exc:   # a ragged sequence

@@ -21,6 +21,7 @@ Examples
 True
 """
 
+import numbers
 import time
 from dataclasses import dataclass, field, fields
 from math import factorial
@@ -209,6 +210,9 @@ class SSPHOperators:
 
 
 def _resolve_derivatives(derivatives, order):
+    """The requested derivatives as {name: {(a, b): coefficient}}, checked against ``order``."""
+    if isinstance(derivatives, str):
+        derivatives = (derivatives,)
     combos = {}
     for d in derivatives:
         if isinstance(d, str):
@@ -218,8 +222,14 @@ def _resolve_derivatives(derivatives, order):
                                  "exponent pair (a, b) for d^(a+b)/dx^a dy^b")
             combos[d] = NAMED_DERIVATIVES[d]
         else:
-            a, b = (int(v) for v in d)
-            combos[(a, b)] = {(a, b): 1.0}
+            pair = tuple(d) if isinstance(d, (tuple, list)) else ()
+            if len(pair) != 2 or not all(isinstance(v, numbers.Integral) and not
+                                         isinstance(v, bool) and v >= 0 for v in pair):
+                raise ValueError(f"derivative {d!r} must be a name or a pair (a, b) of "
+                                 "non-negative integers, for d^(a+b)/dx^a dy^b")
+            combos[tuple(int(v) for v in pair)] = {tuple(int(v) for v in pair): 1.0}
+    if not combos:
+        raise ValueError("derivatives is empty: name at least one operator")
     for name, combo in combos.items():
         too_high = [e for e in combo if sum(e) > order]
         if too_high:
@@ -336,6 +346,8 @@ def _check_representable(combos, h, scale):
     """Raise if a derivative scaled to the points' units, of size about 1/(h scale)^order,
     would leave the normal floating-point range (coordinates near 1e-300 or 1e300)."""
     order = max(sum(term) for combo in combos.values() for term in combo)
+    if h.size == 0:
+        return
     exponent = -order * (np.log2(scale) + np.log2(np.array([h.min(), h.max()])))
     if order and np.any(np.abs(exponent) > 1000):
         raise ValueError(f"derivatives of order {order} are not representable in floating point "
@@ -363,6 +375,10 @@ def _evaluation_points(nodes, points, at_nodes):
 def _operators(nodes, points, spacing, combos, settings, units):
     """SSPH operators at ``points`` (with spacing Delta), in the points' units or, with
     ``units="normalised"``, as derivatives in the node set's normalised coordinates."""
+    if len(points) == 0:
+        empty = {name: sp.csr_matrix((0, len(nodes))) for name in combos}
+        return SSPHOperators(empty, points, np.zeros(0), np.zeros(0, dtype=int), settings,
+                             {"search": 0.0, "weights": 0.0, "matrices": 0.0})
     exponents = taylor_exponents(settings.order)
     unit_points = nodes.to_unit(points)
     radius = settings.support_factor * spacing / nodes.scale

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._validation import as_points, evaluate_field, one_of
-from .basis import (NAMED_DERIVATIVES, SSPHSettings, StencilError, _evaluation_points, _operators,
+from .basis import (SSPHSettings, StencilError, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .nodes import NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
@@ -38,6 +38,14 @@ from .solvers import SolveError, check_solver_options, solve_checked
 BOUNDARY_ROWS = ("nodal", "ssph")
 ENCLOSURE_DIRECTIONS = 8
 """Directions in which the boundary nodes must reach at least as far as the interior ones."""
+EXPOSED_TOLERANCE = 1e-9
+"""An interior node whose neighbours leave an angular gap of pi (1 - this) or more is exposed."""
+MIN_SEPARATION = 0.05
+"""Smallest accepted nearest-node distance in units of a node's spacing Delta ('neighbours'
+rule). Measured on a 9x18 grid of [0, 1] x [0, 2] with one node added next to another,
+Example 3 (0.0066 % without it): Eq. (15) errors of 0.0076, 0.011 and 0.015 % at 0.34, 0.12
+and 0.07 Delta, and 0.08, 0.8 and 813 % at 1e-2, 1e-3 and 1e-6 Delta, where the condition
+number stayed below the solver's limit: the error grows like Delta / separation."""
 MAXITER = 200
 """Largest number of AMG-preconditioned BiCGStab iterations of a solve."""
 
@@ -92,7 +100,16 @@ class Solution:
         settings = self.settings
         if stencil_policy is not None:
             settings = settings.replace(stencil_policy=stencil_policy)
-        points, spacing = _evaluation_points(self.nodes, as_points(points, "xy"), None)
+        points = as_points(points, "xy")
+        unit = self.nodes.to_unit(points)
+        outside = np.flatnonzero(np.any((unit < -1e-9) | (unit > self.nodes.search.points.max(axis=0)
+                                                          + 1e-9), axis=1))
+        if outside.size:
+            i = int(outside[0])
+            raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies outside "
+                             f"the node set's bounding box ({outside.size} point(s) in all): "
+                             "SSPH would extrapolate there")
+        points, spacing = _evaluation_points(self.nodes, points, None)
         return _operators(self.nodes, points, spacing,
                           _resolve_derivatives(derivatives, settings.order), settings, "points")
 
@@ -116,7 +133,7 @@ def _node_operators(nodes, index, derivative, settings):
     StencilError names the node."""
     try:
         return _operators(nodes, nodes.points[index], nodes.spacing[index],
-                          {derivative: NAMED_DERIVATIVES[derivative]}, settings,
+                          _resolve_derivatives((derivative,), settings.order), settings,
                           units="normalised")
     except StencilError as error:
         raise error.relabel(int(index[error.index]), "node") from None
@@ -172,6 +189,47 @@ def _diagnosis(nodes, laplacian, interior, grown):
     return ("Suspect: " + "; ".join(parts) + ".") if parts else ""
 
 
+def _check_enclosed(nodes, interior, laplacian, grown_rows):
+    """Raise if an interior node has every stencil neighbour in one closed half-plane: it is on
+    the edge of the node cloud, so a part of the boundary is not marked (an ill-posed problem).
+
+    Grown supports are left out, and so are node sets with the paper's 'nearest' spacing
+    rule: there a particle close to another gets a tiny support, which can be one-sided well
+    inside the domain; the solve's own checks judge those.
+    """
+    if nodes.spacing_rule == "nearest":
+        return
+    from ._compiled import largest_angular_gaps   # compiled on first use, then cached on disk
+
+    gaps = largest_angular_gaps(laplacian.indptr, laplacian.indices, nodes.search.points,
+                                nodes.search.points[interior])
+    gaps[grown_rows] = 0.0
+    exposed = np.flatnonzero(gaps >= np.pi * (1.0 - EXPOSED_TOLERANCE))
+    if exposed.size:
+        i = int(interior[exposed[0]])
+        raise ValueError(f"interior node {i} at ({nodes.points[i, 0]:.6g}, "
+                         f"{nodes.points[i, 1]:.6g}) has all its stencil neighbours on one side: "
+                         f"it lies on the edge of the node set, as do {exposed.size} interior "
+                         "node(s) in all, so part of the boundary is not marked and the "
+                         "Dirichlet problem is ill-posed; mark the nodes on the domain's boundary")
+
+
+def _check_separation(nodes):
+    """Raise if two nodes are much closer than their spacing (with the 'neighbours' rule)."""
+    if nodes.spacing_rule == "nearest":
+        return   # there Delta is the nearest distance itself: close pairs get tiny supports
+    ratio = nodes.nearest_distance / nodes.spacing
+    close = np.flatnonzero(ratio < MIN_SEPARATION)
+    if close.size:
+        i = int(close[np.argmin(ratio[close])])
+        j = int(nodes.search.nearest_other()[1][i])
+        raise ValueError(f"nodes {min(i, j)} and {max(i, j)} at ({nodes.points[i, 0]:.6g}, "
+                         f"{nodes.points[i, 1]:.6g}) are {ratio[i]:.2g} of the local spacing apart "
+                         f"(below {MIN_SEPARATION:g}; {close.size} node(s) in all): collocation at "
+                         "nearly coincident nodes amplifies the error by about spacing / "
+                         "separation; remove one of them or move them apart")
+
+
 def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="auto", rtol=1e-10,
                   **settings):
     """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
@@ -211,6 +269,7 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
     solver, rtol, maxiter = check_solver_options(solver, rtol, MAXITER)
     check_dirichlet_problem(nodes)
+    _check_separation(nodes)
     interior = nodes.interior
     edge = np.flatnonzero(nodes.boundary)
     # the PDE rows are in normalised coordinates, where the Laplacian is scale^2 times larger
@@ -230,6 +289,7 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     operators_done = time.perf_counter()
 
     L = laplacian["laplacian"]
+    _check_enclosed(nodes, interior, L, laplacian.grown)
     if boundary_rows == "nodal":
         # the boundary values are known: move them to the right-hand side and solve for
         # the interior; negated, the rows have a positive diagonal (an M-matrix on grids)
@@ -249,6 +309,9 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     assembly_done = time.perf_counter()
 
     grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
+    if not np.all(np.isfinite(rhs)):
+        raise ValueError("the collocation right-hand side overflows: the source or the "
+                         "Dirichlet values are too large for double precision; rescale them")
     try:
         solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     except SolveError as error:

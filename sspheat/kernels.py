@@ -23,37 +23,44 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import quad
 
+from ._validation import real_array
+
 CUTOFF = 2.0
 """Normalised support radius ``q = r / h`` beyond which every kernel is zero."""
 
 
+def _distance(q):
+    """Normalised distances as floats; a kernel is radial, so q counts by its magnitude."""
+    return np.abs(real_array(q, "q"))
+
+
 def revised_super_gauss(q):
     """Revised super Gauss function, Eq. (12): ``(4 - q^2) exp(-q^2)`` for q < 2."""
-    q = np.asarray(q, dtype=float)
+    q = _distance(q)
     return np.where(q < CUTOFF, (4.0 - q**2) * np.exp(-(q**2)), 0.0)
 
 
 def revised_gauss(q):
     """Revised Gauss function, Eq. (13): ``exp(-q^2) - exp(-4)`` for q < 2."""
-    q = np.asarray(q, dtype=float)
+    q = _distance(q)
     return np.where(q < CUTOFF, np.exp(-(q**2)) - np.exp(-4.0), 0.0)
 
 
 def truncated_gaussian(q):
     """Plain Gaussian ``exp(-q^2)`` cut off at q = 2 (it jumps to zero there)."""
-    q = np.asarray(q, dtype=float)
+    q = _distance(q)
     return np.where(q < CUTOFF, np.exp(-(q**2)), 0.0)
 
 
 def wendland_c2(q):
     """Wendland's C2 function ``(1 - q/2)^4 (2q + 1)`` for q < 2."""
-    q = np.asarray(q, dtype=float)
+    q = _distance(q)
     return np.where(q < CUTOFF, (1.0 - q / 2.0) ** 4 * (2.0 * q + 1.0), 0.0)
 
 
 def constant(q):
     """Constant kernel on the support: the paper notes SSPH admits it."""
-    q = np.asarray(q, dtype=float)
+    q = _distance(q)
     return np.where(q < CUTOFF, 1.0, 0.0)
 
 

@@ -37,6 +37,9 @@ supports; this rule converged at second order with condition numbers 3e2-1e4 and
 grown, up to 45 % jitter."""
 DUPLICATE_TOLERANCE = 1e-12
 """Two particles closer than this fraction of the node set's extent count as duplicates."""
+MAX_GRID_NODES = 10**8
+"""Largest uniform grid: a NodeSet of 10^8 nodes already takes several GB, and its operators
+and solve far more than the 24 GB of the machines this project runs on."""
 EXTENT_RANGE = (2.0**-1000, 2.0**1000)
 """Extents (in the points' units) a NodeSet accepts: well inside the normal floating-point
 range, so that spacings stay normal numbers. Derivative operators in the points' units scale
@@ -84,6 +87,8 @@ class NodeSet:
     spacing : ndarray, shape (M,)
         Delta of each particle, by ``spacing_rule``. The support radius of a
         particle is ``support_factor * spacing``.
+    nearest_distance : ndarray, shape (M,)
+        Distance from each particle to its nearest other particle.
     origin, scale : ndarray of shape (2,), float
         The normalised coordinates used for all geometry are
         ``(points - origin) / scale``: origin is the lower-left corner of the
@@ -110,6 +115,7 @@ class NodeSet:
     normals: np.ndarray = None
     spacing_rule: str = field(default="neighbours", kw_only=True)
     spacing: np.ndarray = field(init=False, repr=False)
+    nearest_distance: np.ndarray = field(init=False, repr=False)
     origin: np.ndarray = field(init=False, repr=False)
     scale: float = field(init=False, repr=False)
     search: BucketGrid | KDTree = field(init=False, repr=False)
@@ -124,9 +130,11 @@ class NodeSet:
         origin, scale = _normalisation(points)
         unit = (points - origin) / scale
         search = neighbour_search(unit)
-        spacing = scale * _unit_spacing(search, unit, points, self.spacing_rule)
+        nearest, spacing = (scale * d for d in _unit_spacing(search, unit, points,
+                                                             self.spacing_rule))
         for name, arr in (("points", points), ("boundary", boundary), ("tags", tags),
-                          ("normals", normals), ("spacing", spacing), ("origin", origin)):
+                          ("normals", normals), ("spacing", spacing),
+                          ("nearest_distance", nearest), ("origin", origin)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "scale", scale)
@@ -223,7 +231,8 @@ def _tags_and_normals(tags, normals, boundary):
 
 
 def _unit_spacing(search, unit, points, rule):
-    """Delta per particle in normalised coordinates, refusing duplicate particles."""
+    """Nearest-particle distance and Delta per particle in normalised coordinates, refusing
+    duplicate particles."""
     nearest, index = search.nearest_other()
     close = nearest <= DUPLICATE_TOLERANCE
     if close.any():
@@ -233,10 +242,10 @@ def _unit_spacing(search, unit, points, rule):
                          f"({points[i, 0]:.12g}, {points[i, 1]:.12g}) (closer than "
                          f"{DUPLICATE_TOLERANCE:g} of the node set's extent); remove one of them")
     if rule == "nearest":
-        return nearest
+        return nearest, nearest
     rank = min(NEIGHBOUR_RANK, len(unit) - 1)
     distance, _ = cKDTree(unit).query(unit, k=rank + 1, workers=-1)
-    return distance[:, rank] / np.sqrt(2.0)
+    return nearest, distance[:, rank] / np.sqrt(2.0)
 
 
 def uniform_grid(nx, ny, a=1.0, b=1.0):
@@ -263,6 +272,9 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     """
     nx = integer_at_least(nx, 3, "nx")
     ny = integer_at_least(ny, 3, "ny")
+    if nx * ny > MAX_GRID_NODES:
+        raise ValueError(f"a {nx} x {ny} grid has {nx * ny:,} nodes, more than the "
+                         f"{MAX_GRID_NODES:,} this machine class can hold with its operators")
     a = positive_number(a, "a")
     b = positive_number(b, "b")
     x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
@@ -299,6 +311,7 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="nei
         See :class:`NodeSet`; the paper's ``"nearest"`` is fragile beyond
         about 20 % jitter.
     """
+    seed = integer_at_least(seed, 0, "seed")
     grid = uniform_grid(nx, ny, a, b)
     if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real):
         raise TypeError(f"fraction must be a number in [0, 0.5), got {fraction!r}")

@@ -29,12 +29,13 @@ def _pair(numerical, exact):
     return numerical, exact
 
 
-def _norm(values):
-    """Euclidean norm without overflow or underflow: scaled by the largest magnitude."""
-    largest = float(np.max(np.abs(values)))
-    if largest == 0.0:
+def _norm_ratio(a, b):
+    """``||a|| / ||b||`` without overflow or underflow: each scaled by its largest magnitude."""
+    la, lb = float(np.max(np.abs(a))), float(np.max(np.abs(b)))
+    if la == 0.0:
         return 0.0
-    return largest * float(np.linalg.norm(values / largest))
+    with np.errstate(over="ignore"):
+        return (la / lb) * float(np.linalg.norm(a / la) / np.linalg.norm(b / lb))
 
 
 def l2_error_percent(numerical, exact):
@@ -46,18 +47,19 @@ def l2_error_percent(numerical, exact):
 
     >>> l2_error_percent([1e-160, 2e-160], [1e-160, 1e-160]) > 70
     True
+    >>> round(l2_error_percent([1.7e308, -1.7e308], [-1.7e308, 1.7e308]), 9)
+    200.0
     """
     numerical, exact = _pair(numerical, exact)
-    norm = _norm(exact)
-    if norm == 0.0:
+    if not np.any(exact):
         raise ValueError("the exact solution is zero at every node, so the relative error of "
                          "Eq. (15) is undefined; use max_error instead")
     with np.errstate(over="ignore"):
         difference = numerical - exact
-    if not np.all(np.isfinite(difference)):   # values near the largest float, of opposite signs
-        difference = numerical / 2 - exact / 2
-        return float(100.0 * (_norm(difference) / norm) * 2)
-    return float(100.0 * (_norm(difference) / norm))
+    if np.all(np.isfinite(difference)):
+        return float(100.0 * _norm_ratio(difference, exact))
+    # values near the largest float, of opposite signs: halve both sides
+    return float(100.0 * _norm_ratio(numerical / 2 - exact / 2, exact / 2))
 
 
 def max_error(numerical, exact):

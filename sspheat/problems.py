@@ -26,7 +26,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ._validation import positive_number
+from ._validation import integer_at_least, positive_number, real_array
 
 
 @dataclass(frozen=True)
@@ -113,13 +113,23 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
     tol = _series_tolerance(tol)
     edge = 1e-12 * max(a, b)
 
+    def coordinates(x, y):
+        x, y = np.broadcast_arrays(real_array(x, "x"), real_array(y, "y"))
+        outside = ~((x >= -edge) & (x <= a + edge) & (y >= -edge) & (y <= b + edge))
+        if outside.any():
+            i = np.flatnonzero(outside.ravel())[0]
+            raise ValueError(f"Example 1 is posed on [0, {a:g}] x [0, {b:g}]; point "
+                             f"({x.ravel()[i]:.6g}, {y.ravel()[i]:.6g}) lies outside it "
+                             f"({int(outside.sum())} point(s) in all)")
+        return x, y
+
     def dirichlet(x, y):
-        x, y = np.asarray(x, float), np.asarray(y, float)
+        x, y = coordinates(x, y)
         hot = (np.abs(y - b) <= edge) & (x > edge) & (x < a - edge)
         return np.where(hot, T0, 0.0)
 
     def exact(x, y):
-        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        x, y = coordinates(x, y)
         on_boundary = (x <= edge) | (x >= a - edge) | (y <= edge) | (y >= b - edge)
         inner = ~on_boundary
         T = dirichlet(x, y).astype(float)
@@ -170,10 +180,13 @@ def example1_series(x, y, a, b, tol=1e-10, block=64):
     >>> bool(abs(v[0] - 1) < 1e-6)   # the hot edge's value 1 (times T0) in the limit
     True
     """
-    x, y = np.asarray(x, float), np.asarray(y, float)
+    x, y = real_array(x, "x"), real_array(y, "y")
+    a, b = positive_number(a, "a"), positive_number(b, "b")
+    tol = _series_tolerance(tol)
+    block = integer_at_least(block, 1, "block")
     if y.size == 0:
         return np.zeros_like(y)
-    if np.any((y > b) | (y < 0)) or not np.all(np.isfinite(x)):
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))) or np.any((y > b) | (y < 0)):
         raise ValueError("example1_series is for finite points with 0 <= y <= b")
     theta = np.pi * x / a
     q = np.exp(-np.pi * (b - y) / a)
@@ -221,13 +234,21 @@ def exp_xy(a=1.0, b=2.0):
 
 
 def sin_sinh(a=1.0, b=2.0):
-    """A smooth, non-separable harmonic problem: T = sin(pi x/a) sinh(pi y/a) / sinh(pi b/a)."""
+    """A smooth, non-separable harmonic problem: T = sin(pi x/a) sinh(pi y/a) / sinh(pi b/a).
+
+    The ratios of hyperbolic functions are evaluated in exponential form, so
+    that they do not overflow on wide or tall domains.
+    """
+    a, b = positive_number(a, "a"), positive_number(b, "b")
     k = np.pi / a
-    s = np.sinh(k * b)
-    return Problem("sin_sinh", _zero,
-                   lambda x, y: np.sin(k * x) * np.sinh(k * y) / s, None,
-                   lambda x, y: (k * np.cos(k * x) * np.sinh(k * y) / s,
-                                 k * np.sin(k * x) * np.cosh(k * y) / s), a, b)
+
+    def ratio(y, sign):
+        # (e^(ky) - sign e^(-ky)) / (e^(kb) - e^(-kb)), i.e. sinh(ky)/sinh(kb) or cosh(ky)/sinh(kb)
+        return (np.exp(k * (y - b)) * (1 - sign * np.exp(-2 * k * y))) / -np.expm1(-2 * k * b)
+
+    return Problem("sin_sinh", _zero, lambda x, y: np.sin(k * x) * ratio(y, 1), None,
+                   lambda x, y: (k * np.cos(k * x) * ratio(y, 1), k * np.sin(k * x) * ratio(y, -1)),
+                   a, b)
 
 
 def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
@@ -242,6 +263,7 @@ def disc_source(a=1.0, b=2.0, radius=0.3, kind="jump"):
 
     Both T are C1 across the circle and solve (r T')'/r = p exactly.
     """
+    a, b = positive_number(a, "a"), positive_number(b, "b")
     rho = positive_number(radius, "radius")
     if rho >= min(a, b) / 2:
         raise ValueError(f"radius must be below min(a, b)/2 = {min(a, b) / 2:g} so the disc "

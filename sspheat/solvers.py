@@ -19,9 +19,10 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ._validation import integer_at_least, one_of, relative_tolerance
+from ._validation import field_values, integer_at_least, one_of, relative_tolerance
 
 SOLVERS = ("direct", "amg", "auto")
 AUTO_DIRECT_LIMIT = 20_000
@@ -35,6 +36,8 @@ count); perturbed grids whose stencils made the matrix singular gave 3e16-7e21."
 MAX_DIRECT_RESIDUAL = 1e-9
 """Largest accepted relative residual ``||A x - b|| / ||b||`` of a direct solve: SuperLU
 leaves 1e-15-1e-14 on sound systems, and 8e-9-7e-6 was measured on singular ones."""
+AMG_MAX_COARSE = 500
+"""Unknowns of the coarsest AMG level (solved directly by pyamg)."""
 WARN_RTOL = 1e-8
 """AMG tolerances above this get a warning: at 10^6 nodes rtol = 1e-8 already left an
 algebraic error of 0.6 % of the discretisation error, and rtol = 10 gave a 79 % error."""
@@ -106,13 +109,37 @@ def solve_linear(A, rhs, solver="auto", rtol=1e-10, maxiter=200):
     >>> x.tolist(), info.solver, info.condition
     ([1.0, 0.5], 'direct', 2.0)
     """
-    return solve_checked(A, rhs, *check_solver_options(solver, rtol, maxiter))
+    options = check_solver_options(solver, rtol, maxiter)
+    A, rhs = _linear_system(A, rhs)
+    return solve_checked(A, rhs, *options)
+
+
+def _linear_system(A, rhs):
+    """``A`` as CSR and ``rhs`` as a float vector, checked to be a real square system."""
+    if not sp.issparse(A):
+        raise TypeError(f"A must be a scipy sparse matrix, got {type(A).__name__}")
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}")
+    if np.iscomplexobj(A.data):
+        raise TypeError("A must be real, got complex entries")
+    rhs = field_values(rhs, A.shape[0], "rhs")
+    return A.tocsr(), rhs
 
 
 def solve_checked(A, rhs, solver, rtol, maxiter):
-    """:func:`solve_linear` with options already validated by :func:`check_solver_options`."""
+    """:func:`solve_linear` with options already validated by :func:`check_solver_options`.
+
+    Systems no larger than AMG's coarsest level (:data:`AMG_MAX_COARSE` unknowns) are
+    solved directly even with ``solver="amg"``, and ``SolveInfo.solver`` says so: there the
+    hierarchy has one level, and BiCGStab can break down on its exact preconditioner.
+    """
+    if not np.all(np.isfinite(rhs)):
+        raise ValueError("the right-hand side has non-finite values: the source or boundary "
+                         "data overflow the floating-point range; rescale the problem")
     if solver == "auto":
         solver = "direct" if A.shape[0] <= AUTO_DIRECT_LIMIT else "amg"
+    if A.shape[0] <= AMG_MAX_COARSE:
+        solver = "direct"
     A = A.tocsr()
     if solver == "direct":
         return _checked(A, rhs, *_direct(A, rhs), MAX_DIRECT_RESIDUAL)
@@ -141,12 +168,12 @@ def _amg(A, rhs, rtol, maxiter):
         # after: at 10^6 nodes setup + solve took 2.5 s instead of 3.0 s with pyamg's
         # defaults (classical interpolation, symmetric sweeps), for one more iteration
         kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(
-            A, max_coarse=500, interpolation="direct",
+            A, max_coarse=AMG_MAX_COARSE, interpolation="direct",
             presmoother=("gauss_seidel", {"sweep": "forward"}),
             postsmoother=("gauss_seidel", {"sweep": "backward"}))
     else:
         kind, hierarchy = "amg-sa", pyamg.smoothed_aggregation_solver(
-            A, symmetry="nonsymmetric", max_coarse=500)
+            A, symmetry="nonsymmetric", max_coarse=AMG_MAX_COARSE)
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
         x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="bicgstab",
                             residuals=residuals)

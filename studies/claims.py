@@ -89,10 +89,13 @@ def checked_table(path, frame, text, whole, numbers, rerun):
         bad = values.isna() & frame[column].notna()
         if column in whole:
             bad |= ~np.isfinite(values) | (values % 1 != 0)
+        else:   # measured errors, times and support factors: finite and not negative, or blank
+            bad |= values.notna() & ~(np.isfinite(values) & (values >= 0))
         if bad.any():
             row = frame.index[bad][0]
             raise ValueError(f"{path}: column {column} holds '{frame[column][row]}' in row "
-                             f"{row + 2}, not a {'whole ' if column in whole else ''}number; "
+                             f"{row + 2}, not a {'whole' if column in whole else 'finite, non-negative'} "
+                             "number; "
                              f"{rerun}")
         frame[column] = values
     return frame

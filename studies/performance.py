@@ -30,6 +30,8 @@ from ._common import (attempt, finished, fitted_rate, fmt, markdown_table, prepa
 PROBLEM = "exp_xy"
 """Smooth and not separable, so nodal errors are a fair yardstick for both methods."""
 TARGET_NODES = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 2e6, 4e6)
+MAX_REPEATS = 20
+"""Most runs per case: medians of more gain nothing, and the study's time grows with them."""
 METHODS = (
     ("ssph", "rsgf", "direct"), ("ssph", "rsgf", "amg"), ("ssph", "rgf", "auto"),
     ("fem", "P1", "direct"), ("fem", "P1", "amg"), ("fem", "P2", "auto"),
@@ -315,8 +317,11 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not 1e2 <= args.min_nodes <= args.max_nodes:
         parser.error("--min-nodes must be at least 100 and at most --max-nodes")
-    if args.repeats < 1:
-        parser.error(f"--repeats must be at least 1, got {args.repeats}")
+    if not 1 <= args.repeats <= MAX_REPEATS:
+        parser.error(f"--repeats must be from 1 to {MAX_REPEATS}, got {args.repeats}")
+    if args.max_nodes > TARGET_NODES[-1] * 1.05:
+        parser.error(f"--max-nodes must be at most {TARGET_NODES[-1]:g}, the largest size the "
+                     f"study runs, got {args.max_nodes:g}")
     sizes = [n for n in TARGET_NODES if args.min_nodes <= n <= args.max_nodes]
     if not sizes:
         parser.error(f"no size of {', '.join(f'{n:g}' for n in TARGET_NODES)} lies in "

@@ -352,3 +352,18 @@ def test_xdmf_export_needs_h5py_and_says_so(tmp_path):
         path = fem_reference.export_fem(res, tmp_path / "fem.xdmf")
         np.testing.assert_allclose(meshio.read(path).point_data["temperature"],
                                    res.nodal_temperature)
+
+
+def test_error_quadrature_refuses_a_mesh_outside_the_problems_domain():
+    quad = fem_reference.ErrorQuadrature(fem_reference.tensor_mesh(9, 17, 5.0, 5.0), intorder=4)
+    with pytest.raises(ValueError, match="outside problem 'example1'"):
+        quad.l2_error(np.zeros(len(quad.points)), sspheat.problems.example1())
+
+
+def test_error_quadrature_neither_overflows_nor_underflows():
+    quad = fem_reference.ErrorQuadrature(fem_reference.tensor_mesh(5, 9, 1.0, 2.0), intorder=4)
+    for size in (1e-200, 1e200):
+        p = sspheat.problems.Problem("c", source=lambda x, y: 0 * x,
+                                     exact=lambda x, y, s=size: np.full(np.shape(x), s), b=2.0)
+        # the error of u = 0 is size * sqrt(area) = size * sqrt(2)
+        assert quad.l2_error(np.zeros(len(quad.points)), p) == pytest.approx(size * np.sqrt(2))

@@ -83,3 +83,13 @@ def test_bad_kernel_callables_are_rejected(bad):
 def test_kernel_of_wrong_type_is_rejected():
     with pytest.raises(TypeError, match="kernel must be"):
         kernels.get_kernel(3)
+
+
+def test_kernels_are_radial_and_refuse_strings():
+    from sspheat import kernels
+
+    for name, kernel in kernels.BUILTIN.items():
+        q = np.array([0.3, 1.0, 1.9, 2.5])
+        np.testing.assert_array_equal(kernel.shape(-q), kernel.shape(q), err_msg=name)
+        with pytest.raises(TypeError, match="array of real numbers"):
+            kernel.shape("1")

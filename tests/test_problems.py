@@ -149,3 +149,18 @@ def test_l_shape_solution_vanishes_on_the_reentrant_edges_and_is_singular_at_the
     np.testing.assert_allclose(p.exact(0 * t, -t), 0.0, atol=1e-12)   # theta = 3 pi / 2
     gx, gy = p.gradient(np.array([1e-6]), np.array([1e-6]))
     assert np.hypot(gx, gy)[0] == pytest.approx(2 / 3 * (np.sqrt(2) * 1e-6) ** (-1 / 3), rel=1e-9)
+
+
+def test_example1_refuses_points_outside_its_rectangle_and_strings():
+    p = problems.example1()
+    for x, y in (([0.5], [3.0]), ([1.5], [1.0]), ([-0.5], [1.0])):
+        with pytest.raises(ValueError, match="lies outside it"):
+            p.exact(np.array(x), np.array(y))
+    with pytest.raises(TypeError, match="array of real numbers"):
+        p.exact(np.array(["0.5"]), np.array([1.0]))
+
+
+def test_sin_sinh_does_not_overflow_on_tall_domains():
+    p = problems.sin_sinh(a=1.0, b=1000.0)
+    # sinh(999 pi) / sinh(1000 pi) = e^-pi to round-off
+    assert p.exact(np.array([0.5]), np.array([999.0]))[0] == pytest.approx(np.exp(-np.pi), rel=1e-12)

@@ -189,3 +189,96 @@ def test_complex_source_is_refused():
     with pytest.raises(TypeError, match="source.*complex"):
         sspheat.solve_poisson(sspheat.uniform_grid(5, 5), lambda x, y: x + 1j, p.dirichlet)
 
+
+
+# --- cases found by the hostile-input probe of issue 13 -------------------------------------
+
+@pytest.mark.parametrize("separation", [1e-7, 1e-4, 1e-3])
+def test_nearly_coincident_nodes_are_refused(separation):
+    grid = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    nodes = sspheat.NodeSet(np.vstack([grid.points, grid.points[70] + separation]),
+                            np.append(grid.boundary, False))
+    p = problems.example3()
+    with pytest.raises(ValueError, match=r"nodes 70 and 162 .* of the local spacing apart"):
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+
+
+def test_moderately_close_nodes_still_solve():
+    grid = sspheat.uniform_grid(9, 18, 1.0, 2.0)
+    nodes = sspheat.NodeSet(np.vstack([grid.points, grid.points[70] + 0.01]),
+                            np.append(grid.boundary, False))
+    p = problems.example3()
+    sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+    # measured 0.0108 % (0.0066 % without the extra node)
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 0.0114
+
+
+@pytest.mark.parametrize("edges", [("bottom", "top"), ("left", "right"), ("bottom", "left", "right")])
+def test_boundaries_marked_on_some_edges_only_are_refused(edges):
+    grid = sspheat.uniform_grid(17, 37, 1.0, 2.0)
+    x, y = grid.points.T
+    sides = {"bottom": y == 0, "top": y == 2, "left": x == 0, "right": x == 1}
+    nodes = sspheat.NodeSet(grid.points, np.any([sides[e] for e in edges], axis=0))
+    p = problems.example3()
+    with pytest.raises(ValueError, match="has all its stencil neighbours on one side"):
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+
+
+def test_overflowing_data_are_named_as_such():
+    p = problems.example3()
+    with pytest.raises(ValueError, match="right-hand side overflows"):
+        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, lambda x, y: 1e308 + 0 * x)
+
+
+def test_evaluating_outside_the_node_set_is_refused():
+    p = problems.example3()
+    sol = sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet)
+    with pytest.raises(ValueError, match="outside the node set's bounding box"):
+        sol.evaluate([[1.5, 0.5]], stencil_policy="grow")
+    assert sol.evaluate([[1.0, 1.0]], stencil_policy="grow")[0] == pytest.approx(2 * np.e)
+
+
+@pytest.mark.parametrize("derivative", [(1.5, 0), (-1, 0), (1,), ("a", "b")])
+def test_derivative_exponents_must_be_non_negative_integer_pairs(derivative):
+    nodes = sspheat.uniform_grid(9, 9)
+    with pytest.raises(ValueError, match="pair \\(a, b\\) of non-negative integers"):
+        sspheat.ssph_operators(nodes, at_nodes=nodes.interior, derivatives=(derivative,))
+
+
+def test_solve_with_too_low_an_order_names_the_order():
+    p = problems.example3()
+    with pytest.raises(ValueError, match="needs Taylor order 2, but order=1"):
+        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet, order=1)
+
+
+def test_amg_on_systems_below_its_coarsest_level_is_a_direct_solve():
+    x, info = solve_linear(sp.diags([1.0, 2.0]).tocsr(), np.ones(2), solver="amg")
+    np.testing.assert_allclose(x, [1.0, 0.5])
+    assert info.solver == "direct"
+
+
+@pytest.mark.parametrize("A, rhs, match", [
+    (np.eye(2), np.ones(2), "scipy sparse matrix"),
+    (sp.csr_matrix((2, 3)), np.ones(2), "square"),
+    (sp.eye(2, format="csr"), np.ones(3), r"shape \(2,\)"),
+    (sp.eye(2, format="csr", dtype=complex), np.ones(2), "real"),
+])
+def test_solve_linear_checks_its_system(A, rhs, match):
+    with pytest.raises((TypeError, ValueError), match=match):
+        solve_linear(A, rhs)
+
+
+def test_masked_arrays_are_refused():
+    points = np.ma.masked_array([[0.0, 0.0], [1.0, 1.0]], mask=[[0, 0], [1, 0]])
+    with pytest.raises(TypeError, match="masked array"):
+        sspheat.NodeSet(points, [True, True])
+
+
+@pytest.mark.parametrize("numerical, exact, expected", [
+    (np.array([1.0, 1.5, 1.7]) * 1e308 * (1 + np.array([1e-3, -1e-3, 2e-3])),
+     np.array([1.0, 1.5, 1.7]) * 1e308, 0.15530782714544),
+    ([1.7e308] * 4, [1.6e308] * 4, 6.25),
+    ([1.7e308, -1.7e308], [-1.7e308, 1.7e308], 200.0),
+])
+def test_error_norm_near_the_largest_float(numerical, exact, expected):
+    assert sspheat.l2_error_percent(numerical, exact) == pytest.approx(expected, rel=1e-9)
