@@ -24,6 +24,7 @@ True
 """
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +47,12 @@ rule). Measured on a 9x18 grid of [0, 1] x [0, 2] with one node added next to an
 Example 3 (0.0066 % without it): Eq. (15) errors of 0.0076, 0.011 and 0.015 % at 0.34, 0.12
 and 0.07 Delta, and 0.08, 0.8 and 813 % at 1e-2, 1e-3 and 1e-6 Delta, where the condition
 number stayed below the solver's limit: the error grows like Delta / separation."""
+MIN_OWN_WEIGHT = 0.45
+"""Smallest own-node weight of an SSPH boundary (value) row without a warning. Measured on
+uniform 17x33 and 33x65 grids of [0, 1] x [0, 2] with SSPH boundary rows, exp_xy, spacing rule
+'neighbours': 0.53-0.73 for rsgf, rgf, gaussian and wendland_c2, whose errors fell fourfold
+per refinement, and 0.33 for the constant kernel, whose error grew from 2.0 to 3.8 %; with the
+'nearest' rule the constant kernel's rows give 0.47 and converge (0.18, 0.054, 0.0053 %)."""
 MAXITER = 200
 """Largest number of AMG-preconditioned BiCGStab iterations of a solve."""
 
@@ -214,6 +221,19 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows):
                          "Dirichlet problem is ill-posed; mark the nodes on the domain's boundary")
 
 
+def _warn_if_weak(nodes, edge, value_rows):
+    """Warn where an SSPH boundary row gives its own node little weight (see MIN_OWN_WEIGHT)."""
+    own = np.asarray(value_rows[np.arange(edge.size), edge]).ravel()
+    weak = np.flatnonzero(own < MIN_OWN_WEIGHT)
+    if weak.size:
+        i = int(edge[weak[0]])
+        warnings.warn(f"{weak.size} SSPH boundary row(s) give their own node a weight below "
+                      f"{MIN_OWN_WEIGHT:g} (node {i} at ({nodes.points[i, 0]:.6g}, "
+                      f"{nodes.points[i, 1]:.6g}): {own[weak[0]]:.3g}); such rows barely tie the "
+                      "boundary values down and the solution may not converge: use "
+                      "boundary_rows='nodal' or a peaked kernel", UserWarning, stacklevel=3)
+
+
 def _check_separation(nodes):
     """Raise if two nodes are much closer than their spacing (with the 'neighbours' rule)."""
     if nodes.spacing_rule == "nearest":
@@ -290,6 +310,8 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
 
     L = laplacian["laplacian"]
     _check_enclosed(nodes, interior, L, laplacian.grown)
+    if boundary_rows == "ssph":
+        _warn_if_weak(nodes, edge, edge_rows["value"])
     if boundary_rows == "nodal":
         # the boundary values are known: move them to the right-hand side and solve for
         # the interior; negated, the rows have a positive diagonal (an M-matrix on grids)

@@ -282,3 +282,16 @@ def test_masked_arrays_are_refused():
 ])
 def test_error_norm_near_the_largest_float(numerical, exact, expected):
     assert sspheat.l2_error_percent(numerical, exact) == pytest.approx(expected, rel=1e-9)
+
+
+def test_ssph_boundary_rows_that_barely_weight_their_node_warn():
+    p = problems.exp_xy()
+    uniform = sspheat.uniform_grid(17, 33, 1.0, 2.0)
+    grid = sspheat.NodeSet(uniform.points, uniform.boundary)   # the 'neighbours' rule
+    with pytest.warns(UserWarning, match="give their own node a weight below 0.45"):
+        sspheat.solve_poisson(grid, p.source, p.dirichlet, kernel="constant", boundary_rows="ssph",
+                              stencil_policy="grow")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sspheat.solve_poisson(grid, p.source, p.dirichlet, boundary_rows="ssph",
+                              stencil_policy="grow")
