@@ -1,0 +1,516 @@
+"""SSPH against FEM on the same scattered nodes of general domains: errors, rates and goals.
+
+    python -m studies.geometry            # the full default study (a few minutes on 2 cores)
+    python -m studies.geometry --quick    # two coarse spacings, well under a minute
+
+Every problem of ``sspheat.problems.DOMAIN_PROBLEMS`` on scattered nodes of its domain,
+uniform and graded (:func:`graded_spacing`), refined in the spacing, solved by every method
+of ``studies._measure.METHODS`` on the same nodes and measured by one step
+(``studies._measure.measure``). Also compares the two spacing rules of ``sspheat.NodeSet``
+on the same nodes. Writes ``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
+and ``figures/geometry_*.png`` into ``--out`` (``reports/`` by default).
+"""
+
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+import sspheat
+from fem_reference import node_mesh
+from sspheat import problems
+
+from . import _measure
+from ._common import (check_case_count, describe_failure, finished, fitted_rate, fmt,
+                      markdown_table, palette, parse_names, prepare_out, run_cases, run_header,
+                      save_figure, staged_output, study_parser, write_csv, write_text, _items)
+
+NODE_KINDS = ("uniform", "graded")
+DEFAULT_SPACINGS = (0.1, 0.0707, 0.05, 0.0354)
+"""Base spacings h (a factor sqrt 2 apart): about 100 to 5,000 nodes per node set."""
+QUICK_SPACINGS = (0.1, 0.0707)
+SEED = 0
+"""Seed of every node set: the same run gives the same nodes."""
+MAX_CASES = 200
+"""The most node sets (problem, kind, spacing) one run takes; the default has 32."""
+GRADING_FOCUS = {
+    "l_shape_corner": (0.0, 0.0),       # the re-entrant corner, where T is singular
+    "annulus_smooth": (0.5, 0.0),       # a point of the inner circle
+    "disc_exp_xy": (0.5 ** 0.5, 0.5 ** 0.5),   # where e^(xy) is largest on the circle
+    "plate_hole_smooth": (0.75, 0.5),   # a point of the hole
+}
+"""The point each problem's graded nodes are refined toward."""
+GRADING_EXPONENT = 0.5
+"""Exponent a of :func:`graded_spacing`. Measured on l_shape_corner (SSPH RSGF, Eq. (15),
+h = 0.1 to 0.035): a = 1/3 gave a rate of 1.4 in N^(-1/2), a = 1/2 gave 2.6; a = 2/3 made
+node generation 50 times slower, with a floor of the distance at h^(1/(1-a))."""
+GRADING_LENGTH = 1.0
+"""Length R of :func:`graded_spacing`: at distance R from the focus the spacing is h."""
+RULES_SPACING = 0.05
+"""Spacing of the node sets on which the two spacing rules are compared."""
+MAP_SPACING = 0.05
+"""Spacing of the error maps."""
+NODES_FIGURE_SPACING = 0.1
+"""Spacing of the node sets drawn (finer ones are a grey blur)."""
+SSPH_RATE_GOAL = 1.8
+"""Issue 9: SSPH's rate in N^(-1/2) on smooth problems, and on the L-shape with graded nodes."""
+CORNER_RATE = 4.0 / 3.0
+CORNER_RATE_TOLERANCE = 0.25
+"""Issue 9 expects "about 4/3" on the L-shape with uniform nodes: within this of 4/3."""
+SMOOTH = ("annulus_smooth", "disc_exp_xy", "plate_hole_smooth")
+SSPH_METHODS = ("ssph-rsgf", "ssph-rgf")
+ERRORS = {"l2_nodal_percent": "Eq. (15) (%)", "l2_continuous": "continuous L2",
+          "h1_seminorm": "H1 seminorm"}
+COLUMNS = (["problem", "node_kind", "method", "spacing", "nodes", "boundary_nodes"]
+           + list(_measure.ROW_COLUMNS) + ["failure"])
+RULE_COLUMNS = ["problem", "spacing", "nodes", "spacing_rule", "raise_outcome", "grown_nodes",
+                "grow_outcome", "l2_nodal_percent", "condition"]
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+
+
+def graded_spacing(h, focus, exponent=GRADING_EXPONENT, length=GRADING_LENGTH):
+    """The spacing function of graded nodes: ``h * (max(r, h) / length) ** exponent``.
+
+    r is the distance to ``focus``. At r = ``length`` the spacing is h; toward the focus
+    it shrinks like r^exponent, down to ``h * (h / length) ** exponent`` within h of it
+    (the floor keeps the node count of order (1/h)^2 and node generation fast).
+
+    >>> s = graded_spacing(0.04, (0.0, 0.0))
+    >>> [round(float(v), 4) for v in s(np.array([1.0, 0.25, 0.0]), np.zeros(3))]
+    [0.04, 0.02, 0.008]
+    """
+    def spacing(x, y):
+        r = np.hypot(np.asarray(x, float) - focus[0], np.asarray(y, float) - focus[1])
+        return h * (np.maximum(r, h) / length) ** exponent
+    return spacing
+
+
+def make_nodes(problem_name, kind, h):
+    """The scattered node set of one case: uniform at spacing h, or graded toward the
+    problem's :data:`GRADING_FOCUS` with base spacing h."""
+    problem = problems.get_problem(problem_name)
+    spacing = h if kind == "uniform" else graded_spacing(h, GRADING_FOCUS[problem_name])
+    return problem, sspheat.scattered_nodes(problem.domain, spacing, seed=SEED)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One node set; every method runs on it."""
+
+    problem: str
+    node_kind: str
+    spacing: float
+    methods: tuple
+
+    def columns(self, method):
+        return dict(problem=self.problem, node_kind=self.node_kind, method=method,
+                    spacing=self.spacing)
+
+
+def run_case(case):
+    """The rows of one node set, one per method; a method that raises gives a failure row."""
+    problem, nodes = make_nodes(case.problem, case.node_kind, case.spacing)
+    quadrature = _measure.quadrature_on(nodes, problem.domain)
+    size = dict(nodes=len(nodes), boundary_nodes=int(nodes.boundary.sum()))
+    rows = []
+    for method in case.methods:
+        try:
+            measured = _measure.measure(problem, nodes, _measure.solve(method, problem, nodes),
+                                        quadrature)
+        except Exception as exc:   # noqa: BLE001  (a method that cannot vouch is a failure row)
+            measured = {"failure": describe_failure(exc)}
+        rows.append(dict(case.columns(method), **size, **measured))
+    return rows
+
+
+def run_study(problem_names, kinds, spacings, methods, jobs=1):
+    """All rows as a data frame with :data:`COLUMNS`; failed node sets and methods are rows."""
+    cases = [Case(p, k, h, tuple(methods)) for p in problem_names for k in kinds
+             for h in spacings]
+    results = run_cases(run_case, cases, jobs, "geometry")
+    rows = []
+    for case, result in zip(cases, results):
+        if isinstance(result, dict):   # the node set itself could not be made or meshed
+            rows += [dict(case.columns(m), **result) for m in case.methods]
+        else:
+            rows += result
+    frame = pd.DataFrame(rows, columns=COLUMNS)
+    return frame.astype({c: "Int64" for c in ("nodes", "boundary_nodes", "dofs", "iterations",
+                                              "grown_nodes")})
+
+
+def rule_case(case):
+    """The two spacing rules on the same uniform scattered nodes of one problem."""
+    problem_name, h = case
+    problem, base = make_nodes(problem_name, "uniform", h)
+    exact = problem.exact(*base.points.T)
+    rows = []
+    for rule in sspheat.nodes.SPACING_RULES:
+        nodes = sspheat.NodeSet(base.points, base.boundary, base.tags, base.normals,
+                                spacing_rule=rule)
+        row = dict(problem=problem_name, spacing=h, nodes=len(nodes), spacing_rule=rule)
+        outcomes = {}
+        for policy in ("raise", "grow"):
+            try:
+                sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
+                                            kernel="rsgf", stencil_policy=policy)
+                outcomes[policy] = "ok"
+            except (sspheat.StencilError, sspheat.SolveError) as exc:
+                outcomes[policy], sol = describe_failure(exc), None
+        row.update(raise_outcome=outcomes["raise"], grow_outcome=outcomes["grow"])
+        if sol is not None:
+            row.update(grown_nodes=int(sol.grown.size), condition=sol.solve_info.condition,
+                       l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact))
+        rows.append(row)
+    return rows
+
+
+def run_rules(problem_names, h, jobs=1):
+    results = run_cases(rule_case, [(p, h) for p in problem_names], jobs, "spacing rules")
+    rows = []
+    for name, result in zip(problem_names, results):
+        rows += ([dict(problem=name, spacing=h, raise_outcome=result["failure"])]
+                 if isinstance(result, dict) else result)
+    return pd.DataFrame(rows, columns=RULE_COLUMNS).astype({"nodes": "Int64",
+                                                            "grown_nodes": "Int64"})
+
+
+def group_rate(group, error):
+    """Rate of ``error`` in N^(-1/2) over one problem, node kind and method: a least-squares
+    fit over every finished node set but the coarsest when there are 3 or more (NaN with
+    fewer than 2 finished, or a node count given twice)."""
+    group = group.sort_values("spacing", ascending=False)
+    fit = finished(group.iloc[1:] if len(group) >= 3 else group)
+    return fitted_rate(fit.nodes.astype(float) ** -0.5, fit[error].astype(float))
+
+
+def rate_table(frame):
+    rows = []
+    for (problem, kind, method), group in frame.groupby(["problem", "node_kind", "method"],
+                                                        sort=False):
+        rows.append(dict(problem=problem, node_kind=kind, method=method,
+                         **{e: group_rate(group, e) for e in ERRORS}))
+    return pd.DataFrame(rows, columns=["problem", "node_kind", "method", *ERRORS])
+
+
+def rate_of(rates, problem, kind, method, error="l2_nodal_percent"):
+    hit = rates[(rates.problem == problem) & (rates.node_kind == kind) & (rates.method == method)]
+    return float(hit[error].iloc[0]) if len(hit) else float("nan")
+
+
+def p1_ratios(frame, problem, kind, method):
+    """Eq. (15) of ``method`` over FEM P1's, per node set where both finished."""
+    sub = finished(frame[(frame.problem == problem) & (frame.node_kind == kind)])
+    both = sub[sub.method == method].merge(sub[sub.method == "fem-P1"], on="spacing",
+                                           suffixes=("", "_p1"))
+    return (both.l2_nodal_percent / both.l2_nodal_percent_p1).to_numpy(float)
+
+
+def rate_text(value):
+    return f"{value:.2f}" if np.isfinite(value) else "—"
+
+
+def verdict(met):
+    return "**met**" if met else "**not met**"
+
+
+def goal_lines(frame, rates):
+    """The issue's goals, each judged from the measured rates and errors."""
+    lines = ["## Goals of issue 9, as measured", ""]
+    problems_run = set(frame.problem)
+    methods_run = set(frame.method)
+    ssph = [m for m in SSPH_METHODS if m in methods_run]
+    smooth = [p for p in SMOOTH if p in problems_run]
+    if smooth and ssph and "uniform" in set(frame.node_kind):
+        lines += [f"**Smooth problems, uniform scattered nodes: SSPH rate ≥ {SSPH_RATE_GOAL} in "
+                  "N^(-1/2) (Eq. (15); the continuous L2 rate in brackets), and Eq. (15) error at "
+                  "most FEM P1's on the same nodes (ratio SSPH / P1 over the node sets).**", ""]
+        rows = []
+        for p in smooth:
+            for m in ssph:
+                rate = rate_of(rates, p, "uniform", m)
+                ratios = p1_ratios(frame, p, "uniform", m)
+                ratio_text = (f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—")
+                rows.append([p, m, f"{rate_text(rate)} "
+                             f"({rate_text(rate_of(rates, p, 'uniform', m, 'l2_continuous'))})",
+                             verdict(np.isfinite(rate) and rate >= SSPH_RATE_GOAL), ratio_text,
+                             verdict(ratios.size > 0 and ratios.max() <= 1.0)])
+        lines += markdown_table(["problem", "method", "rate", "rate goal", "SSPH / P1",
+                                 "error goal"], rows) + [""]
+    if "l_shape_corner" in problems_run and ssph:
+        lines += ["**L-shape: uniform nodes give about 4/3 (here: within "
+                  f"{CORNER_RATE_TOLERANCE} of it); graded nodes restore SSPH's rate to "
+                  f"≥ {SSPH_RATE_GOAL}. FEM P1 beside it for comparison.**", ""]
+        rows = []
+        for m in ssph + [m for m in ("fem-P1", "fem-P2") if m in methods_run]:
+            uniform = rate_of(rates, "l_shape_corner", "uniform", m)
+            graded = rate_of(rates, "l_shape_corner", "graded", m)
+            is_ssph = m in SSPH_METHODS
+            rows.append([m, f"{rate_text(uniform)} "
+                         f"({rate_text(rate_of(rates, 'l_shape_corner', 'uniform', m, 'l2_continuous'))})",
+                         verdict(abs(uniform - CORNER_RATE) <= CORNER_RATE_TOLERANCE)
+                         if is_ssph and np.isfinite(uniform) else "",
+                         f"{rate_text(graded)} "
+                         f"({rate_text(rate_of(rates, 'l_shape_corner', 'graded', m, 'l2_continuous'))})",
+                         verdict(np.isfinite(graded) and graded >= SSPH_RATE_GOAL)
+                         if is_ssph else ""])
+        lines += markdown_table(["method", "uniform: rate", "about 4/3", "graded: rate",
+                                 f"≥ {SSPH_RATE_GOAL}"], rows) + [""]
+    lines += ["A rate is fitted only from finished node sets of distinct node counts; a dash is "
+              "a rate that could not be fitted, and a goal without a rate is not met.", ""]
+    return lines
+
+
+def failure_lines(frame):
+    failed = frame[frame.failure.notna()]
+    if failed.empty:
+        return [f"All {len(frame)} cases finished.", ""]
+    return ([f"## Cases that did not finish ({len(failed)} of {len(frame)})", "",
+             "They enter no table value and no rate.", ""]
+            + markdown_table(["problem", "nodes", "h", "method", "what happened"],
+                             [[r.problem, r.node_kind, f"{r.spacing:g}", r.method, r.failure]
+                              for r in failed.itertuples()]) + [""])
+
+
+def problem_lines(frame, rates, problem):
+    sub = frame[frame.problem == problem]
+    methods = list(dict.fromkeys(sub.method))
+    lines = [f"## {problem}", ""]
+    if not finished(sub).empty:
+        lines += [f"![{problem}](figures/geometry_convergence_{problem}.png)", ""]
+    for error, title in ERRORS.items():
+        rows = []
+        for (kind, h), group in sub.groupby(["node_kind", "spacing"], sort=False):
+            cells = [kind, f"{h:g}", str(group.nodes.iloc[0]) if pd.notna(group.nodes.iloc[0])
+                     else "—"]
+            for m in methods:
+                hit = group[group.method == m]
+                cells.append("*failed*" if hit.failure.notna().any() else fmt(hit[error].iloc[0]))
+            rows.append(cells)
+        for kind in dict.fromkeys(sub.node_kind):
+            rows.append([kind, "rate", ""] + [f"**{rate_text(rate_of(rates, problem, kind, m, error))}**"
+                                             for m in methods])
+        lines += [f"**{title}**", ""] + markdown_table(["nodes", "h", "N"] + methods, rows) + [""]
+    return lines
+
+
+def rule_lines(rules):
+    if rules.empty:
+        return []
+    lines = ["## The two spacing rules on the same scattered nodes", "",
+             "SSPH RSGF, d = 2, on the uniform scattered nodes of each problem at h = "
+             f"{rules.spacing.iloc[0]:g}. *nearest* is the paper's Δ (the distance to the nearest "
+             "node), *neighbours* the default (the 8th-neighbour distance / √2). *raise*: the "
+             "solve with stencil_policy=\"raise\"; *grow*: with supports grown where a stencil "
+             "fails (the number of nodes grown is the number of stencils that failed).", ""]
+    rows = [[r.problem, r.nodes, r.spacing_rule, r.raise_outcome,
+             "" if pd.isna(r.grown_nodes) else r.grown_nodes, r.grow_outcome,
+             fmt(r.l2_nodal_percent), fmt(r.condition, 1)] for r in rules.itertuples()]
+    return lines + markdown_table(["problem", "N", "rule", "raise", "grown nodes", "grow",
+                                   "Eq. (15) (%)", "condition"], rows) + [""]
+
+
+def report(frame, rates, rules, out, figures):
+    lines = run_header("SSPH against FEM on scattered nodes of general domains", "geometry")
+    lines += [
+        "Each problem on scattered (Poisson-disk) nodes of its domain, seed "
+        f"{SEED}: *uniform* at spacing h, and *graded* with spacing "
+        f"h · (max(r, h) / {GRADING_LENGTH:g})^{GRADING_EXPONENT:g}, r the distance to a focus "
+        "(the L-shape: its re-entrant corner; the smooth problems: a boundary point, to show "
+        "that graded nodes work). SSPH: collocation at d = 2 with the 'neighbours' spacing rule, "
+        "nodal Dirichlet rows, stencils that fail refused. FEM: P1 and P2 on the Delaunay "
+        "triangulation of exactly the same nodes.",
+        "",
+        "- **Eq. (15)** is the paper's nodal L2 error in percent, over all nodes.",
+        "- **continuous L2** and **H1 seminorm** are absolute errors integrated by a degree-"
+        f"{_measure.ERROR_INTORDER} rule on the triangulation of the nodes (the FEM mesh), each "
+        "method with its own field: FEM its basis, SSPH its kernel estimate and derivative "
+        "estimates (supports of quadrature points near the boundary grown until sound).",
+        "- Rates are least-squares slopes of log error against log N^(-1/2) (N the number of "
+        "nodes) over every node set but the coarsest, from those that finished.",
+        "",
+    ]
+    lines += goal_lines(frame, rates) + failure_lines(frame)
+    for name, title in figures:
+        lines += [f"**{title}**", "", f"![{title}](figures/{name})", ""]
+    for problem in dict.fromkeys(frame.problem):
+        lines += problem_lines(frame, rates, problem)
+    lines += rule_lines(rules)
+    write_text(out / "geometry.md", "\n".join(lines))
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_nodes(problem_names, kinds, path):
+    """One panel per domain and node kind: boundary nodes coloured by tag."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(kinds), len(problem_names), squeeze=False,
+                             figsize=(3.4 * len(problem_names), 3.4 * len(kinds)))
+    for row, kind in zip(axes, kinds):
+        for ax, name in zip(row, problem_names):
+            _, nodes = make_nodes(name, kind, NODES_FIGURE_SPACING)
+            inside = ~nodes.boundary
+            ax.plot(*nodes.points[inside].T, ".", color="0.55", ms=2.5)
+            tags = list(dict.fromkeys(nodes.tags[nodes.boundary]))
+            colours = palette(tags, COLOURS)
+            for tag in tags:
+                ax.plot(*nodes.points[nodes.tags == tag].T, "o", ms=3.5, color=colours[tag],
+                        label=tag)
+            ax.set_aspect("equal")
+            ax.set_title(f"{name}, {kind}: {len(nodes)} nodes", fontsize=9)
+            ax.legend(fontsize=7, loc="upper right")
+    save_figure(path, fig)
+
+
+def plot_error_maps(problem_names, h, path):
+    """|T_h - T| at the nodes of SSPH RSGF and FEM P1 side by side, on the nodes' mesh."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(problem_names), 2, squeeze=False,
+                             figsize=(9, 3.8 * len(problem_names)))
+    for (ax_s, ax_f), name in zip(axes, problem_names):
+        problem, nodes = make_nodes(name, "uniform", h)
+        mesh = node_mesh(nodes, problem.domain)
+        exact = problem.exact(*nodes.points.T)
+        errors = {}
+        for method in ("ssph-rsgf", "fem-P1"):
+            try:
+                errors[method] = np.abs(_measure.solve(method, problem, nodes).temperature - exact)
+            except Exception as exc:   # noqa: BLE001  (a map that cannot be drawn says why)
+                errors[method] = describe_failure(exc)
+        top = max([e.max() for e in errors.values() if not isinstance(e, str)], default=1.0)
+        for ax, (method, error) in zip((ax_s, ax_f), errors.items()):
+            ax.set_aspect("equal")
+            if isinstance(error, str):
+                ax.set_title(f"{name}, {method}: failed", fontsize=9)
+                ax.text(0.5, 0.5, error[:80], transform=ax.transAxes, ha="center", fontsize=7,
+                        wrap=True)
+                continue
+            image = ax.tripcolor(*mesh.p, mesh.t.T, error, shading="gouraud", vmin=0.0,
+                                 vmax=top, cmap="viridis")
+            fig.colorbar(image, ax=ax, shrink=0.8, label="|T_h − T| at the nodes")
+            ax.set_title(f"{name}, {method}: max {error.max():.2e} ({len(nodes)} nodes)",
+                         fontsize=9)
+    save_figure(path, fig)
+
+
+def plot_convergence(frame, problem, path):
+    """Eq. (15) and continuous L2 error against N, per method; graded nodes dashed."""
+    plt = _pyplot()
+    sub = finished(frame[frame.problem == problem])
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    colours = palette(list(dict.fromkeys(frame.method)), COLOURS)
+    for ax, error in zip(axes, ("l2_nodal_percent", "l2_continuous")):
+        for (kind, method), group in sub.groupby(["node_kind", "method"], sort=False):
+            group = group.sort_values("nodes")
+            ax.loglog(group.nodes, group[error], marker="o" if kind == "uniform" else "s",
+                      linestyle="-" if kind == "uniform" else "--", color=colours[method],
+                      label=f"{method}, {kind}")
+        if len(sub):
+            n = np.array([sub.nodes.min(), sub.nodes.max()], float)
+            anchor = sub[error].median()
+            ax.loglog(n, anchor * (n / n[0]) ** -1.0, ":", color="0.5", label="rate 2 (N^-1)")
+        ax.set_xlabel("nodes N")
+        ax.set_ylabel(ERRORS[error])
+        ax.set_title(f"{problem}: {ERRORS[error]}")
+    save_figure(path, fig, axes, legend_size=7)
+
+
+def parse_spacings(text, option="--spacings"):
+    """``"0.1, 0.05"`` -> [0.1, 0.05]; ValueError naming a bad or repeated value.
+
+    >>> parse_spacings("0.1, 0.05")
+    [0.1, 0.05]
+    >>> parse_spacings("0.1,-1")
+    Traceback (most recent call last):
+    ...
+    ValueError: spacing '-1' in --spacings must be a positive number, such as 0.05
+    """
+    values = []
+    for item in _items(text, option):
+        try:
+            value = float(item)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"spacing {item!r} in {option} must be a positive number, such as "
+                             "0.05")
+        if value in values:
+            raise ValueError(f"spacing {item} is given twice in {option}; give each once")
+        values.append(value)
+    return values
+
+
+def check_spacings(spacings, problem_names):
+    """ValueError if a spacing does not fit a chosen domain, before any work is done."""
+    for name in problem_names:
+        domain = problems.get_problem(name).domain
+        for h in spacings:
+            try:
+                domain.check_spacing(np.array([h]))
+            except ValueError as exc:
+                raise ValueError(f"--spacings {h:g} on {name}: {exc}") from None
+
+
+def main(argv=None):
+    parser = study_parser("geometry", __doc__.split("\n")[0], jobs=True)
+    parser.add_argument("--quick", action="store_true",
+                        help=f"spacings {', '.join(map(str, QUICK_SPACINGS))} only")
+    parser.add_argument("--problems", default=",".join(problems.DOMAIN_PROBLEMS),
+                        help="comma-separated, each once, from: "
+                             f"{', '.join(problems.DOMAIN_PROBLEMS)}")
+    parser.add_argument("--spacings", help="comma-separated base spacings h, each once "
+                        f"(default {','.join(map(str, DEFAULT_SPACINGS))})")
+    parser.add_argument("--node-kinds", default=",".join(NODE_KINDS),
+                        help=f"comma-separated, each once, from: {', '.join(NODE_KINDS)}")
+    args = parser.parse_args(argv)
+    if args.spacings is not None and args.quick:
+        parser.error("give --spacings or --quick, not both")
+    try:
+        problem_names = parse_names(args.problems, list(problems.DOMAIN_PROBLEMS), "problem")
+        kinds = parse_names(args.node_kinds, list(NODE_KINDS), "node kind", "--node-kinds")
+        spacings = (parse_spacings(args.spacings) if args.spacings is not None
+                    else list(QUICK_SPACINGS if args.quick else DEFAULT_SPACINGS))
+        check_spacings(spacings, problem_names)
+    except ValueError as exc:
+        parser.error(str(exc))
+    check_case_count(parser, len(problem_names) * len(kinds) * len(spacings), MAX_CASES,
+                     "--problems, --node-kinds and --spacings")
+    out = prepare_out(parser, args.out)
+    coarse = max(spacings)
+    detail = coarse if args.quick or args.spacings is not None else MAP_SPACING
+    rules_h = coarse if args.quick or args.spacings is not None else RULES_SPACING
+
+    with staged_output(parser, out) as stage:
+        frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs)
+        rules = run_rules(problem_names, rules_h, args.jobs)
+        rates = rate_table(frame)
+        write_csv(stage / "geometry.csv", frame)   # data first: plots cannot lose them
+        write_csv(stage / "geometry_spacing_rules.csv", rules)
+        figures = [("geometry_nodes.png", f"The node sets at h = {NODES_FIGURE_SPACING:g}: "
+                    "boundary nodes coloured by tag, interior nodes grey"),
+                   ("geometry_error_maps.png", f"|T_h − T| at the nodes, uniform nodes at h = "
+                    f"{detail:g}: SSPH RSGF (left) and FEM P1 (right), one colour scale a row")]
+        report(frame, rates, rules, stage, figures)
+        plot_nodes(problem_names, kinds, stage / "figures" / "geometry_nodes.png")
+        plot_error_maps(problem_names, detail, stage / "figures" / "geometry_error_maps.png")
+        plotted = finished(frame).problem.unique()
+        for problem in plotted:
+            plot_convergence(frame, problem,
+                             stage / "figures" / f"geometry_convergence_{problem}.png")
+    print(f"wrote {out / 'geometry.md'}, {out / 'geometry.csv'}, "
+          f"{out / 'geometry_spacing_rules.csv'} and {len(plotted) + 2} figures")
+    failed = frame.failure.notna().sum()
+    if failed:
+        print(f"{failed} of {len(frame)} cases did not finish: listed in {out / 'geometry.md'}",
+              file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
