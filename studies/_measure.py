@@ -151,7 +151,7 @@ class FEMField:
 
     def __call__(self, xy):
         fields, c = self._basis_at(xy)
-        return sum(c[k] * f.value[:, 0] for k, f in enumerate(fields))
+        return sum(c[k] * np.asarray(f)[:, 0] for k, f in enumerate(fields))
 
     def gradient(self, xy):
         fields, c = self._basis_at(xy)

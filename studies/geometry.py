@@ -65,9 +65,14 @@ ERRORS = {"l2_nodal_percent": "Eq. (15) (%)", "l2_continuous": "continuous L2",
           "h1_seminorm": "H1 seminorm"}
 COLUMNS = (["problem", "node_kind", "method", "spacing", "nodes", "boundary_nodes"]
            + list(_measure.ROW_COLUMNS) + ["failure"])
-RULE_COLUMNS = ["problem", "spacing", "nodes", "spacing_rule", "raise_outcome", "grown_nodes",
-                "grow_outcome", "l2_nodal_percent", "condition"]
-COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+RULE_COLUMNS = ["problem", "node_kind", "spacing", "nodes", "spacing_rule", "raise_outcome",
+                "grown_nodes", "grow_outcome", "l2_nodal_percent", "condition"]
+JITTERED = ("exp_xy", 17, 33, 0.3)
+"""The jittered grid on which the spacing rules are compared too: problem, nodes along x
+and y of [0, 1] x [0, 2], and the largest offset in grid steps (issue 9 measured 24 % of the
+paper's stencils singular at 30 % jitter)."""
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink")
 
 
 def graded_spacing(h, focus, exponent=GRADING_EXPONENT, length=GRADING_LENGTH):
@@ -141,16 +146,26 @@ def run_study(problem_names, kinds, spacings, methods, jobs=1):
                                               "grown_nodes")})
 
 
+def rule_nodes(problem_name, kind, h):
+    """The nodes of a spacing-rule case: uniform scattered, or the :data:`JITTERED` grid."""
+    if kind == "uniform":
+        return make_nodes(problem_name, kind, h)
+    _, nx, ny, jitter = JITTERED
+    return (problems.get_problem(problem_name),
+            sspheat.perturbed_grid(nx, ny, 1.0, 2.0, fraction=jitter, seed=SEED))
+
+
 def rule_case(case):
-    """The two spacing rules on the same uniform scattered nodes of one problem."""
-    problem_name, h = case
-    problem, base = make_nodes(problem_name, "uniform", h)
+    """The two spacing rules on the same nodes of one problem, stencils refused or grown."""
+    problem_name, kind, h = case
+    problem, base = rule_nodes(problem_name, kind, h)
     exact = problem.exact(*base.points.T)
     rows = []
     for rule in sspheat.nodes.SPACING_RULES:
         nodes = sspheat.NodeSet(base.points, base.boundary, base.tags, base.normals,
                                 spacing_rule=rule)
-        row = dict(problem=problem_name, spacing=h, nodes=len(nodes), spacing_rule=rule)
+        row = dict(problem=problem_name, node_kind=kind, spacing=h, nodes=len(nodes),
+                   spacing_rule=rule)
         outcomes = {}
         for policy in ("raise", "grow"):
             try:
@@ -168,10 +183,16 @@ def rule_case(case):
 
 
 def run_rules(problem_names, h, jobs=1):
-    results = run_cases(rule_case, [(p, h) for p in problem_names], jobs, "spacing rules")
+    """The spacing-rule rows: each problem's uniform scattered nodes at spacing h, and the
+    :data:`JITTERED` grid."""
+    name, nx, _, jitter = JITTERED
+    cases = [(p, "uniform", h) for p in problem_names] + [
+        (name, f"grid, {jitter:.0%} jitter", 1.0 / (nx - 1))]
+    results = run_cases(rule_case, cases, jobs, "spacing rules")
     rows = []
-    for name, result in zip(problem_names, results):
-        rows += ([dict(problem=name, spacing=h, raise_outcome=result["failure"])]
+    for (problem, kind, spacing), result in zip(cases, results):
+        rows += ([dict(problem=problem, node_kind=kind, spacing=spacing,
+                       raise_outcome=result["failure"])]
                  if isinstance(result, dict) else result)
     return pd.DataFrame(rows, columns=RULE_COLUMNS).astype({"nodes": "Int64",
                                                             "grown_nodes": "Int64"})
@@ -195,6 +216,13 @@ def rate_table(frame):
     return pd.DataFrame(rows, columns=["problem", "node_kind", "method", *ERRORS])
 
 
+def monotone(frame, problem, kind, method, error="l2_nodal_percent"):
+    """True if the finished errors decrease with every refinement (more nodes)."""
+    sub = finished(frame[(frame.problem == problem) & (frame.node_kind == kind)
+                         & (frame.method == method)]).sort_values("nodes")
+    return bool(np.all(np.diff(sub[error].to_numpy(float)) < 0))
+
+
 def rate_of(rates, problem, kind, method, error="l2_nodal_percent"):
     hit = rates[(rates.problem == problem) & (rates.node_kind == kind) & (rates.method == method)]
     return float(hit[error].iloc[0]) if len(hit) else float("nan")
@@ -216,45 +244,57 @@ def verdict(met):
     return "**met**" if met else "**not met**"
 
 
+NOT_MONOTONE = "†"
+"""Marks a rate whose Eq. (15) errors do not decrease at every refinement."""
+
+
+def rate_cell(frame, rates, problem, kind, method):
+    """The Eq. (15) rate, the continuous L2 rate in brackets, and :data:`NOT_MONOTONE`."""
+    mark = "" if monotone(frame, problem, kind, method) else f" {NOT_MONOTONE}"
+    return (f"{rate_text(rate_of(rates, problem, kind, method))}{mark} "
+            f"({rate_text(rate_of(rates, problem, kind, method, 'l2_continuous'))})")
+
+
+def at_least(rate, goal):
+    return verdict(np.isfinite(rate) and rate >= goal)
+
+
 def goal_lines(frame, rates):
     """The issue's goals, each judged from the measured rates and errors."""
-    lines = ["## Goals of issue 9, as measured", ""]
-    problems_run = set(frame.problem)
-    methods_run = set(frame.method)
+    lines = ["## Goals of issue 9, as measured", "",
+             "Rates are of the Eq. (15) error, the continuous L2 rate in brackets; "
+             f"{NOT_MONOTONE} marks a rate whose Eq. (15) errors do not decrease at every "
+             "refinement (a fitted slope through scattered values: read it with the table).", ""]
+    problems_run, methods_run = set(frame.problem), set(frame.method)
     ssph = [m for m in SSPH_METHODS if m in methods_run]
     smooth = [p for p in SMOOTH if p in problems_run]
     if smooth and ssph and "uniform" in set(frame.node_kind):
         lines += [f"**Smooth problems, uniform scattered nodes: SSPH rate ≥ {SSPH_RATE_GOAL} in "
-                  "N^(-1/2) (Eq. (15); the continuous L2 rate in brackets), and Eq. (15) error at "
-                  "most FEM P1's on the same nodes (ratio SSPH / P1 over the node sets).**", ""]
+                  "N^(-1/2), and Eq. (15) error at most FEM P1's on the same nodes (ratio "
+                  "SSPH / P1 over the node sets).**", ""]
         rows = []
         for p in smooth:
             for m in ssph:
-                rate = rate_of(rates, p, "uniform", m)
                 ratios = p1_ratios(frame, p, "uniform", m)
-                ratio_text = (f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—")
-                rows.append([p, m, f"{rate_text(rate)} "
-                             f"({rate_text(rate_of(rates, p, 'uniform', m, 'l2_continuous'))})",
-                             verdict(np.isfinite(rate) and rate >= SSPH_RATE_GOAL), ratio_text,
+                rows.append([p, m, rate_cell(frame, rates, p, "uniform", m),
+                             at_least(rate_of(rates, p, "uniform", m), SSPH_RATE_GOAL),
+                             f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—",
                              verdict(ratios.size > 0 and ratios.max() <= 1.0)])
         lines += markdown_table(["problem", "method", "rate", "rate goal", "SSPH / P1",
                                  "error goal"], rows) + [""]
     if "l_shape_corner" in problems_run and ssph:
         lines += ["**L-shape: uniform nodes give about 4/3 (here: within "
                   f"{CORNER_RATE_TOLERANCE} of it); graded nodes restore SSPH's rate to "
-                  f"≥ {SSPH_RATE_GOAL}. FEM P1 beside it for comparison.**", ""]
+                  f"≥ {SSPH_RATE_GOAL}. FEM beside it for comparison.**", ""]
         rows = []
         for m in ssph + [m for m in ("fem-P1", "fem-P2") if m in methods_run]:
             uniform = rate_of(rates, "l_shape_corner", "uniform", m)
-            graded = rate_of(rates, "l_shape_corner", "graded", m)
             is_ssph = m in SSPH_METHODS
-            rows.append([m, f"{rate_text(uniform)} "
-                         f"({rate_text(rate_of(rates, 'l_shape_corner', 'uniform', m, 'l2_continuous'))})",
+            rows.append([m, rate_cell(frame, rates, "l_shape_corner", "uniform", m),
                          verdict(abs(uniform - CORNER_RATE) <= CORNER_RATE_TOLERANCE)
-                         if is_ssph and np.isfinite(uniform) else "",
-                         f"{rate_text(graded)} "
-                         f"({rate_text(rate_of(rates, 'l_shape_corner', 'graded', m, 'l2_continuous'))})",
-                         verdict(np.isfinite(graded) and graded >= SSPH_RATE_GOAL)
+                         if is_ssph else "",
+                         rate_cell(frame, rates, "l_shape_corner", "graded", m),
+                         at_least(rate_of(rates, "l_shape_corner", "graded", m), SSPH_RATE_GOAL)
                          if is_ssph else ""])
         lines += markdown_table(["method", "uniform: rate", "about 4/3", "graded: rate",
                                  f"≥ {SSPH_RATE_GOAL}"], rows) + [""]
@@ -290,8 +330,8 @@ def problem_lines(frame, rates, problem):
                 cells.append("*failed*" if hit.failure.notna().any() else fmt(hit[error].iloc[0]))
             rows.append(cells)
         for kind in dict.fromkeys(sub.node_kind):
-            rows.append([kind, "rate", ""] + [f"**{rate_text(rate_of(rates, problem, kind, m, error))}**"
-                                             for m in methods])
+            rows.append([kind, "rate", ""] + [
+                f"**{rate_text(rate_of(rates, problem, kind, m, error))}**" for m in methods])
         lines += [f"**{title}**", ""] + markdown_table(["nodes", "h", "N"] + methods, rows) + [""]
     return lines
 
@@ -299,17 +339,35 @@ def problem_lines(frame, rates, problem):
 def rule_lines(rules):
     if rules.empty:
         return []
-    lines = ["## The two spacing rules on the same scattered nodes", "",
-             "SSPH RSGF, d = 2, on the uniform scattered nodes of each problem at h = "
-             f"{rules.spacing.iloc[0]:g}. *nearest* is the paper's Δ (the distance to the nearest "
-             "node), *neighbours* the default (the 8th-neighbour distance / √2). *raise*: the "
-             "solve with stencil_policy=\"raise\"; *grow*: with supports grown where a stencil "
-             "fails (the number of nodes grown is the number of stencils that failed).", ""]
-    rows = [[r.problem, r.nodes, r.spacing_rule, r.raise_outcome,
+    lines = ["## The two spacing rules on the same nodes", "",
+             "SSPH RSGF, d = 2, on the uniform scattered nodes of each problem and on a jittered "
+             "grid of the rectangle [0, 1] × [0, 2]. *nearest* is the paper's Δ (the distance to "
+             "the nearest node), *neighbours* the default (the 8th-neighbour distance / √2). "
+             "*raise*: the solve with stencil_policy=\"raise\"; *grow*: with supports grown where "
+             "a stencil fails (the number of nodes grown is the number of stencils that failed).",
+             ""]
+    for kind, group in rules.groupby("node_kind", sort=False):
+        parts = []
+        for rule, sub in group.groupby("spacing_rule", sort=False):
+            refused = int((sub.raise_outcome != "ok").sum())
+            parts.append(f"*{rule}*: {refused} of {len(sub)} solve(s) refused with "
+                         f"stencil_policy=\"raise\", {int(sub.grown_nodes.fillna(0).sum())} "
+                         f"stencil(s) grown of {int(sub.nodes.sum())} nodes, Eq. (15) "
+                         f"{_error_range(sub.l2_nodal_percent)}")
+        lines += [f"- {kind} nodes: " + "; ".join(parts) + "."]
+    lines += [""]
+    rows = [[r.problem, r.node_kind, f"{r.spacing:.3g}", r.nodes, r.spacing_rule, r.raise_outcome,
              "" if pd.isna(r.grown_nodes) else r.grown_nodes, r.grow_outcome,
              fmt(r.l2_nodal_percent), fmt(r.condition, 1)] for r in rules.itertuples()]
-    return lines + markdown_table(["problem", "N", "rule", "raise", "grown nodes", "grow",
-                                   "Eq. (15) (%)", "condition"], rows) + [""]
+    return lines + markdown_table(["problem", "nodes", "h", "N", "rule", "raise", "grown nodes",
+                                   "grow", "Eq. (15) (%)", "condition"], rows) + [""]
+
+
+def _error_range(values):
+    values = values.dropna()
+    if values.empty:
+        return "not measured (no solve finished)"
+    return f"{fmt(values.min(), 2)} to {fmt(values.max(), 2)} %"
 
 
 def report(frame, rates, rules, out, figures):

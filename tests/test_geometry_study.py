@@ -1,0 +1,147 @@
+"""The measuring step, the registry of methods, and python -m studies.geometry (small, fast)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fem_reference
+import sspheat
+from studies import _measure, geometry
+from studies._common import REPO
+
+
+@pytest.fixture(scope="module")
+def disc():
+    problem = sspheat.problems.disc_exp_xy()
+    nodes = sspheat.scattered_nodes(problem.domain, 0.2, seed=0)
+    return problem, nodes, _measure.quadrature_on(nodes, problem.domain)
+
+
+def known_field(problem, nodes, offset):
+    """A result whose field is the exact solution plus a constant."""
+    return _measure.MethodResult(
+        "known", problem.exact(*nodes.points.T) + offset,
+        lambda xy: problem.exact(*xy.T) + offset,
+        lambda xy: np.column_stack(problem.gradient(*xy.T)),
+        dict.fromkeys(_measure.INFO_COLUMNS, 0), dict.fromkeys(_measure.TIMING_COLUMNS, 0.0))
+
+
+def test_the_exact_field_has_zero_errors(disc):
+    problem, nodes, quad = disc
+    row = _measure.measure(problem, nodes, known_field(problem, nodes, 0.0), quad)
+    assert [row[e] for e in _measure.ERROR_COLUMNS] == [0.0, 0.0, 0.0, 0.0]
+    assert sorted(row) == sorted(_measure.ROW_COLUMNS)
+
+
+def test_a_constant_offset_has_the_known_errors(disc):
+    problem, nodes, quad = disc
+    offset = 0.01
+    row = _measure.measure(problem, nodes, known_field(problem, nodes, offset), quad)
+    mesh = fem_reference.node_mesh(nodes, problem.domain)
+    a, b, c = (mesh.p[:, mesh.t[k]] for k in range(3))
+    area = 0.5 * np.abs((b - a)[0] * (c - a)[1] - (b - a)[1] * (c - a)[0]).sum()
+    exact = problem.exact(*nodes.points.T)
+    assert row["l2_continuous"] == pytest.approx(offset * np.sqrt(area), rel=1e-12)
+    assert row["max_error"] == pytest.approx(offset, rel=1e-12)
+    assert row["l2_nodal_percent"] == pytest.approx(
+        100 * offset * np.sqrt(len(nodes)) / np.linalg.norm(exact), rel=1e-12)
+    assert row["h1_seminorm"] == 0.0
+
+
+@pytest.mark.parametrize("method", list(_measure.METHODS))
+def test_every_method_returns_one_shape(disc, method):
+    problem, nodes, quad = disc
+    result = _measure.solve(method, problem, nodes)
+    assert isinstance(result, _measure.MethodResult) and result.method == method
+    assert result.temperature.shape == (len(nodes),)
+    assert result.evaluate(quad.points).shape == (len(quad.points),)
+    assert result.gradient(quad.points).shape == (len(quad.points), 2)
+    assert set(result.info) == set(_measure.INFO_COLUMNS)
+    assert set(result.timings) == set(_measure.TIMING_COLUMNS)
+    assert result.timings["total_seconds"] == pytest.approx(
+        result.timings["setup_seconds"] + result.timings["solve_seconds"])
+
+
+@pytest.mark.parametrize("element", ["P1", "P2"])
+def test_fem_measured_by_the_common_step_agrees_with_its_own_errors(disc, element):
+    problem, nodes, quad = disc
+    row = _measure.measure(problem, nodes, _measure.solve(f"fem-{element}", problem, nodes), quad)
+    own = fem_reference.solve_on_nodes(problem, nodes, element, intorder=_measure.ERROR_INTORDER)
+    assert row["l2_continuous"] == pytest.approx(own.l2_error, rel=1e-9)
+    assert row["h1_seminorm"] == pytest.approx(own.h1_seminorm_error, rel=1e-9)
+    assert row["l2_nodal_percent"] == pytest.approx(own.l2_nodal_percent, rel=1e-12)
+
+
+def test_bad_input_to_the_measuring_step_is_named(disc):
+    problem, nodes, quad = disc
+    with pytest.raises(ValueError, match="unknown method 'fem-P3'"):
+        _measure.solve("fem-P3", problem, nodes)
+    short = _measure.MethodResult("short", np.zeros(3), None, None, {}, {})
+    with pytest.raises(ValueError, match="one per node"):
+        _measure.measure(problem, nodes, short, quad)
+    field = _measure.solve("fem-P1", problem, nodes).evaluate
+    with pytest.raises(ValueError, match="outside the FEM mesh"):
+        field(np.array([[5.0, 5.0]]))
+
+
+def test_a_method_that_raises_is_a_failure_row_and_enters_no_rate(monkeypatch):
+    def refuse(problem, nodes):
+        raise sspheat.SolveError("cannot vouch", None)
+
+    monkeypatch.setitem(_measure.METHODS, "fem-P1", refuse)
+    frame = geometry.run_study(["disc_exp_xy"], ["uniform"], [0.3, 0.2], ["ssph-rsgf", "fem-P1"])
+    failed = frame[frame.method == "fem-P1"]
+    assert failed.failure.str.startswith("SolveError: cannot vouch").all()
+    assert frame[frame.method == "ssph-rsgf"].failure.isna().all()
+    rates = geometry.rate_table(frame)
+    assert np.isnan(geometry.rate_of(rates, "disc_exp_xy", "uniform", "fem-P1"))
+    assert np.isfinite(geometry.rate_of(rates, "disc_exp_xy", "uniform", "ssph-rsgf"))
+
+
+def test_graded_nodes_are_finer_at_the_focus():
+    _, nodes = geometry.make_nodes("l_shape_corner", "graded", 0.1)
+    near = np.hypot(*nodes.points.T) < 0.2
+    assert near.sum() > 0.1 * len(nodes)   # 1 % of the area
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "studies.geometry", *args], cwd=REPO,
+                          capture_output=True, text=True)
+
+
+def test_small_end_to_end_run_writes_all_reports(tmp_path):
+    result = run("--problems", "disc_exp_xy", "--spacings", "0.3,0.2", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    frame = pd.read_csv(tmp_path / "geometry.csv")
+    assert list(frame.columns) == geometry.COLUMNS
+    assert len(frame) == 2 * 2 * len(_measure.METHODS) and frame.failure.isna().all()
+    rules = pd.read_csv(tmp_path / "geometry_spacing_rules.csv")
+    assert set(rules.spacing_rule) == {"nearest", "neighbours"}
+    for name in ("nodes", "error_maps", "convergence_disc_exp_xy"):
+        assert (tmp_path / "figures" / f"geometry_{name}.png").stat().st_size > 10_000
+    text = (tmp_path / "geometry.md").read_text()
+    assert "python -m studies.geometry --problems disc_exp_xy" in text
+    assert "## Goals of issue 9, as measured" in text and "met**" in text
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--problems", "example3"], "unknown problem 'example3'"),
+    (["--problems", "disc_exp_xy,disc_exp_xy"], "given twice in --problems"),
+    (["--spacings", "0"], "must be a positive number"),
+    (["--spacings", "0.1,x"], "spacing 'x' in --spacings must be a positive number"),
+    (["--spacings", "0.1,0.1"], "given twice in --spacings"),
+    (["--spacings", "5"], "--spacings 5 on l_shape_corner: spacing 5 is larger than the domain"),
+    (["--spacings", "0.1", "--quick"], "not both"),
+    (["--node-kinds", "mesh"], "unknown node kind 'mesh'"),
+    (["--jobs", "0"], "--jobs must be at least 1"),
+    (["--out", ""], "--out is empty"),
+])
+def test_bad_arguments_exit_2_with_one_line(args, message, capsys):
+    with pytest.raises(SystemExit) as stop:
+        geometry.main(args)
+    captured = capsys.readouterr()
+    assert stop.value.code == 2 and captured.out == ""
+    assert len(captured.err.strip().splitlines()) == 1 and message in captured.err
