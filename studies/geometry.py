@@ -44,8 +44,10 @@ GRADING_FOCUS = {
 """The point each problem's graded nodes are refined toward."""
 GRADING_EXPONENT = 0.5
 """Exponent a of :func:`graded_spacing`. Measured on l_shape_corner (SSPH RSGF, Eq. (15),
-h = 0.1 to 0.035): a = 1/3 gave a rate of 1.4 in N^(-1/2), a = 1/2 gave 2.6; a = 2/3 made
-node generation 50 times slower, with a floor of the distance at h^(1/(1-a))."""
+h = 0.1 to 0.035, the distance floored at h^(1/(1-a)) instead of h): a = 1/3 gave a rate of
+1.4 in N^(-1/2), a = 1/2 gave 2.6, and a = 2/3 made node generation 50 times slower. With the
+floor at h, a = 1/2 gave about the same errors (0.0122 % against 0.0120 % at h = 0.0354) and
+generated the nodes 20 times faster at h = 0.025 (0.6 s against 13 s)."""
 GRADING_LENGTH = 1.0
 """Length R of :func:`graded_spacing`: at distance R from the focus the spacing is h."""
 RULES_SPACING = 0.05
@@ -164,8 +166,12 @@ def rule_case(case):
     for rule in sspheat.nodes.SPACING_RULES:
         nodes = sspheat.NodeSet(base.points, base.boundary, base.tags, base.normals,
                                 spacing_rule=rule)
+        # the interior stencils that fail (and are grown), counted apart from any solve
+        grown = sspheat.ssph_operators(nodes, at_nodes=nodes.interior,
+                                       derivatives=("laplacian",), kernel="rsgf",
+                                       stencil_policy="grow").grown
         row = dict(problem=problem_name, node_kind=kind, spacing=h, nodes=len(nodes),
-                   spacing_rule=rule)
+                   spacing_rule=rule, grown_nodes=int(grown.size))
         outcomes = {}
         for policy in ("raise", "grow"):
             try:
@@ -176,7 +182,7 @@ def rule_case(case):
                 outcomes[policy], sol = describe_failure(exc), None
         row.update(raise_outcome=outcomes["raise"], grow_outcome=outcomes["grow"])
         if sol is not None:
-            row.update(grown_nodes=int(sol.grown.size), condition=sol.solve_info.condition,
+            row.update(condition=sol.solve_info.condition,
                        l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact))
         rows.append(row)
     return rows
@@ -343,24 +349,25 @@ def rule_lines(rules):
              "SSPH RSGF, d = 2, on the uniform scattered nodes of each problem and on a jittered "
              "grid of the rectangle [0, 1] × [0, 2]. *nearest* is the paper's Δ (the distance to "
              "the nearest node), *neighbours* the default (the 8th-neighbour distance / √2). "
-             "*raise*: the solve with stencil_policy=\"raise\"; *grow*: with supports grown where "
-             "a stencil fails (the number of nodes grown is the number of stencils that failed).",
+             "*failed stencils*: interior nodes whose Laplacian stencil is unsound at d = 2 (too "
+             "few particles with positive weight, or a singular C). *raise*: the solve with "
+             "stencil_policy=\"raise\"; *grow*: with those supports grown until sound.",
              ""]
     for kind, group in rules.groupby("node_kind", sort=False):
         parts = []
         for rule, sub in group.groupby("spacing_rule", sort=False):
             refused = int((sub.raise_outcome != "ok").sum())
             parts.append(f"*{rule}*: {refused} of {len(sub)} solve(s) refused with "
-                         f"stencil_policy=\"raise\", {int(sub.grown_nodes.fillna(0).sum())} "
-                         f"stencil(s) grown of {int(sub.nodes.sum())} nodes, Eq. (15) "
+                         f"stencil_policy=\"raise\", {int(sub.grown_nodes.sum())} failed "
+                         f"stencil(s) of {int(sub.nodes.sum())} nodes, Eq. (15) "
                          f"{_error_range(sub.l2_nodal_percent)}")
         lines += [f"- {kind} nodes: " + "; ".join(parts) + "."]
     lines += [""]
-    rows = [[r.problem, r.node_kind, f"{r.spacing:.3g}", r.nodes, r.spacing_rule, r.raise_outcome,
-             "" if pd.isna(r.grown_nodes) else r.grown_nodes, r.grow_outcome,
+    rows = [[r.problem, r.node_kind, f"{r.spacing:.3g}", r.nodes, r.spacing_rule,
+             "" if pd.isna(r.grown_nodes) else r.grown_nodes, r.raise_outcome, r.grow_outcome,
              fmt(r.l2_nodal_percent), fmt(r.condition, 1)] for r in rules.itertuples()]
-    return lines + markdown_table(["problem", "nodes", "h", "N", "rule", "raise", "grown nodes",
-                                   "grow", "Eq. (15) (%)", "condition"], rows) + [""]
+    return lines + markdown_table(["problem", "nodes", "h", "N", "rule", "failed stencils",
+                                   "raise", "grow", "Eq. (15) (%)", "condition"], rows) + [""]
 
 
 def _error_range(values):
