@@ -27,10 +27,17 @@ from ._common import (check_case_count, describe_failure, finished, fitted_rate,
                       markdown_table, palette, parse_names, prepare_out, run_cases, run_header,
                       save_figure, staged_output, study_parser, write_csv, write_text, _items)
 
-NODE_KINDS = ("uniform", "graded")
+NODE_KINDS = ("uniform", "graded", "mesh")
+"""Scattered nodes at a constant spacing, scattered nodes graded toward a focus, and the
+vertices of a scikit-fem mesh (only where scikit-fem makes one of the domain: :data:`MESHES`)."""
 DEFAULT_SPACINGS = (0.1, 0.0707, 0.05, 0.0354)
 """Base spacings h (a factor sqrt 2 apart): about 100 to 5,000 nodes per node set."""
 QUICK_SPACINGS = (0.1, 0.0707)
+MESH_LEVELS = (2, 3, 4, 5)
+"""Refinements of the scikit-fem meshes: 41 to 2,113 vertices (disc), 65 to 3,201 (L-shape)."""
+SMALL_MESH_LEVELS = (2, 3)
+"""The refinements of a run with --quick or --spacings."""
+NODES_FIGURE_LEVEL = 3
 SEED = 0
 """Seed of every node set: the same run gives the same nodes."""
 MAX_CASES = 200
@@ -65,7 +72,7 @@ SMOOTH = ("annulus_smooth", "disc_exp_xy", "plate_hole_smooth")
 SSPH_METHODS = ("ssph-rsgf", "ssph-rgf")
 ERRORS = {"l2_nodal_percent": "Eq. (15) (%)", "l2_continuous": "continuous L2",
           "h1_seminorm": "H1 seminorm"}
-COLUMNS = (["problem", "node_kind", "method", "spacing", "nodes", "boundary_nodes"]
+COLUMNS = (["problem", "node_kind", "method", "spacing", "level", "nodes", "boundary_nodes"]
            + list(_measure.ROW_COLUMNS) + ["failure"])
 RULE_COLUMNS = ["problem", "node_kind", "spacing", "nodes", "spacing_rule", "raise_outcome",
                 "grown_nodes", "grow_outcome", "l2_nodal_percent", "condition"]
@@ -73,6 +80,7 @@ JITTERED = ("exp_xy", 17, 33, 0.3)
 """The jittered grid on which the spacing rules are compared too: problem, nodes along x
 and y of [0, 1] x [0, 2], and the largest offset in grid steps (issue 9 measured 24 % of the
 paper's stencils singular at 30 % jitter)."""
+KIND_STYLES = {"uniform": ("o", "-"), "graded": ("s", "--"), "mesh": ("^", ":")}
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
            "tab:pink")
 
@@ -94,11 +102,40 @@ def graded_spacing(h, focus, exponent=GRADING_EXPONENT, length=GRADING_LENGTH):
     return spacing
 
 
-def make_nodes(problem_name, kind, h):
-    """The scattered node set of one case: uniform at spacing h, or graded toward the
-    problem's :data:`GRADING_FOCUS` with base spacing h."""
+def _l_shape_mesh(level):
+    from skfem import MeshTri
+
+    base = MeshTri.init_lshaped()
+    # scikit-fem's L-shape lacks the quadrant x > 0 > y turned by 90 degrees: turning its
+    # vertices by -90 degrees, (x, y) -> (y, -x), gives domains.l_shape() exactly
+    return MeshTri(np.array([base.p[1], -base.p[0]]), base.t).refined(level)
+
+
+def _disc_mesh(level):
+    from skfem import MeshTri
+
+    return MeshTri.init_circle(level)
+
+
+MESHES = {"l_shape_corner": _l_shape_mesh, "disc_exp_xy": _disc_mesh}
+"""The problems whose domain scikit-fem meshes (no mesh generator is a dependency):
+``mesh(level)`` with ``level`` uniform refinements."""
+
+
+def median_edge(mesh):
+    """The median edge length of a mesh: the spacing of its vertices."""
+    ends = mesh.p[:, mesh.facets]
+    return float(np.median(np.hypot(*(ends[:, 0] - ends[:, 1]))))
+
+
+def make_nodes(problem_name, kind, size):
+    """The problem and node set of one case: scattered nodes, uniform at spacing ``size`` or
+    graded toward the problem's :data:`GRADING_FOCUS` with base spacing ``size``; or the
+    vertices of its :data:`MESHES` mesh refined ``size`` times."""
     problem = problems.get_problem(problem_name)
-    spacing = h if kind == "uniform" else graded_spacing(h, GRADING_FOCUS[problem_name])
+    if kind == "mesh":
+        return problem, sspheat.mesh_nodes(MESHES[problem_name](size))
+    spacing = size if kind == "uniform" else graded_spacing(size, GRADING_FOCUS[problem_name])
     return problem, sspheat.scattered_nodes(problem.domain, spacing, seed=SEED)
 
 
@@ -108,17 +145,22 @@ class Case:
 
     problem: str
     node_kind: str
-    spacing: float
+    size: float
+    """The spacing h of scattered nodes, the refinement level of a mesh."""
     methods: tuple
 
     def columns(self, method):
+        """The columns that say which case a row is: known before it runs, or fails."""
+        if self.node_kind == "mesh":
+            return dict(problem=self.problem, node_kind=self.node_kind, method=method,
+                        spacing=median_edge(MESHES[self.problem](self.size)), level=self.size)
         return dict(problem=self.problem, node_kind=self.node_kind, method=method,
-                    spacing=self.spacing)
+                    spacing=self.size)
 
 
 def run_case(case):
     """The rows of one node set, one per method; a method that raises gives a failure row."""
-    problem, nodes = make_nodes(case.problem, case.node_kind, case.spacing)
+    problem, nodes = make_nodes(case.problem, case.node_kind, case.size)
     quadrature = _measure.quadrature_on(nodes, problem.domain)
     size = dict(nodes=len(nodes), boundary_nodes=int(nodes.boundary.sum()))
     rows = []
@@ -132,10 +174,15 @@ def run_case(case):
     return rows
 
 
-def run_study(problem_names, kinds, spacings, methods, jobs=1):
+def study_cases(problem_names, kinds, spacings, methods, levels=MESH_LEVELS):
+    """Every node set of a run: the mesh kind only for the problems of :data:`MESHES`."""
+    return [Case(p, k, size, tuple(methods)) for p in problem_names for k in kinds
+            for size in (levels if k == "mesh" else spacings) if k != "mesh" or p in MESHES]
+
+
+def run_study(problem_names, kinds, spacings, methods, jobs=1, levels=MESH_LEVELS):
     """All rows as a data frame with :data:`COLUMNS`; failed node sets and methods are rows."""
-    cases = [Case(p, k, h, tuple(methods)) for p in problem_names for k in kinds
-             for h in spacings]
+    cases = study_cases(problem_names, kinds, spacings, methods, levels)
     results = run_cases(run_case, cases, jobs, "geometry")
     rows = []
     for case, result in zip(cases, results):
@@ -144,8 +191,8 @@ def run_study(problem_names, kinds, spacings, methods, jobs=1):
         else:
             rows += result
     frame = pd.DataFrame(rows, columns=COLUMNS)
-    return frame.astype({c: "Int64" for c in ("nodes", "boundary_nodes", "dofs", "iterations",
-                                              "grown_nodes")})
+    return frame.astype({c: "Int64" for c in ("level", "nodes", "boundary_nodes", "dofs",
+                                              "iterations", "grown_nodes")})
 
 
 def rule_nodes(problem_name, kind, h):
@@ -379,13 +426,17 @@ def _error_range(values):
 
 def report(frame, rates, rules, out, figures):
     lines = run_header("SSPH against FEM on scattered nodes of general domains", "geometry")
+    levels = sorted(int(v) for v in frame.level.dropna().unique())
     lines += [
         "Each problem on scattered (Poisson-disk) nodes of its domain, seed "
         f"{SEED}: *uniform* at spacing h, and *graded* with spacing "
         f"h · (max(r, h) / {GRADING_LENGTH:g})^{GRADING_EXPONENT:g}, r the distance to a focus "
         "(the L-shape: its re-entrant corner; the smooth problems: a boundary point, to show "
-        "that graded nodes work). SSPH: collocation at d = 2 with the 'neighbours' spacing rule, "
-        "nodal Dirichlet rows, stencils that fail refused. FEM: P1 and P2 on the Delaunay "
+        "that graded nodes work); and *mesh*: the vertices of a scikit-fem mesh of the domain, "
+        f"refined {', '.join(map(str, levels)) or 'no'} times (h: its median edge; only the "
+        "disc and the L-shape, which scikit-fem meshes without a mesh generator). SSPH: "
+        "collocation at d = 2 with the 'neighbours' spacing rule, nodal Dirichlet rows, "
+        "stencils that fail refused. FEM: P1 and P2 on the Delaunay "
         "triangulation of exactly the same nodes.",
         "",
         "- **Eq. (15)** is the paper's nodal L2 error in percent, over all nodes.",
@@ -420,7 +471,13 @@ def plot_nodes(problem_names, kinds, path):
                              figsize=(3.4 * len(problem_names), 3.4 * len(kinds)))
     for row, kind in zip(axes, kinds):
         for ax, name in zip(row, problem_names):
-            _, nodes = make_nodes(name, kind, NODES_FIGURE_SPACING)
+            if kind == "mesh" and name not in MESHES:
+                ax.axis("off")
+                ax.text(0.5, 0.5, f"{name}: no mesh\n(scikit-fem has no generator for it)",
+                        ha="center", transform=ax.transAxes, fontsize=9)
+                continue
+            size = NODES_FIGURE_LEVEL if kind == "mesh" else NODES_FIGURE_SPACING
+            _, nodes = make_nodes(name, kind, size)
             inside = ~nodes.boundary
             ax.plot(*nodes.points[inside].T, ".", color="0.55", ms=2.5)
             tags = list(dict.fromkeys(nodes.tags[nodes.boundary]))
@@ -466,7 +523,7 @@ def plot_error_maps(problem_names, h, path):
 
 
 def plot_convergence(frame, problem, path):
-    """Eq. (15) and continuous L2 error against N, per method; graded nodes dashed."""
+    """Eq. (15) and continuous L2 error against N, per method; a line style per node kind."""
     plt = _pyplot()
     sub = finished(frame[frame.problem == problem])
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
@@ -474,8 +531,9 @@ def plot_convergence(frame, problem, path):
     for ax, error in zip(axes, ("l2_nodal_percent", "l2_continuous")):
         for (kind, method), group in sub.groupby(["node_kind", "method"], sort=False):
             group = group.sort_values("nodes")
-            ax.loglog(group.nodes, group[error], marker="o" if kind == "uniform" else "s",
-                      linestyle="-" if kind == "uniform" else "--", color=colours[method],
+            marker, line = KIND_STYLES[kind]
+            ax.loglog(group.nodes, group[error], marker=marker, linestyle=line,
+                      color=colours[method],
                       label=f"{method}, {kind}")
         if len(sub):
             n = np.array([sub.nodes.min(), sub.nodes.max()], float)
@@ -526,12 +584,14 @@ def check_spacings(spacings, problem_names):
 def main(argv=None):
     parser = study_parser("geometry", __doc__.split("\n")[0], jobs=True)
     parser.add_argument("--quick", action="store_true",
-                        help=f"spacings {', '.join(map(str, QUICK_SPACINGS))} only")
+                        help=f"spacings {', '.join(map(str, QUICK_SPACINGS))} and mesh "
+                             f"refinements {', '.join(map(str, SMALL_MESH_LEVELS))} only")
     parser.add_argument("--problems", default=",".join(problems.DOMAIN_PROBLEMS),
                         help="comma-separated, each once, from: "
                              f"{', '.join(problems.DOMAIN_PROBLEMS)}")
-    parser.add_argument("--spacings", help="comma-separated base spacings h, each once "
-                        f"(default {','.join(map(str, DEFAULT_SPACINGS))})")
+    parser.add_argument("--spacings", help="comma-separated base spacings h of the scattered "
+                        f"nodes, each once (default {','.join(map(str, DEFAULT_SPACINGS))}); "
+                        f"meshes are then refined {', '.join(map(str, SMALL_MESH_LEVELS))} times")
     parser.add_argument("--node-kinds", default=",".join(NODE_KINDS),
                         help=f"comma-separated, each once, from: {', '.join(NODE_KINDS)}")
     args = parser.parse_args(argv)
@@ -545,20 +605,23 @@ def main(argv=None):
         check_spacings(spacings, problem_names)
     except ValueError as exc:
         parser.error(str(exc))
-    check_case_count(parser, len(problem_names) * len(kinds) * len(spacings), MAX_CASES,
-                     "--problems, --node-kinds and --spacings")
+    small = args.quick or args.spacings is not None
+    levels = SMALL_MESH_LEVELS if small else MESH_LEVELS
+    check_case_count(parser, len(study_cases(problem_names, kinds, spacings, (), levels)),
+                     MAX_CASES, "--problems, --node-kinds and --spacings")
     out = prepare_out(parser, args.out)
-    coarse = max(spacings)
-    detail = coarse if args.quick or args.spacings is not None else MAP_SPACING
-    rules_h = coarse if args.quick or args.spacings is not None else RULES_SPACING
+    detail = max(spacings) if small else MAP_SPACING
+    rules_h = max(spacings) if small else RULES_SPACING
 
     with staged_output(parser, out) as stage:
-        frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs)
+        frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs,
+                          levels)
         rules = run_rules(problem_names, rules_h, args.jobs)
         rates = rate_table(frame)
         write_csv(stage / "geometry.csv", frame)   # data first: plots cannot lose them
         write_csv(stage / "geometry_spacing_rules.csv", rules)
-        figures = [("geometry_nodes.png", f"The node sets at h = {NODES_FIGURE_SPACING:g}: "
+        figures = [("geometry_nodes.png", f"The node sets (scattered at h = "
+                    f"{NODES_FIGURE_SPACING:g}, meshes refined {NODES_FIGURE_LEVEL} times): "
                     "boundary nodes coloured by tag, interior nodes grey"),
                    ("geometry_error_maps.png", f"|T_h − T| at the nodes, uniform nodes at h = "
                     f"{detail:g}: SSPH RSGF (left) and FEM P1 (right), one colour scale a row")]

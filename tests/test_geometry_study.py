@@ -107,6 +107,19 @@ def test_graded_nodes_are_finer_at_the_focus():
     assert near.sum() > 0.1 * len(nodes)   # 1 % of the area
 
 
+@pytest.mark.parametrize("problem, vertices", [("l_shape_corner", 65), ("disc_exp_xy", 41)])
+def test_mesh_nodes_fill_the_domain_and_triangulate_as_it(problem, vertices):
+    problem_, nodes = geometry.make_nodes(problem, "mesh", 2)
+    assert len(nodes) == vertices
+    fem_reference.node_mesh(nodes, problem_.domain)   # raises if the nodes do not fit it
+
+
+def test_the_mesh_kind_runs_only_where_a_mesh_is_made():
+    cases = geometry.study_cases(["annulus_smooth", "disc_exp_xy"], ["mesh"], [0.1], ["fem-P1"])
+    assert [(c.problem, c.size) for c in cases] == [("disc_exp_xy", lv)
+                                                     for lv in geometry.MESH_LEVELS]
+
+
 def run(*args):
     return subprocess.run([sys.executable, "-m", "studies.geometry", *args], cwd=REPO,
                           capture_output=True, text=True)
@@ -117,7 +130,9 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     assert result.returncode == 0, result.stderr
     frame = pd.read_csv(tmp_path / "geometry.csv")
     assert list(frame.columns) == geometry.COLUMNS
-    assert len(frame) == 2 * 2 * len(_measure.METHODS) and frame.failure.isna().all()
+    # uniform and graded at 2 spacings, and the mesh refined twice (SMALL_MESH_LEVELS)
+    assert len(frame) == 3 * 2 * len(_measure.METHODS) and frame.failure.isna().all()
+    assert sorted(frame.level.dropna().unique()) == list(geometry.SMALL_MESH_LEVELS)
     rules = pd.read_csv(tmp_path / "geometry_spacing_rules.csv")
     assert set(rules.spacing_rule) == {"nearest", "neighbours"}
     for name in ("nodes", "error_maps", "convergence_disc_exp_xy"):
@@ -135,7 +150,7 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     (["--spacings", "0.1,0.1"], "given twice in --spacings"),
     (["--spacings", "5"], "--spacings 5 on l_shape_corner: spacing 5 is larger than the domain"),
     (["--spacings", "0.1", "--quick"], "not both"),
-    (["--node-kinds", "mesh"], "unknown node kind 'mesh'"),
+    (["--node-kinds", "gmsh"], "unknown node kind 'gmsh'"),
     (["--jobs", "0"], "--jobs must be at least 1"),
     (["--out", ""], "--out is empty"),
 ])
