@@ -339,21 +339,53 @@ def goal_lines(frame, rates):
         lines += ["**L-shape: uniform nodes give about 4/3 (here: within "
                   f"{CORNER_RATE_TOLERANCE} of it); graded nodes restore SSPH's rate to "
                   f"≥ {SSPH_RATE_GOAL}. FEM beside it for comparison.**", ""]
+        # mesh vertices are uniform nodes too, regular ones: judged against 4/3 as well
+        kinds = [k for k in ("uniform", "mesh", "graded")
+                 if ((frame.problem == "l_shape_corner") & (frame.node_kind == k)).any()]
         rows = []
         for m in ssph + [m for m in ("fem-P1", "fem-P2") if m in methods_run]:
-            uniform = rate_of(rates, "l_shape_corner", "uniform", m)
-            is_ssph = m in SSPH_METHODS
-            rows.append([m, rate_cell(frame, rates, "l_shape_corner", "uniform", m),
-                         verdict(abs(uniform - CORNER_RATE) <= CORNER_RATE_TOLERANCE)
-                         if is_ssph else "",
-                         rate_cell(frame, rates, "l_shape_corner", "graded", m),
-                         at_least(rate_of(rates, "l_shape_corner", "graded", m), SSPH_RATE_GOAL)
-                         if is_ssph else ""])
-        lines += markdown_table(["method", "uniform: rate", "about 4/3", "graded: rate",
-                                 f"≥ {SSPH_RATE_GOAL}"], rows) + [""]
+            cells = [m]
+            for kind in kinds:
+                rate = rate_of(rates, "l_shape_corner", kind, m)
+                cells.append(rate_cell(frame, rates, "l_shape_corner", kind, m))
+                if m not in SSPH_METHODS:
+                    cells.append("")
+                elif kind == "graded":
+                    cells.append(at_least(rate, SSPH_RATE_GOAL))
+                else:
+                    cells.append(verdict(abs(rate - CORNER_RATE) <= CORNER_RATE_TOLERANCE))
+            rows.append(cells)
+        header = ["method"]
+        for kind in kinds:
+            goal = f"≥ {SSPH_RATE_GOAL}" if kind == "graded" else "about 4/3"
+            header += [f"{KIND_NAMES[kind]}: rate", goal]
+        lines += markdown_table(header, rows) + [""]
+    lines += ratio_lines(frame, smooth, ssph)
     lines += ["A rate is fitted only from finished node sets of distinct node counts; a dash is "
               "a rate that could not be fitted, and a goal without a rate is not met.", ""]
     return lines
+
+
+KIND_NAMES = {"uniform": "uniform scattered", "graded": "graded scattered",
+              "mesh": "mesh vertices"}
+
+
+def ratio_lines(frame, smooth, ssph):
+    """Eq. (15) of SSPH over FEM P1's on every node kind of the smooth problems."""
+    rows = []
+    for p in smooth:
+        for kind in dict.fromkeys(frame[frame.problem == p].node_kind):
+            for m in ssph:
+                ratios = p1_ratios(frame, p, kind, m)
+                if ratios.size:
+                    rows.append([p, KIND_NAMES[kind], m,
+                                 f"{ratios.min():.2f}–{ratios.max():.2f}"])
+    if not rows or "fem-P1" not in set(frame.method):
+        return []
+    return (["**Eq. (15) error of SSPH over FEM P1's on the same nodes, every node kind of the "
+             "smooth problems (range over the node sets; below 1: SSPH is the more accurate "
+             "at the nodes).**", ""]
+            + markdown_table(["problem", "nodes", "method", "SSPH / P1"], rows) + [""])
 
 
 def failure_lines(frame):

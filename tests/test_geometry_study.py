@@ -160,3 +160,27 @@ def test_bad_arguments_exit_2_with_one_line(args, message, capsys):
     captured = capsys.readouterr()
     assert stop.value.code == 2 and captured.out == ""
     assert len(captured.err.strip().splitlines()) == 1 and message in captured.err
+
+
+def synthetic(ssph_factor, ssph_power):
+    """Rows of annulus_smooth: SSPH error ssph_factor * N^-ssph_power, P1's N^-1."""
+    rows = []
+    for n, h in ((100, 0.2), (400, 0.1), (1600, 0.05)):
+        for method, error in (("ssph-rsgf", ssph_factor * n ** -ssph_power), ("fem-P1", n ** -1.0)):
+            rows.append(dict(problem="annulus_smooth", node_kind="uniform", method=method,
+                             spacing=h, nodes=n, l2_nodal_percent=error, l2_continuous=error,
+                             h1_seminorm=error, failure=np.nan))
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("factor, power, rate, ratio", [
+    (0.5, 1.0, "**met**", "**met**"),        # rate 2 in N^(-1/2), half P1's error
+    (0.1, 0.8, "**not met**", "**met**"),    # rate 1.6, below P1 on these nodes
+    (2.0, 1.0, "**met**", "**not met**"),    # twice P1's error
+])
+def test_the_goals_are_judged_from_the_numbers(factor, power, rate, ratio):
+    frame = synthetic(factor, power)
+    lines = geometry.goal_lines(frame, geometry.rate_table(frame))
+    row = next(line for line in lines if line.startswith("| annulus_smooth | ssph-rsgf"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2].startswith(f"{2 * power:.2f}") and cells[3] == rate and cells[5] == ratio
