@@ -154,9 +154,10 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     (["--jobs", "0"], "--jobs must be at least 1"),
     (["--out", ""], "--out is empty"),
 ])
-def test_bad_arguments_exit_2_with_one_line(args, message, capsys):
+def test_bad_arguments_exit_2_with_one_line(args, message, capsys, tmp_path):
+    # --out first, so that an argument that turned out valid cannot write into reports/
     with pytest.raises(SystemExit) as stop:
-        geometry.main(args)
+        geometry.main(["--out", str(tmp_path), *args])
     captured = capsys.readouterr()
     assert stop.value.code == 2 and captured.out == ""
     assert len(captured.err.strip().splitlines()) == 1 and message in captured.err
