@@ -132,3 +132,10 @@ def test_documents_link_only_to_files_of_the_project(document):
     missing = [t for t in local if not (path.parent / t).resolve().is_file()]
     assert not missing, f"{document} links to missing files: {missing}"
     assert all((path.parent / t).resolve().is_relative_to(REPO) for t in local)
+
+
+def test_readme_prints_fem_on_scattered_nodes_of_the_annulus(run):
+    lines, _ = run
+    error, count = numbers(lines["annulus FEM P1 Eq. (15) error (%)"])
+    # measured: 1.550e-2 % on 1,034 Poisson-disk nodes (seed 0); 5 % margin each way
+    assert count == 1034 and 1.550e-2 / 1.05 <= error <= 1.550e-2 * 1.05
