@@ -52,8 +52,8 @@ def test_a_quadratic_is_solved_exactly_on_the_same_nodes(name):
 
 
 def test_fem_on_nodes_converges_at_its_orders_on_the_annulus():
-    """Measured on annulus_smooth, h = 0.1, 0.05, 0.025 (282 to 3,944 nodes): continuous L2
-    rates in N^(-1/2) of 2.13 (P1) and 3.15 (P2); SSPH's Eq. (15) rate 2.79."""
+    """Measured on annulus_smooth, h = 0.1, 0.05, 0.025 (279 to 3,949 nodes): continuous L2
+    rates in N^(-1/2) of 2.14 (P1) and 3.20 (P2); SSPH's Eq. (15) rate 2.78."""
     p = problems.annulus_smooth()
     sizes, errors = [], {"P1": [], "P2": [], "ssph": []}
     for h in (0.1, 0.05, 0.025):
