@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from ._buckets import sort_into_cells
 from .domains import Domain, Spacing, corner_normals, mesh_boundary
 from .nodes import NodeSet
 
@@ -218,7 +219,8 @@ class _Grid:
         a node that the pass added (its corners were all refused because of one).
         """
         ncx, ncy = self.shape
-        order, start = _cell_sort(self.points, self.count, self.origin, self.cell, ncx, ncy)
+        order, start = sort_into_cells(self.points[:self.count], self.origin, self.cell, ncx,
+                                       ncy)
         dirty = np.zeros(ncx * ncy, dtype=bool)
         _mark_cells(self.points, self.spacing, since, self.count, DIRTY_REACH * MIN_DISTANCE,
                     self.origin, self.cell, ncx, ncy, dirty)
@@ -336,26 +338,6 @@ def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin,
             accepted[c] = True
             count += 1
     return count
-
-
-@njit(cache=True)
-def _cell_sort(points, count, origin, cell, ncx, ncy):
-    """Counting sort of nodes 0..count-1 by cell: ``order`` and the cells' ``start`` offsets."""
-    ids = np.empty(count, dtype=np.int64)
-    start = np.zeros(ncx * ncy + 1, dtype=np.int64)
-    for i in range(count):
-        cx = min(max(int(math.floor((points[i, 0] - origin[0]) / cell)), 0), ncx - 1)
-        cy = min(max(int(math.floor((points[i, 1] - origin[1]) / cell)), 0), ncy - 1)
-        ids[i] = cy * ncx + cx
-        start[ids[i] + 1] += 1
-    for b in range(ncx * ncy):
-        start[b + 1] += start[b]
-    fill = start[:-1].copy()
-    order = np.empty(count, dtype=np.int64)
-    for i in range(count):
-        order[fill[ids[i]]] = i
-        fill[ids[i]] += 1
-    return order, start
 
 
 @njit(cache=True)
