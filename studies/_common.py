@@ -397,6 +397,18 @@ def finished(frame):
     return frame[frame["failure"].isna()]
 
 
+def failure_lines(frame, columns, cells):
+    """A report's account of the cases that did not finish: ``columns`` name them, and
+    ``cells(row)`` gives a failed row's cells in that order; the failure comes last."""
+    failed = frame[frame.failure.notna()]
+    if failed.empty:
+        return [f"All {len(frame)} cases finished.", ""]
+    return ([f"## Cases that did not finish ({len(failed)} of {len(frame)})", "",
+             "They enter no table value and no rate.", ""]
+            + markdown_table([*columns, "what happened"],
+                             [[*cells(r), r.failure] for r in failed.itertuples()]) + [""])
+
+
 def run_cases(function, cases, jobs, description):
     """``[attempt(function, c) for c in cases]`` with a progress bar, in ``jobs`` processes.
 

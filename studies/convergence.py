@@ -19,7 +19,8 @@ import sspheat
 from fem_reference import ErrorQuadrature, tensor_mesh
 from sspheat import problems
 
-from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count, finished,
+from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count, failure_lines,
+                      finished,
                       fitted_rate, fmt, markdown_table, palette, parse_grids, parse_names,
                       prepare_out, run_cases, run_header, save_figure, staged_output, study_parser,
                       write_csv, write_text)
@@ -224,18 +225,6 @@ def grid_rows(sub, methods, grids, column, text):
     return rows
 
 
-def failure_lines(frame):
-    """The report's account of the cases that did not finish, and why."""
-    failed = frame[frame.failure.notna()]
-    if failed.empty:
-        return [f"All {len(frame)} cases finished.", ""]
-    return ([f"## Cases that did not finish ({len(failed)} of {len(frame)})", "",
-             "They enter no table value and no rate.", ""]
-            + markdown_table(["problem", "method", "grid", "what happened"],
-                             [[r.problem, label(r.method, r.variant), f"{r.nx}×{r.ny}", r.failure]
-                              for r in failed.itertuples()]) + [""])
-
-
 def report(frame, rates, out, grids):
     lines = run_header("SSPH against FEM: convergence on the same nodes", "convergence")
     lines += [
@@ -257,7 +246,8 @@ def report(frame, rates, out, grids):
         "- Example 1's solution is not in H1 (its boundary data jump at two corners): no H1 error.",
         "",
     ]
-    lines += failure_lines(frame)
+    lines += failure_lines(frame, ["problem", "method", "grid"],
+                           lambda r: [r.problem, label(r.method, r.variant), f"{r.nx}×{r.ny}"])
     for problem in frame.problem.unique():
         sub = frame[frame.problem == problem]
         methods = methods_in(sub)

@@ -23,7 +23,7 @@ from fem_reference import node_mesh
 from sspheat import problems
 
 from . import _measure
-from ._common import (check_case_count, describe_failure, finished, fitted_rate, fmt,
+from ._common import (check_case_count, describe_failure, failure_lines, finished, fitted_rate, fmt,
                       markdown_table, palette, parse_names, prepare_out, run_cases, run_header,
                       save_figure, staged_output, study_parser, write_csv, write_text, _items)
 
@@ -388,17 +388,6 @@ def ratio_lines(frame, smooth, ssph):
             + markdown_table(["problem", "nodes", "method", "SSPH / P1"], rows) + [""])
 
 
-def failure_lines(frame):
-    failed = frame[frame.failure.notna()]
-    if failed.empty:
-        return [f"All {len(frame)} cases finished.", ""]
-    return ([f"## Cases that did not finish ({len(failed)} of {len(frame)})", "",
-             "They enter no table value and no rate.", ""]
-            + markdown_table(["problem", "nodes", "h", "method", "what happened"],
-                             [[r.problem, r.node_kind, f"{r.spacing:g}", r.method, r.failure]
-                              for r in failed.itertuples()]) + [""])
-
-
 def problem_lines(frame, rates, problem):
     sub = frame[frame.problem == problem]
     methods = list(dict.fromkeys(sub.method))
@@ -480,7 +469,9 @@ def report(frame, rates, rules, out, figures):
         "nodes) over every node set but the coarsest, from those that finished.",
         "",
     ]
-    lines += goal_lines(frame, rates) + failure_lines(frame)
+    lines += goal_lines(frame, rates) + failure_lines(
+        frame, ["problem", "nodes", "h", "method"],
+        lambda r: [r.problem, r.node_kind, f"{r.spacing:g}", r.method])
     for name, title in figures:
         lines += [f"**{title}**", "", f"![{title}](figures/{name})", ""]
     for problem in dict.fromkeys(frame.problem):
