@@ -86,7 +86,8 @@ class ErrorQuadrature:
         return self._norm(values - exact)
 
     def _check_within(self, problem):
-        """Raise unless the mesh lies in the problem's domain's bounding box."""
+        """Raise unless the mesh lies in the problem's domain's bounding box and has its area
+        (to ``AREA_TOLERANCE``: circles are meshed by inscribed polygons)."""
         x0, y0, x1, y1 = problem.domain.bounding_box
         margin = 1e-9 * max(x1 - x0, y1 - y0)
         (px0, py0), (px1, py1) = self.points.min(axis=0), self.points.max(axis=0)
@@ -95,6 +96,12 @@ class ErrorQuadrature:
                              f"outside problem {problem.name!r}'s domain "
                              f"[{x0:.6g}, {x1:.6g}] x [{y0:.6g}, {y1:.6g}]: mesh the problem's "
                              "domain")
+        from .mesh import AREA_TOLERANCE
+
+        area, domain_area = float(self.weights.sum()), problem.domain.area
+        if not abs(area - domain_area) <= AREA_TOLERANCE * domain_area:
+            raise ValueError(f"the mesh has an area of {area:.6g}, problem {problem.name!r}'s "
+                             f"domain {domain_area:.6g}: mesh the problem's domain")
 
     def h1_seminorm_error(self, gradients, problem):
         """``||grad u - grad T||_L2`` for ``gradients`` of u at :attr:`points`, shape (K, 2).

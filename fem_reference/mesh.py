@@ -41,6 +41,10 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     return MeshTri(points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])]))
 
 
+AREA_TOLERANCE = 0.03
+"""Largest relative difference between a node mesh's area and its domain's: polygons inscribed
+in circles of n nodes miss about 2 pi^2 / (3 n^2) of them (0.6 % of the plate with a hole at
+spacing 0.1)."""
 MIN_ANGLE_SINE = 1e-8
 """Triangles flatter than this (the sine of their smallest angle) are degenerate."""
 
@@ -88,6 +92,11 @@ def node_mesh(nodes, domain):
     if triangles.size == 0 or np.any(sine < MIN_ANGLE_SINE):
         raise ValueError("the nodes give degenerate triangles in the domain (collinear nodes "
                          "along a boundary?); use a finer or more regular node set")
+    area = 0.5 * twice_area.sum() * nodes.scale**2
+    if not abs(area - domain.area) <= AREA_TOLERANCE * domain.area:
+        raise ValueError(f"the nodes' triangulation covers an area of {area:.6g}, the domain "
+                         f"{domain.area:.6g}: the nodes do not fill the domain (or fill another); "
+                         "use node sets made for this domain")
     mesh = MeshTri(nodes.points.T.copy(), triangles.T.copy())
     unused = np.setdiff1d(np.arange(len(nodes)), triangles)
     on_boundary = np.zeros(len(nodes), dtype=bool)

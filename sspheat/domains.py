@@ -65,7 +65,8 @@ from typing import NamedTuple
 import numpy as np
 import shapely
 
-from ._validation import as_points, check_finite, positive_number
+from ._validation import as_points, check_finite, positive_number, real_array
+from .nodes import EXTENT_RANGE
 
 MIN_CIRCLE_NODES = 3
 """Fewest nodes on a circle, however coarse the spacing."""
@@ -130,7 +131,7 @@ class Spacing:
         """The spacing at each of ``points`` (shape (K, 2)), as an array of shape (K,)."""
         if self.constant is not None:
             return np.full(len(points), self.constant)
-        values = np.asarray(self.function(points[:, 0], points[:, 1]), dtype=float)
+        values = real_array(self.function(points[:, 0], points[:, 1]), "spacing(x, y)")
         if values.ndim == 0:
             values = np.full(len(points), float(values))
         if values.shape != (len(points),):
@@ -486,6 +487,12 @@ class Domain:
                 raise TypeError(f"hole {k} must be a PolygonLoop or a CircleLoop, got "
                                 f"{type(hole).__name__}")
         object.__setattr__(self, "holes", holes)
+        x0, y0, x1, y1 = self.outer.bounds
+        size = max(x1 - x0, y1 - y0)
+        if not (np.isfinite(size) and EXTENT_RANGE[0] <= size <= EXTENT_RANGE[1]):
+            raise ValueError(f"the domain spans {size:.3g}, outside the {EXTENT_RANGE[0]:.3g}.."
+                             f"{EXTENT_RANGE[1]:.3g} that node sets accept; rescale it (the "
+                             "method is scale-invariant)")
         outer = self.outer.approximation(hole=False)
         shapes = [hole.approximation(hole=True) for hole in holes]
         for k, shape in enumerate(shapes):

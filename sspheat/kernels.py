@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import quad
 
-from ._validation import real_array
+from ._validation import check_finite, real_array
 
 CUTOFF = 2.0
 """Normalised support radius ``q = r / h`` beyond which every kernel is zero."""
@@ -90,8 +90,13 @@ class Kernel:
     normalisation: float
 
     def weight(self, r, h):
-        """Full normalised weight ``W(r) = G / (pi h^2) * shape(r / h)``."""
-        return self.normalisation / (np.pi * np.asarray(h) ** 2) * self.shape(np.asarray(r) / h)
+        """Full normalised weight ``W(r) = G / (pi h^2) * shape(r / h)``, for finite distances
+        ``r`` and smoothing lengths ``h > 0``."""
+        r, h = real_array(r, "r"), real_array(h, "h")
+        check_finite(r, "r")
+        if not np.all(np.isfinite(h) & (h > 0)):
+            raise ValueError("the smoothing length h must be finite and > 0")
+        return self.normalisation / (np.pi * h**2) * self.shape(r / h)
 
 
 BUILTIN = {
@@ -130,7 +135,7 @@ def get_kernel(kernel):
                              f"{', '.join(repr(k) for k in BUILTIN)}, or pass a callable shape(q)")
         return BUILTIN[kernel]
     if callable(kernel):
-        probe = np.asarray(kernel(np.array([0.0, 1.0, 1.99, 2.0, 3.0])), dtype=float)
+        probe = real_array(kernel(np.array([0.0, 1.0, 1.99, 2.0, 3.0])), "kernel(q)")
         if probe.shape != (5,) or not np.all(np.isfinite(probe)):
             raise ValueError("a kernel callable must map an array of q values to an array "
                              "of finite weights of the same shape")
@@ -138,5 +143,10 @@ def get_kernel(kernel):
             raise ValueError("a kernel callable must be positive at q = 0 and zero for q >= 2 "
                              f"(got shape(0) = {probe[0]}, shape(2) = {probe[3]})")
         name = getattr(kernel, "__name__", type(kernel).__name__)
-        return Kernel(name, kernel, _normalisation_2d(kernel))
+
+        def shape(q):
+            # a user's function is trusted with nothing: its weights are checked as real numbers
+            return real_array(kernel(q), f"kernel {name}(q)")
+
+        return Kernel(name, shape, _normalisation_2d(shape))
     raise TypeError(f"kernel must be a name, a Kernel or a callable, got {type(kernel).__name__}")

@@ -27,6 +27,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ._buckets import sort_into_cells
+from ._validation import integer_at_least
 from .domains import Domain, Spacing, corner_normals, mesh_boundary
 from .nodes import NodeSet
 
@@ -129,7 +130,7 @@ def scattered_nodes(domain, spacing, seed=0):
     spacing = Spacing(spacing)
     if spacing.constant is not None:
         domain.check_spacing(np.array([spacing.constant]))
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(integer_at_least(seed, 0, "seed"))
     probes = _uniform_points(domain, PROBES, rng)
     probe_spacing = spacing(probes)
     domain.check_spacing(probe_spacing)

@@ -37,6 +37,8 @@ MESH_LEVELS = (2, 3, 4, 5)
 """Refinements of the scikit-fem meshes: 41 to 2,113 vertices (disc), 65 to 3,201 (L-shape)."""
 SMALL_MESH_LEVELS = (2, 3)
 """The refinements of a run with --quick or --spacings."""
+MAX_CASE_NODES = 200_000
+"""Most nodes per node set: FEM P2 and both SSPH kernels on each stay within minutes."""
 NODES_FIGURE_LEVEL = 3
 SEED = 0
 """Seed of every node set: the same run gives the same nodes."""
@@ -602,6 +604,12 @@ def check_spacings(spacings, problem_names):
                 domain.check_spacing(np.array([h]))
             except ValueError as exc:
                 raise ValueError(f"--spacings {h:g} on {name}: {exc}") from None
+            # the finest graded set has about 2.5 times the uniform one's nodes
+            estimate = 2.5 * domain.area / h**2
+            if estimate > MAX_CASE_NODES:
+                raise ValueError(f"--spacings {h:g} on {name} makes about {estimate:,.0f} nodes, "
+                                 f"more than this study's {MAX_CASE_NODES:,} per node set; use "
+                                 "a larger spacing")
 
 
 def main(argv=None):

@@ -76,3 +76,29 @@ def test_a_node_set_whose_boundary_is_not_the_domains_is_refused():
         fem_reference.node_mesh(wrong, domain)
     with pytest.raises(ValueError, match="unknown element 'Q1'"):
         fem_reference.solve_on_nodes(quadratic_problem(domain), nodes, element="Q1")
+
+
+def test_nodes_that_fill_only_part_of_the_domain_are_refused():
+    nodes = sspheat.scattered_nodes(domains.disc(1.0), 0.1, seed=0)
+    with pytest.raises(ValueError, match="the nodes do not fill the domain"):
+        fem_reference.solve_on_nodes(problems.disc_exp_xy(radius=1.1), nodes)
+
+
+def test_error_quadrature_refuses_a_mesh_over_the_l_shapes_notch():
+    import skfem
+
+    square = skfem.MeshTri.init_tensor(np.linspace(-1, 1, 9), np.linspace(-1, 1, 9))
+    quad = fem_reference.ErrorQuadrature(square, intorder=4)
+    with pytest.raises(ValueError, match="mesh the problem's domain"):
+        quad.l2_error(np.zeros(len(quad.points)), problems.l_shape_corner())
+
+
+def test_second_probe_inputs_are_refused_with_a_message():
+    with pytest.raises(ValueError, match="seed must be at least 0"):
+        sspheat.scattered_nodes(domains.disc(), 0.1, seed=-1)
+    with pytest.raises(TypeError, match="spacing\\(x, y\\) must be an array of real numbers"):
+        sspheat.scattered_nodes(domains.disc(), lambda x, y: np.full(x.shape, "0.1"))
+    with pytest.raises(ValueError, match="rescale it"):
+        domains.rectangle(1e308, 1e308)
+    with pytest.raises(ValueError, match="smoothing length h must be finite and > 0"):
+        sspheat.kernels.get_kernel("rgf").weight(np.array([0.1]), 0.0)
