@@ -844,7 +844,7 @@ MESHIO_LINES = ("line", "line3")
 
 
 def _meshio_parts(mesh):
-    points = np.asarray(mesh.points, dtype=float)
+    points = real_array(mesh.points, "the mesh's points")
     if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) == 0:
         raise ValueError(f"the mesh's points must have shape (N, 2) or (N, 3), got "
                          f"{points.shape}")
