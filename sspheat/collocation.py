@@ -331,9 +331,6 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     assembly_done = time.perf_counter()
 
     grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
-    if not np.all(np.isfinite(rhs)):
-        raise ValueError("the collocation right-hand side overflows: the source or the "
-                         "Dirichlet values are too large for double precision; rescale them")
     try:
         solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     except SolveError as error:

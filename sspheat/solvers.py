@@ -134,8 +134,8 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
     hierarchy has one level, and BiCGStab can break down on its exact preconditioner.
     """
     if not np.all(np.isfinite(rhs)):
-        raise ValueError("the right-hand side has non-finite values: the source or boundary "
-                         "data overflow the floating-point range; rescale the problem")
+        raise ValueError("the right-hand side overflows (it has non-finite values): the source "
+                         "or boundary data are too large for double precision; rescale them")
     if solver == "auto":
         solver = "direct" if A.shape[0] <= AUTO_DIRECT_LIMIT else "amg"
     if A.shape[0] <= AMG_MAX_COARSE:
