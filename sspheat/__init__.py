@@ -20,9 +20,10 @@ Examples
 True
 """
 
-from . import domains, kernels, problems
+from . import conditions, domains, kernels, problems
 from .basis import SSPHOperators, SSPHSettings, StencilError, ssph_operators
 from .collocation import Solution, solve_poisson
+from .conditions import Convection, Dirichlet, HeatFlux, Insulated, Neumann, Robin
 from .kernels import Kernel, revised_gauss, revised_super_gauss
 from .node_generation import mesh_nodes, scattered_nodes
 from .nodes import NodeSet, perturbed_grid, uniform_grid
@@ -33,8 +34,9 @@ from .problems import Problem
 __version__ = "0.1.0"
 
 __all__ = [
-    "Kernel", "NodeSet", "Problem", "SSPHOperators", "SSPHSettings", "Solution", "SolveError",
-    "SolveInfo", "StencilError", "domains", "kernels", "l2_error_percent", "max_error",
+    "Convection", "Dirichlet", "HeatFlux", "Insulated", "Kernel", "Neumann", "NodeSet",
+    "Problem", "Robin", "SSPHOperators", "SSPHSettings", "Solution", "SolveError", "SolveInfo",
+    "StencilError", "conditions", "domains", "kernels", "l2_error_percent", "max_error",
     "mesh_nodes", "perturbed_grid", "problems", "revised_gauss", "revised_super_gauss",
     "scattered_nodes", "solve_poisson", "ssph_operators", "uniform_grid",
 ]
