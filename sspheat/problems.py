@@ -1,4 +1,4 @@
-"""Dirichlet problems for the Poisson equation Txx + Tyy = p on [0, a] x [0, b].
+"""Problems for the Poisson equation Txx + Tyy = p, on [0, a] x [0, b] or another domain.
 
 The paper's three examples, read as in ``docs/paper.md``, and
 problems it never tried: smooth ones that are not separable (so that finite
@@ -21,17 +21,21 @@ True
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Callable, Optional
 
 import numpy as np
 
 from ._validation import integer_at_least, positive_number, real_array
+from .conditions import Convection, Dirichlet, Insulated, conditions_for
+from .manufactured import manufactured
 
 
 @dataclass(frozen=True)
 class Problem:
-    """A Dirichlet problem ``Txx + Tyy = source`` on a domain, by default the rectangle [0, a] x [0, b].
+    """A problem ``Txx + Tyy = source`` on a domain (by default the rectangle [0, a] x [0, b]),
+    with boundary conditions (by default Dirichlet).
 
     Parameters
     ----------
@@ -53,6 +57,16 @@ class Problem:
         Where the problem is posed; ``domains.rectangle(a, b)`` by default.
         Problems on other domains are solved on node sets of that domain
         (``sspheat.scattered_nodes``), not on grids.
+    boundary : mapping or callable, optional
+        The boundary conditions, ``{tag: condition}`` with one
+        :mod:`sspheat.conditions` condition for every tag of ``domain`` (or a
+        callable: Dirichlet with it everywhere). By default
+        ``Dirichlet(dirichlet)`` on every tag. Checked by
+        :func:`sspheat.conditions.conditions_for` and stored read-only, one
+        entry per tag. ``dirichlet`` stays what it is (the exact solution by
+        default), so solvers that take only Dirichlet data still can.
+        With a ``boundary``, ``dirichlet`` and ``exact`` may both be omitted
+        (``dirichlet`` is then None).
     """
 
     name: str
@@ -64,6 +78,7 @@ class Problem:
     b: float = 1.0
     smooth: bool = True
     domain: object = None
+    boundary: object = field(default=None, hash=False)
 
     def __post_init__(self):
         from . import domains   # domains import node generation, which imports problems' peers
@@ -79,11 +94,17 @@ class Problem:
             value = getattr(self, name)
             if value is not None and not callable(value):
                 raise TypeError(f"{name} must be a callable f(x, y), got {type(value).__name__}")
-        if self.dirichlet is None:
-            if self.exact is None:
-                raise ValueError(f"problem {self.name!r} needs dirichlet data, or an exact "
-                                 "solution to take it from")
+        if self.dirichlet is None and self.exact is not None:
             object.__setattr__(self, "dirichlet", self.exact)
+        if self.boundary is None:
+            if self.dirichlet is None:
+                raise ValueError(f"problem {self.name!r} needs dirichlet data, or an exact "
+                                 "solution to take it from, or boundary conditions")
+            everywhere = Dirichlet(self.dirichlet)   # one condition: evaluated once on all tags
+            chosen = {tag: everywhere for tag in self.domain.tags}
+        else:
+            chosen = conditions_for(self.boundary, self.domain.tags)
+        object.__setattr__(self, "boundary", MappingProxyType(chosen))
 
 
 EXAMPLE1_TOL_RANGE = (1e-15, 1e-1)
@@ -114,14 +135,7 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
     edge = 1e-12 * max(a, b)
 
     def coordinates(x, y):
-        x, y = np.broadcast_arrays(real_array(x, "x"), real_array(y, "y"))
-        outside = ~((x >= -edge) & (x <= a + edge) & (y >= -edge) & (y <= b + edge))
-        if outside.any():
-            i = np.flatnonzero(outside.ravel())[0]
-            raise ValueError(f"Example 1 is posed on [0, {a:g}] x [0, {b:g}]; point "
-                             f"({x.ravel()[i]:.6g}, {y.ravel()[i]:.6g}) lies outside it "
-                             f"({int(outside.sum())} point(s) in all)")
-        return x, y
+        return _on_rectangle(x, y, a, b, "Example 1")
 
     def dirichlet(x, y):
         x, y = coordinates(x, y)
@@ -137,6 +151,20 @@ def example1(a=1.0, b=2.0, T0=100.0, tol=1e-10):
         return T
 
     return Problem("example1", _zero, exact, dirichlet, None, a, b, smooth=False)
+
+
+def _on_rectangle(x, y, a, b, what):
+    """``x, y`` as broadcast float arrays, raising unless every point is in [0, a] x [0, b]
+    (to 1e-12 of its size)."""
+    edge = 1e-12 * max(a, b)
+    x, y = np.broadcast_arrays(real_array(x, "x"), real_array(y, "y"))
+    outside = ~((x >= -edge) & (x <= a + edge) & (y >= -edge) & (y <= b + edge))
+    if outside.any():
+        i = np.flatnonzero(outside.ravel())[0]
+        raise ValueError(f"{what} is posed on [0, {a:g}] x [0, {b:g}]; point "
+                         f"({x.ravel()[i]:.6g}, {y.ravel()[i]:.6g}) lies outside it "
+                         f"({int(outside.sum())} point(s) in all)")
+    return x, y
 
 
 def _finite_number(value, name):
@@ -368,6 +396,208 @@ def plate_hole_smooth():
                    domain=domains.plate_with_hole(1.0, 1.0, 0.25))
 
 
+def insulated_pipe(r_inner=0.5, r_outer=1.0, T_in=1.0, T_inf=0.0, h=2.0, conductivity=1.0):
+    """Radial conduction through a pipe's insulation: inner wall at T_in, outer wall convecting.
+
+    The annulus ``r_inner < r < r_outer`` (centred at the origin) has its
+    inner wall (tag ``"inner"``) held at ``T_in`` and its outer wall
+    (``"outer"``) losing heat to a fluid at ``T_inf`` through the film
+    coefficient ``h``: ``-k dT/dr = h (T - T_inf)``, ``k = conductivity``. No
+    heat is generated (p = 0). The exact solution is radial ::
+
+        T = T_in + B ln(r / r_inner),   B = -h (T_in - T_inf) / (k / r_outer + h ln(r_outer / r_inner)),
+
+    from the outer condition with dT/dr = B / r (Incropera, Sec. 3.3.1: the
+    conduction resistance ln(r2/r1) / (2 pi k) in series with the convection
+    one 1 / (2 pi r2 h)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = insulated_pipe()          # B = -2 / (1 + 2 ln 2), T(r_outer) = 1 / (1 + 2 ln 2)
+    >>> float(np.round(p.exact(np.array([1.0]), np.array([0.0]))[0], 6))
+    0.41906
+    """
+    from . import domains
+
+    ring = domains.annulus(r_inner, r_outer)
+    T_in, T_inf = _finite_number(T_in, "T_in"), _finite_number(T_inf, "T_inf")
+    outer = Convection(h, T_inf, conductivity)
+    r_inner, r_outer = ring.holes[0].radius, ring.outer.radius   # validated by annulus
+    B = -outer.h * (T_in - T_inf) / (outer.conductivity / r_outer
+                                     + outer.h * np.log(r_outer / r_inner))
+
+    def exact(x, y):
+        return T_in + 0.5 * B * np.log((np.asarray(x, float)**2 + np.asarray(y, float)**2)
+                                       / r_inner**2)
+
+    def gradient(x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        r2 = x**2 + y**2
+        return B * x / r2, B * y / r2
+
+    return Problem("insulated_pipe", _zero, exact, None, gradient, domain=ring,
+                   boundary={"inner": Dirichlet(T_in), "outer": outer})
+
+
+MAX_PLATE_TERMS = 200_000
+"""Most terms the convective plate's series may need at a point (about 4000 at 1e-3 of the
+width from the base, 0.1 of that at 1e-2; the count grows like 1 / distance)."""
+
+
+def plate_eigenvalues(biot, count):
+    """The first ``count`` positive roots of ``lambda tan(lambda) = biot``, in increasing order.
+
+    Root n (from 1) is the zero of ``lambda sin(lambda) - biot cos(lambda)``
+    (the same equation without the poles of tan) in the bracket
+    ``[(n - 1) pi, (n - 1) pi + pi / 2]``, where that function changes sign
+    (for biot > 0); scipy's bracketing root finder (Chandrupatla's method)
+    solves all brackets at once, to machine precision.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> roots = plate_eigenvalues(1.0, 3)
+    >>> np.round(roots, 4).tolist()     # Incropera, Table 5.1: Bi = 1.0, zeta_1 = 0.8603
+    [0.8603, 3.4256, 6.4373]
+    >>> bool(np.allclose(roots * np.tan(roots), 1.0))
+    True
+    """
+    from scipy.optimize import elementwise
+
+    biot = positive_number(biot, "biot")
+    count = integer_at_least(count, 1, "count")
+    low = np.pi * np.arange(count)
+    result = elementwise.find_root(lambda lam: lam * np.sin(lam) - biot * np.cos(lam),
+                                   (low, low + 0.5 * np.pi))
+    if not np.all(result.success):
+        raise RuntimeError(f"the root finder failed on {int((~result.success).sum())} of the "
+                           f"{count} brackets of lambda tan(lambda) = {biot:g}")
+    return result.x
+
+
+def plate_series(x, y, a, b, biot, tol=1e-10, block=64):
+    """theta and its gradient for the convective plate at points with 0 < y <= b, to ``tol``.
+
+    ``theta = sum_n C_n cos(l_n x / a) cosh(l_n (b - y) / a) / cosh(l_n b / a)`` with
+    ``l_n tan(l_n) = biot`` (:func:`plate_eigenvalues`) and
+    ``C_n = 4 sin(l_n) / (2 l_n + sin(2 l_n))``.
+
+    Truncation: since ``sin(l)^2 = biot^2 / (l^2 + biot^2)`` and
+    ``sin(2 l) > 0`` at every root, ``|C_n| <= 2 biot / l_n^2``; the ratio of
+    hyperbolic functions is at most ``2 exp(-l_n s)`` with ``s = y / a``; and
+    ``l_n >= (n - 1) pi``. So the terms from n = M + 1 on add at most
+    ``(4 biot / pi^2) exp(-M pi s) / (M^2 (1 - exp(-pi s)))`` to theta, and at
+    most ``(4 biot / (pi a)) exp(-M pi s) / (M (1 - exp(-pi s)))`` to each
+    component of its gradient. Each point sums the first M terms, M the
+    smallest with ``(4 biot / pi) exp(-M pi s) / (1 - exp(-pi s)) <= tol``,
+    which bounds both tails (theta's, and a times the gradient's) by ``tol``.
+
+    Returns
+    -------
+    theta, theta_x, theta_y : ndarray
+        Arrays of the points' shape.
+
+    Raises
+    ------
+    ValueError
+        At points with y = 0 (the base, where the series converges only
+        algebraically), or where more than :data:`MAX_PLATE_TERMS` terms are needed.
+    """
+    x, y = np.broadcast_arrays(real_array(x, "x"), real_array(y, "y"))
+    shape = x.shape
+    x, y = x.ravel(), y.ravel()
+    a, b, biot = positive_number(a, "a"), positive_number(b, "b"), positive_number(biot, "biot")
+    tol = _series_tolerance(tol)
+    block = integer_at_least(block, 1, "block")
+    if np.any(~np.isfinite(x) | ~np.isfinite(y) | (y <= 0) | (y > b)):
+        raise ValueError("plate_series is for finite points with 0 < y <= b (on the base y = 0 "
+                         "the temperature is the prescribed one)")
+    s = y / a
+    with np.errstate(divide="ignore"):
+        needed = np.log(4 * biot / (np.pi * tol * -np.expm1(-np.pi * s))) / (np.pi * s)
+    terms = np.maximum(np.ceil(needed), 1)
+    if terms.max() > MAX_PLATE_TERMS:
+        i = int(np.argmax(terms))
+        raise ValueError(f"the convective plate's series needs {terms[i]:.3g} terms at "
+                         f"({x[i]:.6g}, {y[i]:.6g}), more than {MAX_PLATE_TERMS:,}: the point "
+                         f"is too close to the base y = 0 for this tolerance; use a larger tol")
+    roots = plate_eigenvalues(biot, int(terms.max()))
+    coefficients = 4 * np.sin(roots) / (2 * roots + np.sin(2 * roots))
+    theta, theta_x, theta_y = (np.zeros_like(x) for _ in range(3))
+    for start in range(0, int(terms.max()), block):
+        active = np.flatnonzero(terms > start)
+        lam = roots[start:start + block][None, :] / a
+        c = np.where(np.arange(start, start + lam.size)[None, :] < terms[active, None],
+                     coefficients[start:start + block][None, :], 0.0)
+        xa, ya = x[active, None], y[active, None]
+        # cosh(l (b - y)) / cosh(l b) and sinh(...) / cosh(l b), in exponential form
+        decay = np.exp(-lam * ya) / (1 + np.exp(-2 * lam * b))
+        rest = np.exp(-2 * lam * (b - ya))
+        cos, sin = np.cos(lam * xa), np.sin(lam * xa)
+        theta[active] += np.sum(c * cos * decay * (1 + rest), axis=1)
+        theta_x[active] -= np.sum(c * lam * sin * decay * (1 + rest), axis=1)
+        theta_y[active] -= np.sum(c * lam * cos * decay * (1 - rest), axis=1)
+    return theta.reshape(shape), theta_x.reshape(shape), theta_y.reshape(shape)
+
+
+def convective_plate(a=1.0, b=2.0, h=2.0, conductivity=1.0, T_base=1.0, T_inf=0.0, tol=1e-10):
+    """A plate with its base held hot, one edge convecting and the other two insulated.
+
+    On [0, a] x [0, b], p = 0: the base y = 0 (tag ``"bottom"``) is held at
+    ``T_base``; the edge x = a (``"right"``) convects to a fluid at ``T_inf``,
+    ``-k dT/dx = h (T - T_inf)``; the edges x = 0 (``"left"``, a symmetry
+    line) and y = b (``"top"``) are insulated. Separation of variables (as for
+    the plane wall with convection, Incropera Sec. 5.5; Carslaw & Jaeger
+    Sec. 5.5) gives ::
+
+        (T - T_inf) / (T_base - T_inf) = sum_n C_n cos(l_n x/a) cosh(l_n (b - y)/a) / cosh(l_n b/a),
+
+    with ``l_n tan(l_n) = Bi = h a / k`` and
+    ``C_n = 4 sin(l_n) / (2 l_n + sin(2 l_n))``, summed to within ``tol``
+    (relative to ``T_base - T_inf``; the gradient to ``tol / a`` of it) as in
+    :func:`plate_series`. On the base the exact value is the prescribed
+    ``T_base`` (corners included); the gradient is not evaluated there (it is
+    discontinuous at the corner (a, 0), where the hot base meets the cooled
+    edge, so the solution is not smooth).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = convective_plate()
+    >>> T = p.exact(np.array([0.0, 1.0]), np.array([0.5, 0.5]))
+    >>> bool(0 < T[1] < T[0] < 1)     # cooler at the convecting edge than on the symmetry line
+    True
+    """
+    from . import domains
+
+    a, b = positive_number(a, "a"), positive_number(b, "b")
+    right = Convection(positive_number(h, "h"), _finite_number(T_inf, "T_inf"), conductivity)
+    T_base = _finite_number(T_base, "T_base")
+    if T_base == right.T_inf:
+        raise ValueError(f"T_base equals T_inf ({T_base:g}): no heat would flow and T would be "
+                         "constant; make them differ")
+    biot, rise = right.h * a / right.conductivity, T_base - right.T_inf
+    tol = _series_tolerance(tol)
+
+    def exact(x, y):
+        x, y = _on_rectangle(x, y, a, b, "The convective plate")
+        T = np.full(x.shape, T_base)
+        inside = y > 0
+        T[inside] = right.T_inf + rise * plate_series(x[inside], y[inside], a, b, biot, tol)[0]
+        return T
+
+    def gradient(x, y):
+        x, y = _on_rectangle(x, y, a, b, "The convective plate")
+        _, theta_x, theta_y = plate_series(x, y, a, b, biot, tol)
+        return rise * theta_x, rise * theta_y
+
+    return Problem("convective_plate", _zero, exact, None, gradient, a, b, smooth=False,
+                   domain=domains.rectangle(a, b),
+                   boundary={"bottom": Dirichlet(T_base), "right": right, "left": Insulated(),
+                             "top": Insulated()})
+
+
 def _zero(x, y):
     return np.zeros(np.broadcast(x, y).shape)
 
@@ -389,15 +619,37 @@ DOMAIN_PROBLEMS = {
     "plate_hole_smooth": plate_hole_smooth,
 }
 """The problems on other domains, each a factory with the domain's own parameters."""
-CATALOGUE = {**GRID_PROBLEMS, **DOMAIN_PROBLEMS}
+BOUNDARY_PROBLEMS = {
+    "insulated_pipe": insulated_pipe,
+    "convective_plate": convective_plate,
+}
+"""The classic exact benchmarks with insulated and convective boundaries (each a factory with
+its own parameters): their ``boundary`` is not all Dirichlet."""
+CATALOGUE = {**GRID_PROBLEMS, **DOMAIN_PROBLEMS, **BOUNDARY_PROBLEMS}
 """Every built-in problem by name."""
+MMS_PREFIX = "mms:"
+"""Problem names ``"mms:EXPR"`` are manufactured solutions (:func:`manufactured`)."""
 
 
 def get_problem(name, **parameters):
     """A built-in problem by name (see :data:`CATALOGUE`), with its factory's parameters
-    (``a`` and ``b`` for the problems of :data:`GRID_PROBLEMS`)."""
+    (``a`` and ``b`` for the problems of :data:`GRID_PROBLEMS`).
+
+    A name ``"mms:EXPR"`` gives ``manufactured(EXPR, **parameters)``: the
+    manufactured solution T = EXPR, by default on the rectangle [0, 1] x [0, 2]
+    of the grid problems, Dirichlet on every edge.
+
+    Examples
+    --------
+    >>> p = get_problem("mms:sin(x)*exp(y)")
+    >>> p.name, p.domain.bounding_box
+    ('mms:sin(x)*exp(y)', (0.0, 0.0, 1.0, 2.0))
+    """
+    if isinstance(name, str) and name.startswith(MMS_PREFIX):
+        return manufactured(name[len(MMS_PREFIX):], **parameters)
     if name not in CATALOGUE:
-        raise ValueError(f"unknown problem {name!r}; choose one of {', '.join(CATALOGUE)}")
+        raise ValueError(f"unknown problem {name!r}; choose one of {', '.join(CATALOGUE)}, "
+                         f"or {MMS_PREFIX}EXPR for a manufactured solution T = EXPR")
     try:
         return CATALOGUE[name](**parameters)
     except TypeError as exc:

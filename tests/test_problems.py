@@ -72,7 +72,8 @@ def test_example1_refuses_tolerances_it_cannot_meet(tol):
 
 def sample(problem, rng, count, margin):
     """Points inside the problem's domain, at least ``margin`` from its boundary (and from the
-    circle where disc_source's source is not smooth, and the L-shape's corner)."""
+    circle where disc_source's source is not smooth, the L-shape's corner and the convective
+    plate's corner (a, 0))."""
     x0, y0, x1, y1 = problem.domain.bounding_box
     x, y = rng.uniform([x0, y0], [x1, y1], size=(20 * count, 2)).T
     keep = np.ones(x.size, bool)
@@ -82,6 +83,8 @@ def sample(problem, rng, count, margin):
         keep &= np.abs(np.hypot(x - 0.5, y - 1.0) - 0.3) > 0.01
     if problem.name == "l_shape_corner":
         keep &= np.hypot(x, y) > 0.1
+    if problem.name == "convective_plate":   # hot base meets cooled edge: T is not smooth there
+        keep &= np.hypot(x - x1, y - y0) > 0.1
     return x[keep][:count], y[keep][:count]
 
 

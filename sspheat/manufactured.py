@@ -1,0 +1,407 @@
+"""Manufactured solutions: a formula T(x, y) becomes a problem with its source and boundary data.
+
+The method of manufactured solutions picks an exact solution and derives the
+rest: the source ``p = Txx + Tyy``, the gradient, and on every tag of the
+domain the datum of its condition (``T`` for Dirichlet, ``dT/dn`` for
+Neumann, ``dT/dn + alpha T`` for Robin), all symbolically with sympy.
+
+Safety: the formula is never given to ``eval`` or to sympy's parser (which
+calls ``eval``). :func:`check_expression` parses it with Python's :mod:`ast`
+and accepts only numbers, the names ``x`` and ``y``, the constants of
+:data:`CONSTANTS`, the operators ``+ - * / **`` and one-argument calls of the
+functions in :data:`FUNCTIONS`, within :data:`MAX_LENGTH` characters and
+:data:`MAX_DEPTH` levels of nesting; :func:`to_sympy` then builds the sympy
+expression from that tree itself. Constant powers are folded in floating
+point, so that ``9**9**9`` cannot make sympy compute a huge integer.
+
+Normals: ``dT/dn`` uses the outward normal of the domain's own geometry at the
+point where the datum is asked (see :mod:`sspheat._boundary_pieces`): the
+edge's normal on a polygon edge, the radial direction on a circle (also at
+points just off it, such as the quadrature points on a mesh's chords), the
+bisector at a polygon corner, as the node sets' normals. Points farther from
+the boundary than :data:`sspheat._boundary_pieces.OFF_BOUNDARY_LIMIT` of the
+domain's size are refused.
+
+Examples
+--------
+>>> import numpy as np
+>>> from sspheat import domains
+>>> from sspheat.manufactured import manufactured
+>>> p = manufactured("exp(x*y)*sin(y)", domain=domains.annulus(0.5, 1.0),
+...                  boundary={"inner": "dirichlet", "outer": ("robin", 2.0)})
+>>> p.name, sorted(p.boundary), p.boundary["outer"].alpha
+('mms:exp(x*y)*sin(y)', ['inner', 'outer'], 2.0)
+>>> x, y = np.array([1.0]), np.array([0.0])          # on the outer circle, n = (1, 0)
+>>> float(p.boundary["outer"].data(x, y)[0])         # dT/dx + 2 T = y e^(xy) sin(y) + 0 = 0
+0.0
+>>> manufactured("x.__class__")
+Traceback (most recent call last):
+...
+ValueError: the expression may not use attribute access ('x.__class__'); use only numbers, x, y, + - * / **, the constants pi, e and the functions sin, cos, tan, exp, log, sqrt, sinh, cosh, tanh, asin, acos, atan
+"""
+
+import ast
+import numbers
+
+import numpy as np
+
+from ._validation import positive_number
+
+FUNCTIONS = ("sin", "cos", "tan", "exp", "log", "sqrt", "sinh", "cosh", "tanh", "asin", "acos",
+             "atan")
+"""The functions a formula may call, each with one argument (all analytic where finite)."""
+CONSTANTS = ("pi", "e")
+"""The named constants a formula may use."""
+VARIABLES = ("x", "y")
+MAX_LENGTH = 400
+"""Longest formula, in characters."""
+MAX_DEPTH = 30
+"""Deepest nesting of the formula's syntax tree (operators and calls)."""
+MAX_INTEGER = 10 ** 15
+"""Largest integer literal; larger numbers are written as floats (1e20)."""
+SAMPLES = 48
+"""Grid points per side of the domain's bounding box at which a formula is checked, with the
+boundary nodes at 1/SAMPLES of the domain's size."""
+FLAT_TOLERANCE = 1e-12
+"""A formula whose values on the domain vary by at most this fraction of their largest
+magnitude counts as constant."""
+KINDS = ("dirichlet", "neumann", "robin")
+
+_ALLOWED = (f"use only numbers, x, y, + - * / **, the constants {', '.join(CONSTANTS)} and the "
+            f"functions {', '.join(FUNCTIONS)}")
+_OPERATORS = {ast.Add: "__add__", ast.Sub: "__sub__", ast.Mult: "__mul__",
+              ast.Div: "__truediv__", ast.Pow: "__pow__"}
+_UNARY = (ast.UAdd, ast.USub)
+_DESCRIPTIONS = {
+    ast.Attribute: "attribute access", ast.Subscript: "indexing", ast.Lambda: "lambdas",
+    ast.ListComp: "comprehensions", ast.SetComp: "comprehensions",
+    ast.DictComp: "comprehensions", ast.GeneratorExp: "comprehensions",
+    ast.Compare: "comparisons", ast.BoolOp: "and/or", ast.IfExp: "conditional expressions",
+    ast.List: "lists", ast.Tuple: "tuples", ast.Set: "sets", ast.Dict: "dicts",
+    ast.JoinedStr: "strings", ast.NamedExpr: "assignments", ast.Starred: "starred arguments",
+    ast.Await: "await", ast.Yield: "yield", ast.YieldFrom: "yield",
+}
+
+
+def _refuse(what, node, text):
+    segment = ast.get_source_segment(text, node) if hasattr(node, "lineno") else None
+    where = f" ({segment!r})" if segment else ""
+    return ValueError(f"the expression may not use {what}{where}; {_ALLOWED}")
+
+
+def _check_node(node, text):
+    """Raise unless ``node`` (one node of the tree, not its children) is allowed."""
+    if isinstance(node, (ast.Expression, ast.Load)) or type(node) in _OPERATORS:
+        return
+    if isinstance(node, ast.BinOp):
+        if type(node.op) not in _OPERATORS:
+            raise _refuse(f"the operator {type(node.op).__name__}", node, text)
+    elif isinstance(node, ast.UnaryOp):
+        if not isinstance(node.op, _UNARY):
+            raise _refuse(f"the operator {type(node.op).__name__}", node, text)
+    elif isinstance(node, _UNARY):
+        return
+    elif isinstance(node, ast.Constant):
+        value = node.value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _refuse(f"the {type(value).__name__} constant {value!r}", node, text)
+        if isinstance(value, int) and abs(value) > MAX_INTEGER:
+            raise _refuse(f"integers above {MAX_INTEGER:.0e} (write a float)", node, text)
+        if not np.isfinite(value):
+            raise _refuse("non-finite numbers", node, text)
+    elif isinstance(node, ast.Name):
+        if "__" in node.id:
+            raise _refuse(f"double underscores (name {node.id!r})", node, text)
+        if node.id not in VARIABLES + CONSTANTS:
+            hint = " without calling it" if node.id in FUNCTIONS else ""
+            raise _refuse(f"the name {node.id!r}{hint}", node, text)
+    elif isinstance(node, ast.Call):
+        if not isinstance(node.func, ast.Name):
+            raise _refuse("calls of anything but a listed function", node, text)
+        if node.func.id not in FUNCTIONS:
+            what = ("double underscores" if "__" in node.func.id
+                    else "calls of functions not listed")
+            raise _refuse(f"{what} (function {node.func.id!r})", node, text)
+        if len(node.args) != 1 or node.keywords:
+            raise _refuse(f"{node.func.id} with other than one positional argument", node, text)
+    else:
+        what = _DESCRIPTIONS.get(type(node), type(node).__name__)
+        raise _refuse(what, node, text)
+
+
+def check_expression(text):
+    """Parse a formula and check every node of it against the allow-list.
+
+    Parameters
+    ----------
+    text : str
+        A formula in x and y, such as ``"exp(x*y)*sin(y)"`` (``**`` is the power).
+
+    Returns
+    -------
+    ast.Expression
+        The checked syntax tree.
+
+    Raises
+    ------
+    TypeError
+        If ``text`` is not a string.
+    ValueError
+        If it is empty, longer than :data:`MAX_LENGTH`, not one expression,
+        nested deeper than :data:`MAX_DEPTH`, or uses anything off the list;
+        the message names the offending part.
+
+    Examples
+    --------
+    >>> type(check_expression("x**2 + sin(pi*y)")).__name__
+    'Expression'
+    >>> check_expression("__import__('os')")
+    Traceback (most recent call last):
+    ...
+    ValueError: the expression may not use double underscores (function '__import__') ("__import__('os')"); use only numbers, x, y, + - * / **, the constants pi, e and the functions sin, cos, tan, exp, log, sqrt, sinh, cosh, tanh, asin, acos, atan
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"the expression must be a string, got {type(text).__name__}")
+    if not text.strip():
+        raise ValueError("the expression is empty; give a formula in x and y, e.g. 'exp(x*y)'")
+    if len(text) > MAX_LENGTH:
+        raise ValueError(f"the expression has {len(text)} characters, more than {MAX_LENGTH}; "
+                         "give a shorter formula")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"the expression {text!r} is not a valid formula: {exc.msg}"
+                         f"{'' if exc.offset is None else f' (at character {exc.offset})'}") from None
+    except (RecursionError, MemoryError):
+        raise ValueError(f"the expression is nested too deeply (at most {MAX_DEPTH} levels)") from None
+    # depth first, without recursion, before anything walks the tree recursively
+    stack = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ValueError(f"the expression is nested more than {MAX_DEPTH} levels deep; "
+                             "give a simpler formula")
+        _check_node(node, text.strip())
+        # a call's function name was checked with the call; its argument is walked
+        children = node.args if isinstance(node, ast.Call) else ast.iter_child_nodes(node)
+        stack.extend((child, depth + 1) for child in children)
+    return tree
+
+
+def _power(base, exponent):
+    """``base ** exponent``, with a power of two numbers folded in floating point."""
+    import sympy
+
+    if not (base.is_Number and exponent.is_Number):
+        return base ** exponent
+    try:
+        value = float(base) ** float(exponent)
+    except (OverflowError, ZeroDivisionError) as exc:
+        raise ValueError(f"the constant ({base})**({exponent}) cannot be computed "
+                         f"({exc})") from None
+    if isinstance(value, complex) or not np.isfinite(value):
+        raise ValueError(f"the constant ({base})**({exponent}) is not a finite real number")
+    if base.is_Integer and exponent.is_Integer and exponent >= 0 and abs(value) < 2.0 ** 53:
+        return sympy.Integer(int(base) ** int(exponent))
+    return sympy.Float(value)
+
+
+def _symbols():
+    """The sympy symbols x and y (real) of every formula."""
+    import sympy
+
+    return sympy.Symbol("x", real=True), sympy.Symbol("y", real=True)
+
+
+def to_sympy(text):
+    """The sympy expression of a formula, built from its checked syntax tree (no ``eval``).
+
+    Examples
+    --------
+    >>> to_sympy("x**2 + 2**3*y")
+    x**2 + 8*y
+    """
+    import sympy
+
+    tree = check_expression(text)
+    x, y = _symbols()
+    names = {"x": x, "y": y, "pi": sympy.pi, "e": sympy.E}
+
+    def build(node):
+        # depth is bounded by MAX_DEPTH, so this recursion is too
+        if isinstance(node, ast.Expression):
+            return build(node.body)
+        if isinstance(node, ast.Constant):
+            return sympy.Integer(node.value) if isinstance(node.value, int) else sympy.Float(node.value)
+        if isinstance(node, ast.Name):
+            return names[node.id]
+        if isinstance(node, ast.UnaryOp):
+            operand = build(node.operand)
+            return -operand if isinstance(node.op, ast.USub) else operand
+        if isinstance(node, ast.Call):
+            return getattr(sympy, node.func.id)(build(node.args[0]))
+        left, right = build(node.left), build(node.right)
+        if isinstance(node.op, ast.Pow):
+            return _power(left, right)
+        if isinstance(node.op, ast.Div) and right.is_zero:
+            raise ValueError(f"the expression divides by zero ({ast.get_source_segment(text.strip(), node)!r})")
+        return getattr(left, _OPERATORS[type(node.op)])(right)
+
+    return _finite(build(tree), text)
+
+
+def _finite(expression, text, what="the expression"):
+    """``expression``, unless sympy found it infinite or undefined (``log(0)``, ``0/0``)."""
+    import sympy
+
+    if expression.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+        raise ValueError(f"{what} of {text!r} is infinite or undefined ({expression}); choose a "
+                         "formula that is finite on the whole domain")
+    return expression
+
+
+def _field(expression, symbols):
+    """A vectorised numpy function ``f(x, y)`` of a sympy expression, one value per point."""
+    import sympy
+
+    function = sympy.lambdify(symbols, expression, modules="numpy")
+
+    def evaluate(x, y):
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        # non-finite values are not hidden: every solver checks the data it is given
+        with np.errstate(all="ignore"):
+            values = np.asarray(function(x, y), dtype=float)
+        return np.broadcast_to(values, x.shape).copy()
+
+    return evaluate
+
+
+def _sample_points(domain):
+    """Points of the domain and of its boundary at which a formula must be finite."""
+    x0, y0, x1, y1 = domain.bounding_box
+    gx, gy = np.meshgrid(np.linspace(x0, x1, SAMPLES), np.linspace(y0, y1, SAMPLES))
+    grid = np.column_stack([gx.ravel(), gy.ravel()])
+    spacing = min(max(x1 - x0, y1 - y0) / SAMPLES, domain.inradius)
+    return np.vstack([grid[domain.contains(grid)], domain.boundary_nodes(spacing).points])
+
+
+def _check_on_domain(text, fields, domain):
+    """Raise unless every field is finite at the sample points and T is not constant."""
+    points = _sample_points(domain)
+    for name, function in fields.items():
+        values = function(*points.T)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            x, y = points[bad[0]]
+            raise ValueError(f"the {name} of {text!r} is not finite at ({x:.6g}, {y:.6g}) in the "
+                             f"domain ({bad.size} of {len(points)} sample points): choose a "
+                             "formula that is smooth on the whole domain, boundary included")
+    values = fields["solution"](*points.T)
+    largest = float(np.max(np.abs(values)))
+    if not np.ptp(values) > FLAT_TOLERANCE * largest:
+        raise ValueError(f"{text!r} is constant on the domain (it does not depend on x and y "
+                         "there): a manufactured solution must vary")
+
+
+def _boundary_kinds(boundary, tags):
+    """``{tag: (kind, alpha)}`` for every tag: the given ones, Dirichlet for the rest."""
+    if boundary is None:
+        boundary = {}
+    if not isinstance(boundary, dict):
+        raise TypeError("boundary must be a dict {tag: 'dirichlet' | 'neumann' | ('robin', "
+                        f"alpha)}}, got {type(boundary).__name__}")
+    extra = sorted(str(t) for t in boundary if t not in tags)
+    if extra:
+        raise ValueError(f"boundary names tag(s) {extra} that the domain does not have; its "
+                         f"tags are {list(tags)}")
+    kinds = {}
+    for tag in tags:
+        spec = boundary.get(tag, "dirichlet")
+        if isinstance(spec, str) and spec in ("dirichlet", "neumann"):
+            kinds[tag] = (spec, 0.0)
+        elif (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "robin"
+              and isinstance(spec[1], numbers.Real) and not isinstance(spec[1], bool)):
+            kinds[tag] = ("robin", float(spec[1]))   # its sign is checked by Robin
+        else:
+            raise ValueError(f"the condition of tag {tag!r} must be 'dirichlet', 'neumann' or "
+                             f"('robin', alpha) with a number alpha >= 0, got {spec!r}")
+    return kinds
+
+
+def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
+    """The problem whose exact solution is ``expression``, with derived source and boundary data.
+
+    Parameters
+    ----------
+    expression : str
+        T(x, y) as a formula (see :func:`check_expression` for what it may use).
+    domain : sspheat.domains.Domain, optional
+        By default the rectangle [0, a] x [0, b], the domain of the grid
+        problems (so that the rectangle solvers and grid studies can run it).
+    boundary : dict, optional
+        ``{tag: kind}`` with kind ``"dirichlet"``, ``"neumann"`` or
+        ``("robin", alpha)``; tags not named are Dirichlet (all of them by
+        default). The problem's :attr:`~sspheat.problems.Problem.boundary`
+        holds the filled-in conditions: ``Dirichlet(T)``, ``Neumann(dT/dn)``,
+        ``Robin(alpha, dT/dn + alpha T)``.
+    a, b : float
+        The rectangle's sides, when no domain is given.
+
+    Returns
+    -------
+    sspheat.problems.Problem
+        Named ``"mms:" + expression``, with ``exact``, ``gradient``,
+        ``source`` and ``boundary``.
+
+    Raises
+    ------
+    ValueError
+        An expression that is not allowed, is not finite somewhere on the
+        domain (checked on a grid of :data:`SAMPLES` points a side and on
+        boundary nodes), or is constant there; a tag the domain lacks; a
+        condition that is none of the three kinds; no condition that fixes
+        the temperature level (all Neumann).
+    """
+    import sympy
+
+    from . import domains as domain_module
+    from ._boundary_pieces import BoundaryPieces
+    from .conditions import Dirichlet, Neumann, Robin
+    from .problems import Problem
+
+    T = to_sympy(expression)
+    a, b = positive_number(a, "a"), positive_number(b, "b")
+    if domain is None:
+        domain = domain_module.rectangle(a, b)
+    elif not isinstance(domain, domain_module.Domain):
+        raise TypeError(f"domain must be a sspheat.domains.Domain, got {type(domain).__name__}")
+    kinds = _boundary_kinds(boundary, domain.tags)
+    X, Y = _symbols()
+    derived = {"solution": T, "x-derivative": sympy.diff(T, X), "y-derivative": sympy.diff(T, Y)}
+    derived["Laplacian (the source)"] = (sympy.diff(derived["x-derivative"], X)
+                                         + sympy.diff(derived["y-derivative"], Y))
+    fields = {name: _field(_finite(f, expression, f"the {name}"), (X, Y))
+              for name, f in derived.items()}
+    _check_on_domain(expression, fields, domain)
+    exact, gx, gy = fields["solution"], fields["x-derivative"], fields["y-derivative"]
+    pieces = BoundaryPieces(domain)
+
+    def normal_derivative(x, y):
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        n = pieces.outward_normals(np.column_stack([x.ravel(), y.ravel()]))
+        return (n[:, 0] * gx(x, y).ravel() + n[:, 1] * gy(x, y).ravel()).reshape(x.shape)
+
+    def robin_data(alpha):
+        return lambda x, y: normal_derivative(x, y) + alpha * exact(x, y)
+
+    conditions = {}
+    for tag, (kind, alpha) in kinds.items():
+        if kind == "dirichlet":
+            conditions[tag] = Dirichlet(exact)
+        elif kind == "neumann":
+            conditions[tag] = Neumann(normal_derivative)
+        else:
+            conditions[tag] = Robin(alpha, robin_data(alpha))
+    return Problem(f"mms:{expression.strip()}", fields["Laplacian (the source)"], exact, None,
+                   lambda x, y: (gx(x, y), gy(x, y)), a, b, smooth=True, domain=domain,
+                   boundary=conditions)
