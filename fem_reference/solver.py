@@ -1,7 +1,9 @@
-"""scikit-fem reference solution of Txx + Tyy = p with Dirichlet data on a rectangle.
+"""scikit-fem reference solution of Txx + Tyy = p, on a rectangle or on the nodes of a domain.
 
 The weak form is ``int grad T . grad v = -int p v`` for all v vanishing on the
-boundary; Dirichlet values are interpolated at every boundary DOF
+Dirichlet boundary, plus the Neumann and Robin facet terms of
+``problem.boundary`` (:mod:`fem_reference.boundary`, which also states the
+corner rules); Dirichlet values are interpolated at every Dirichlet DOF
 (``basis.doflocs``, so P2/Q2 edge midpoints get their own values), then
 ``condense`` and ``solve``.
 
@@ -38,6 +40,7 @@ import sspheat
 from sspheat._validation import evaluate_field, integer_at_least, one_of, relative_tolerance
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
+from .boundary import apply_conditions, tag_mesh
 from .errors import ErrorQuadrature, check_intorder, check_problem
 from .mesh import node_mesh, tensor_mesh
 
@@ -207,7 +210,8 @@ def _warn_if_loose(rtol, element, degree):
 
 
 def _assemble(problem, basis):
-    """Stiffness matrix, load vector, and a DOF vector holding the Dirichlet data."""
+    """Stiffness matrix and load vector with the boundary conditions' facet terms, a DOF
+    vector holding the Dirichlet data, and the Dirichlet DOFs."""
     # the source is called with 1-D arrays, like sspheat.solve_poisson calls it, and
     # checked before scikit-fem could broadcast a wrongly shaped result over the cells
     x, y = basis.mapping.F(basis.quadrature[0])   # each (cells, quadrature points)
@@ -219,10 +223,7 @@ def _assemble(problem, basis):
 
     A = asm(laplace, basis)
     b = asm(load, basis, source=source)
-    dofs = basis.zeros()
-    boundary = basis.get_dofs().all()
-    dofs[boundary] = evaluate_field(problem.dirichlet, *basis.doflocs[:, boundary], "dirichlet")
-    return A, b, dofs, boundary
+    return apply_conditions(problem, basis, A, b)
 
 
 def _solve_checked(A, b, dofs, boundary, linear, degree):
@@ -251,11 +252,15 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
     ----------
     problem : sspheat.problems.Problem
         Its ``source`` is called with 1-D arrays of the x and y coordinates of
-        the quadrature points, its ``dirichlet`` with those of the boundary
-        DOFs, as ``sspheat.solve_poisson`` calls them: each must return one
-        finite real value per point (an array of the same length), or a
-        scalar for a constant. Anything else (another shape, complex values,
-        NaN) raises, naming the function.
+        the quadrature points, the Dirichlet data of its ``boundary`` with
+        those of the Dirichlet DOFs, the other conditions' data with those of
+        their facets' quadrature points, as ``sspheat.solve_poisson`` calls
+        them: each must return one finite real value per point (an array of
+        the same length), or a scalar for a constant. Anything else (another
+        shape, complex values, NaN) raises, naming the function. The mesh's
+        boundary facets are tagged ``left``, ``right``, ``bottom``, ``top``
+        (:func:`fem_reference.boundary.tag_facets`), the tags of
+        ``problem.domain``, which must be the rectangle [0, a] x [0, b].
     nx, ny : int
         Grid vertices along x and y (>= 2), the same as ``sspheat.uniform_grid``.
     element : {"P1", "P2", "Q1", "Q2"}
@@ -281,7 +286,8 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
     one_of(element, tuple(ELEMENTS), "element")
     options = _options(problem, element, solver, rtol, errors, intorder)
     start = time.perf_counter()
-    mesh = tensor_mesh(nx, ny, problem.a, problem.b, ELEMENTS[element][0])
+    mesh = tag_mesh(tensor_mesh(nx, ny, problem.a, problem.b, ELEMENTS[element][0]),
+                    problem.domain)
     return _solve_on_mesh(problem, mesh, element, time.perf_counter() - start, *options)
 
 
@@ -316,7 +322,7 @@ def solve_on_nodes(problem, nodes, element="P1", solver="auto", rtol=None, error
     one_of(element, TRIANGLE_ELEMENTS, "element")
     options = _options(problem, element, solver, rtol, errors, intorder)
     start = time.perf_counter()
-    mesh = node_mesh(nodes, problem.domain)
+    mesh = tag_mesh(node_mesh(nodes, problem.domain), problem.domain, nodes)
     return _solve_on_mesh(problem, mesh, element, time.perf_counter() - start, *options)
 
 

@@ -1,0 +1,235 @@
+"""Boundary conditions of the FEM reference: tagged facets, Dirichlet DOFs, Neumann and Robin forms.
+
+Every condition of ``problem.boundary`` (see :mod:`sspheat.conditions`) is
+either ``T = g`` (Dirichlet) or ``dT/dn + alpha T = g`` (Neumann: alpha = 0;
+Robin, heat flux, convection). With ``Txx + Tyy = p`` and ``dT/dn = g - alpha T``
+on the natural part of the boundary, the weak form is ::
+
+    int grad T . grad v + sum over Robin facets of int alpha T v
+        = -int p v + sum over Neumann and Robin facets of int g v,
+
+for all v vanishing on the Dirichlet facets. The facet integrals are
+assembled with scikit-fem's ``FacetBasis`` on the facets of each tag (its
+default rule, of degree twice the element's). Dirichlet values are
+interpolated at the DOFs of the Dirichlet facets, then condensed out, as for
+the all-Dirichlet problems (which give the same numbers as before).
+
+Facet tags: :func:`tag_facets` gives every boundary facet of a mesh the tag of
+the domain's piece (polygon edge or circle, :mod:`sspheat._boundary_pieces`)
+on which both its vertices lie (to 1e-9 of the domain's size) and which is
+nearest to its midpoint; a facet with no such piece (not on the domain's
+boundary, or spanning a change of tag) is an error. The tensor meshes of
+``solve_poisson`` are thus tagged ``left``, ``right``, ``bottom``, ``top``,
+and the node meshes of ``solve_on_nodes`` with the domain's tags, checked
+against the nodes' own tags.
+
+Corners, where facets of two tags meet at a vertex:
+
+- A DOF on a Dirichlet facet is fixed: Dirichlet wins over a Neumann or
+  Robin neighbour (whose facet integrals still cover all its facets). The
+  SSPH collocation instead gives a corner node the condition of its own tag.
+- Where two Dirichlet tags with different data meet, the vertex takes the
+  data of the tag of the boundary facet that leaves it with the domain on
+  its left: the tag :mod:`sspheat.domains` gives that corner node.
+
+Examples
+--------
+>>> import sspheat
+>>> from fem_reference import tensor_mesh
+>>> tags = tag_facets(tensor_mesh(3, 3, 1.0, 1.0), sspheat.domains.rectangle(1.0, 1.0))
+>>> {tag: len(facets) for tag, facets in tags.items()}
+{'bottom': 2, 'right': 2, 'top': 2, 'left': 2}
+"""
+
+import numpy as np
+from skfem import BilinearForm, FacetBasis, LinearForm, asm
+
+import sspheat
+from sspheat._boundary_pieces import ON_PIECE_TOLERANCE, BoundaryPieces
+from sspheat._validation import evaluate_field
+
+
+@BilinearForm
+def _boundary_mass(u, v, w):
+    return u * v
+
+
+@LinearForm
+def _boundary_load(v, w):
+    return w.g * v
+
+
+def tag_facets(mesh, domain, nodes=None):
+    """The boundary facets of ``mesh`` on each tagged piece of ``domain``.
+
+    Parameters
+    ----------
+    mesh : skfem.Mesh
+        A 2D mesh of the domain (triangles or quadrilaterals).
+    domain : sspheat.domains.Domain
+    nodes : sspheat.NodeSet, optional
+        The nodes the mesh's vertices are (vertex i is node i). If every tag
+        of their boundary nodes is one of the domain's, each facet's tag must
+        be the tag of one of its two nodes (with the corner convention of
+        :mod:`sspheat.domains`, a facet ending at a corner has one node of
+        each tag).
+
+    Returns
+    -------
+    dict
+        ``{tag: sorted facet indices}``, every tag of the domain in its order.
+
+    Raises
+    ------
+    ValueError
+        A boundary facet that lies on no single piece of the domain's
+        boundary, a tag with no facet, or facet tags that contradict the nodes'.
+    """
+    facets = mesh.boundary_facets()
+    ends = mesh.p[:, mesh.facets[:, facets]]          # (coordinate, end, facet)
+    start, end = ends[:, 0].T, ends[:, 1].T
+    pieces = BoundaryPieces(domain)
+    tolerance = ON_PIECE_TOLERANCE * pieces.size
+    choice = np.empty(len(facets), dtype=int)
+    for part in pieces.chunks(len(facets)):
+        on = (pieces.distances(start[part]) <= tolerance) & (pieces.distances(end[part]) <= tolerance)
+        lost = np.flatnonzero(~on.any(axis=1))
+        if lost.size:
+            i = part.start + int(lost[0])
+            raise ValueError(f"the mesh's boundary facet from ({start[i, 0]:.6g}, {start[i, 1]:.6g}) "
+                             f"to ({end[i, 0]:.6g}, {end[i, 1]:.6g}) does not lie on one piece of "
+                             f"the boundary of domain {domain.name!r} (tags {list(domain.tags)}): "
+                             "mesh that domain, with a vertex at every corner and wherever the "
+                             "tag changes")
+        midpoint_distance = np.where(on, pieces.distances(0.5 * (start[part] + end[part])), np.inf)
+        choice[part] = np.argmin(midpoint_distance, axis=1)
+    tags = pieces.tags[choice]
+    if nodes is not None:
+        _check_against_nodes(mesh, facets, tags, nodes, domain)
+    by_tag = {tag: np.sort(facets[tags == tag]) for tag in domain.tags}
+    empty = [tag for tag, found in by_tag.items() if found.size == 0]
+    if empty:
+        raise ValueError(f"no boundary facet of the mesh lies on the part(s) {empty} of domain "
+                         f"{domain.name!r}: the mesh does not cover that domain")
+    return by_tag
+
+
+def _check_against_nodes(mesh, facets, tags, nodes, domain):
+    """Raise if a facet's tag is neither of its two nodes' tags (nodes tagged like the domain)."""
+    if not isinstance(nodes, sspheat.NodeSet):
+        raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    if not set(nodes.tags[nodes.boundary]) <= set(domain.tags):
+        return   # tagged otherwise (e.g. the default "boundary"): the domain decides alone
+    v0, v1 = mesh.facets[:, facets]
+    wrong = np.flatnonzero((nodes.tags[v0] != tags) & (nodes.tags[v1] != tags))
+    if wrong.size:
+        k = int(wrong[0])
+        i, j = int(v0[k]), int(v1[k])
+        raise ValueError(f"the boundary facet between nodes {i} and {j} lies on the domain's "
+                         f"part {tags[k]!r}, but the nodes are tagged {str(nodes.tags[i])!r} and "
+                         f"{str(nodes.tags[j])!r} ({wrong.size} such facet(s)): the node set's "
+                         "tags do not match its domain")
+
+
+def tag_mesh(mesh, domain, nodes=None):
+    """``mesh`` with its boundary facets named by the domain's tags (``mesh.boundaries``).
+
+    See :func:`tag_facets` for the parameters and checks.
+    """
+    return mesh.with_boundaries(tag_facets(mesh, domain, nodes))
+
+
+def _vertex_tags(mesh):
+    """Each vertex's tag: that of the boundary facet leaving it with the domain on the left
+    ("" for interior vertices)."""
+    own = np.full(mesh.p.shape[1], "", dtype=object)
+    centroids = mesh.p[:, mesh.t].mean(axis=1)                 # (2, cells)
+    for tag, facets in mesh.boundaries.items():
+        v0, v1 = mesh.facets[:, facets]
+        inside = centroids[:, mesh.f2t[0, facets]] - mesh.p[:, v0]
+        along = mesh.p[:, v1] - mesh.p[:, v0]
+        left = along[0] * inside[1] - along[1] * inside[0] > 0
+        own[np.where(left, v0, v1)] = tag
+    return own
+
+
+def _dirichlet_groups(conditions):
+    """The Dirichlet conditions, each once, with the tags that carry it (equal conditions,
+    such as the default one on every tag, are evaluated once on all their DOFs)."""
+    groups = []
+    for tag, condition in conditions.items():
+        if condition.kind != "dirichlet":
+            continue
+        for group in groups:
+            if group[0] == condition:
+                group[1].append(tag)
+                break
+        else:
+            groups.append((condition, [tag]))
+    return groups
+
+
+def _dirichlet_data(problem, condition, points):
+    """A Dirichlet condition's values at the points (2, K); named ``dirichlet`` in error
+    messages when they are the problem's own ``dirichlet`` data (the default boundary)."""
+    if condition.value is problem.dirichlet:
+        return evaluate_field(problem.dirichlet, *points, "dirichlet")
+    return condition.data(*points)
+
+
+def _facets_of(mesh, tags):
+    return np.unique(np.concatenate([mesh.boundaries[tag] for tag in tags]))
+
+
+def apply_conditions(problem, basis, A, b):
+    """Add the Neumann and Robin facet terms and set the Dirichlet DOFs.
+
+    Parameters
+    ----------
+    problem : sspheat.problems.Problem
+        Its ``boundary`` maps every tag of ``basis.mesh.boundaries`` to a condition.
+    basis : skfem.CellBasis
+        On a mesh tagged by :func:`tag_mesh`.
+    A, b : sparse matrix, ndarray
+        The stiffness matrix and the source's load vector.
+
+    Returns
+    -------
+    A, b, dofs, fixed
+        The system with the facet terms, a DOF vector holding the Dirichlet
+        values, and the indices of the fixed (Dirichlet) DOFs, sorted.
+    """
+    mesh = basis.mesh
+    conditions = problem.boundary
+    if mesh.boundaries is None or set(mesh.boundaries) != set(conditions):
+        raise ValueError(f"the mesh's tagged boundaries {sorted(mesh.boundaries or ())} are not "
+                         f"problem {problem.name!r}'s tags {sorted(conditions)}: tag the mesh "
+                         "with fem_reference.boundary.tag_mesh on the problem's domain")
+    for tag, condition in conditions.items():
+        if condition.kind == "dirichlet":
+            continue
+        facet_basis = FacetBasis(mesh, basis.elem, facets=mesh.boundaries[tag])
+        x, y = np.asarray(facet_basis.global_coordinates())   # each (facets, quadrature points)
+        g = condition.data(x.ravel(), y.ravel()).reshape(x.shape)
+        b = b + asm(_boundary_load, facet_basis, g=g)
+        if condition.alpha > 0:
+            A = A + condition.alpha * asm(_boundary_mass, facet_basis)
+    dofs = basis.zeros()
+    groups = _dirichlet_groups(conditions)
+    if not groups:
+        return A, b, dofs, np.zeros(0, dtype=int)
+    times_fixed = np.zeros(basis.N, dtype=int)
+    for condition, tags in groups:
+        group = basis.get_dofs(facets=_facets_of(mesh, tags)).all()
+        dofs[group] = _dirichlet_data(problem, condition, basis.doflocs[:, group])
+        times_fixed[group] += 1
+    if len(groups) > 1:
+        # a corner between two Dirichlet data takes its own tag's (see the module's notes)
+        own = _vertex_tags(mesh)
+        shared = np.flatnonzero(times_fixed[basis.nodal_dofs[0]] > 1)
+        for condition, tags in groups:
+            corner = basis.nodal_dofs[0, shared[np.isin(own[shared], tags)]]
+            if corner.size:
+                dofs[corner] = _dirichlet_data(problem, condition, basis.doflocs[:, corner])
+    fixed = np.flatnonzero(times_fixed)
+    return A, b, dofs, fixed
