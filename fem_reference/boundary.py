@@ -92,12 +92,14 @@ def tag_facets(mesh, domain, nodes=None):
     tolerance = ON_PIECE_TOLERANCE * pieces.size
     choice = np.empty(len(facets), dtype=int)
     for part in pieces.chunks(len(facets)):
-        on = (pieces.distances(start[part]) <= tolerance) & (pieces.distances(end[part]) <= tolerance)
+        on = ((pieces.distances(start[part]) <= tolerance)
+              & (pieces.distances(end[part]) <= tolerance))
         lost = np.flatnonzero(~on.any(axis=1))
         if lost.size:
             i = part.start + int(lost[0])
-            raise ValueError(f"the mesh's boundary facet from ({start[i, 0]:.6g}, {start[i, 1]:.6g}) "
-                             f"to ({end[i, 0]:.6g}, {end[i, 1]:.6g}) does not lie on one piece of "
+            raise ValueError(f"the mesh's boundary facet from ({start[i, 0]:.6g}, "
+                             f"{start[i, 1]:.6g}) to ({end[i, 0]:.6g}, {end[i, 1]:.6g}) does not "
+                             "lie on one piece of "
                              f"the boundary of domain {domain.name!r} (tags {list(domain.tags)}): "
                              "mesh that domain, with a vertex at every corner and wherever the "
                              "tag changes")

@@ -91,7 +91,7 @@ def _refuse(what, node, text):
 
 def _check_node(node, text):
     """Raise unless ``node`` (one node of the tree, not its children) is allowed."""
-    if isinstance(node, (ast.Expression, ast.Load)) or type(node) in _OPERATORS:
+    if isinstance(node, ast.Expression):
         return
     if isinstance(node, ast.BinOp):
         if type(node.op) not in _OPERATORS:
@@ -99,8 +99,6 @@ def _check_node(node, text):
     elif isinstance(node, ast.UnaryOp):
         if not isinstance(node.op, _UNARY):
             raise _refuse(f"the operator {type(node.op).__name__}", node, text)
-    elif isinstance(node, _UNARY):
-        return
     elif isinstance(node, ast.Constant):
         value = node.value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -170,10 +168,11 @@ def check_expression(text):
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        raise ValueError(f"the expression {text!r} is not a valid formula: {exc.msg}"
-                         f"{'' if exc.offset is None else f' (at character {exc.offset})'}") from None
+        where = "" if exc.offset is None else f" (at character {exc.offset})"
+        raise ValueError(f"the expression {text!r} is not a valid formula: {exc.msg}{where}") from None
     except (RecursionError, MemoryError):
-        raise ValueError(f"the expression is nested too deeply (at most {MAX_DEPTH} levels)") from None
+        raise ValueError(f"the expression is nested too deeply (at most {MAX_DEPTH} "
+                         "levels)") from None
     # depth first, without recursion, before anything walks the tree recursively
     stack = [(tree, 0)]
     while stack:
@@ -182,9 +181,10 @@ def check_expression(text):
             raise ValueError(f"the expression is nested more than {MAX_DEPTH} levels deep; "
                              "give a simpler formula")
         _check_node(node, text.strip())
-        # a call's function name was checked with the call; its argument is walked
+        # operators, contexts and a call's function name are checked with their node; the
+        # depth counts the subexpressions
         children = node.args if isinstance(node, ast.Call) else ast.iter_child_nodes(node)
-        stack.extend((child, depth + 1) for child in children)
+        stack.extend((child, depth + 1) for child in children if isinstance(child, ast.expr))
     return tree
 
 
@@ -232,7 +232,8 @@ def to_sympy(text):
         if isinstance(node, ast.Expression):
             return build(node.body)
         if isinstance(node, ast.Constant):
-            return sympy.Integer(node.value) if isinstance(node.value, int) else sympy.Float(node.value)
+            value = node.value
+            return sympy.Integer(value) if isinstance(value, int) else sympy.Float(value)
         if isinstance(node, ast.Name):
             return names[node.id]
         if isinstance(node, ast.UnaryOp):
@@ -244,7 +245,8 @@ def to_sympy(text):
         if isinstance(node.op, ast.Pow):
             return _power(left, right)
         if isinstance(node.op, ast.Div) and right.is_zero:
-            raise ValueError(f"the expression divides by zero ({ast.get_source_segment(text.strip(), node)!r})")
+            segment = ast.get_source_segment(text.strip(), node)
+            raise ValueError(f"the expression divides by zero ({segment!r})")
         return getattr(left, _OPERATORS[type(node.op)])(right)
 
     return _finite(build(tree), text)

@@ -510,6 +510,8 @@ def plate_series(x, y, a, b, biot, tol=1e-10, block=64):
     a, b, biot = positive_number(a, "a"), positive_number(b, "b"), positive_number(biot, "biot")
     tol = _series_tolerance(tol)
     block = integer_at_least(block, 1, "block")
+    if x.size == 0:
+        return tuple(np.zeros(shape) for _ in range(3))
     if np.any(~np.isfinite(x) | ~np.isfinite(y) | (y <= 0) | (y > b)):
         raise ValueError("plate_series is for finite points with 0 < y <= b (on the base y = 0 "
                          "the temperature is the prescribed one)")
