@@ -32,6 +32,13 @@ Corners, where facets of two tags meet at a vertex:
   data of the tag of the boundary facet that leaves it with the domain on
   its left: the tag :mod:`sspheat.domains` gives that corner node.
 
+Curved boundaries are meshed by chords, so data are used slightly off the
+true boundary: Neumann and Robin data at the facets' quadrature points, P2
+Dirichlet data at chord midpoints. Both cost O(h^2): P2 converges at second
+order there, not third (measured on the annulus and the disc; on the
+insulated pipe, whose constant inner temperature is then applied inside the
+hole, P2's H1-seminorm error falls as h^1.5).
+
 Examples
 --------
 >>> import sspheat
