@@ -33,6 +33,7 @@ import scipy.sparse as sp
 from ._validation import as_points, evaluate_field, one_of
 from .basis import (SSPHSettings, StencilError, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
+from .boundary_rows import FLUX_ROWS, boundary_parts, flux_matrix, ghost_particles, node_rows
 from .nodes import NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
@@ -96,6 +97,8 @@ class Solution:
     timings: dict
     settings: SSPHSettings = field(repr=False)
     normalised_laplacian: sp.csr_matrix = field(repr=False)
+    ghosts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    ghost_temperature: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @property
     def laplacian(self):
@@ -133,17 +136,6 @@ class Solution:
         """SSPH estimates (Q2, Q3) of (dT/dx, dT/dy) at ``xy``; shape (K, 2)."""
         ops = self.operators(xy, ("dx", "dy"), stencil_policy)
         return np.column_stack([ops["dx"] @ self.temperature, ops["dy"] @ self.temperature])
-
-
-def _node_operators(nodes, index, derivative, settings):
-    """SSPH operator rows at the nodes ``index``, in normalised coordinates; a
-    StencilError names the node."""
-    try:
-        return _operators(nodes, nodes.points[index], nodes.spacing[index],
-                          _resolve_derivatives((derivative,), settings.order), settings,
-                          units="normalised")
-    except StencilError as error:
-        raise error.relabel(int(index[error.index]), "node") from None
 
 
 def check_dirichlet_problem(nodes):
@@ -250,18 +242,39 @@ def _check_separation(nodes):
                          "separation; remove one of them or move them apart")
 
 
-def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="auto", rtol=1e-10,
-                  **settings):
-    """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
+def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="ghost",
+                  solver="auto", rtol=1e-10, **settings):
+    """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
     Parameters
     ----------
     nodes : NodeSet
-    source, dirichlet : callable
-        ``f(x, y)`` vectorised over arrays; ``source`` is evaluated at the
-        interior nodes, ``dirichlet`` at the boundary nodes.
+    source : callable
+        ``p(x, y)``, vectorised over arrays; evaluated at the interior nodes
+        (and, with ghost nodes, at the Neumann and Robin nodes too).
+    boundary : callable or mapping
+        A callable ``T_bar(x, y)`` prescribes the temperature on every
+        boundary node (the paper's problems); a mapping ``{tag: condition}``
+        gives each tag of ``nodes.tags`` a condition of :mod:`sspheat.conditions`
+        (``Dirichlet``, ``Neumann``, ``Robin``, ``Insulated``, ``HeatFlux``,
+        ``Convection``), see :func:`sspheat.conditions.conditions_for`.
+        Corners between edges of different conditions follow the rule of
+        :mod:`sspheat.boundary_rows`: a corner next to a Dirichlet part is
+        Dirichlet; a Neumann or Robin corner uses the normal of its own edge.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
+    flux_rows : {"ghost", "plain"}
+        The rows of the Neumann and Robin nodes, ``n . grad T + alpha T = g``
+        with the SSPH gradient and n from ``nodes.normals``:
+
+        - ``"ghost"`` (default): one ghost (fictitious) node outside each
+          such node, at ``x_b + Delta_b n_b``, and the node carries both a
+          PDE row and the boundary row (the approach of the Medusa library);
+          the ghosts join the supports of the nodes near them. Measured (Eq.
+          (15) errors, scattered nodes, spacing 0.1 / 0.05 / 0.025 / 0.0125):
+          MEASURED_GHOST
+        - ``"plain"``: the boundary row alone, from the one-sided support.
+          Measured on the same cases: MEASURED_PLAIN
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
     **settings
@@ -271,78 +284,136 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     Returns
     -------
     Solution
+        ``temperature`` at the nodes, in their order; the ghosts' positions
+        and values are ``Solution.ghosts`` and ``Solution.ghost_temperature``.
 
     Raises
     ------
     ValueError
-        On bad input, or a node set whose boundary cannot carry a Dirichlet
-        problem (see :func:`check_dirichlet_problem`).
+        On bad input: a node set whose boundary cannot carry the problem (see
+        :func:`check_dirichlet_problem`), a tag without a condition or a
+        condition for a tag the nodes do not carry, no condition fixing the
+        temperature level (pure Neumann), non-finite data, Neumann or Robin
+        nodes without normals.
     StencilError
         If a node has no sound SSPH stencil.
     sspheat.solvers.SolveError
         If the linear solve cannot be vouched for: non-finite values, a
         residual or a condition number above the limits of :mod:`sspheat.solvers`.
+
+    Examples
+    --------
+    A plate with an insulated right edge and a convective top (T = 1 at the left
+    and bottom, fluid at 0): the top is cooled below the wall temperature.
+
+    >>> import numpy as np, sspheat
+    >>> nodes = sspheat.uniform_grid(9, 9)
+    >>> one = sspheat.Dirichlet(1.0)
+    >>> sol = sspheat.solve_poisson(nodes, lambda x, y: 0 * x,
+    ...                             {"left": one, "bottom": one, "right": sspheat.Insulated(),
+    ...                              "top": sspheat.Convection(h=2.0, T_inf=0.0)})
+    >>> top = nodes.tags == "top"
+    >>> bool(np.all(sol.temperature[top] < 1.0)), bool(np.all(sol.temperature > 0.0))
+    True True
     """
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
     settings = settings_from(settings)
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
+    one_of(flux_rows, FLUX_ROWS, "flux_rows")
     solver, rtol, maxiter = check_solver_options(solver, rtol, MAXITER)
     check_dirichlet_problem(nodes)
     _check_separation(nodes)
-    interior = nodes.interior
-    edge = np.flatnonzero(nodes.boundary)
-    # the PDE rows are in normalised coordinates, where the Laplacian is scale^2 times larger
-    p = evaluate_field(source, *nodes.points[interior].T, "source")
-    with np.errstate(over="ignore"):
-        p = p * nodes.scale * nodes.scale
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"the source times the node set's squared extent ({nodes.scale:.3g}^2) "
-                         "overflows: rescale the problem")
-    t_bar = evaluate_field(dirichlet, *nodes.points[edge].T, "dirichlet")
+    parts = boundary_parts(nodes, boundary)
+    interior, flux, fixed = nodes.interior, parts.flux, parts.dirichlet
     start = time.perf_counter()
-    laplacian = _node_operators(nodes, interior, "laplacian", settings)
-    built = [(interior, laplacian)]
+    particles, with_ghost = (ghost_particles(nodes, flux) if flux_rows == "ghost" and flux.size
+                             else (nodes, flux[:0]))
+    pde = np.sort(np.concatenate([interior, with_ghost])) if with_ghost.size else interior
+    # the rows are in normalised coordinates, where a k-th derivative is scale^k times larger
+    p = _scaled(evaluate_field(source, *nodes.points[pde].T, "source"), nodes.scale, 2,
+                "the source")
+    g = _scaled(parts.g, nodes.scale, 1, "the Neumann / Robin data")
+    laplacian, (L,) = node_rows(particles, nodes, pde, ("laplacian",), settings)
+    built = [(pde, laplacian)]
+    blocks = []   # (rows' nodes, sparse rows over the particles, right-hand side)
+    if flux.size:
+        gradient, (dx, dy) = node_rows(particles, nodes, flux, ("dx", "dy"), settings)
+        built.append((flux, gradient))
+        blocks.append((flux, flux_matrix((dx, dy), flux, parts.normals, parts.alpha,
+                                         nodes.scale, len(particles)), g))
     if boundary_rows == "ssph":
-        edge_rows = _node_operators(nodes, edge, "value", settings)
-        built.append((edge, edge_rows))
+        value_ops, (V,) = node_rows(particles, nodes, fixed, ("value",), settings)
+        built.append((fixed, value_ops))
+        blocks.append((fixed, V, parts.t_bar))
     operators_done = time.perf_counter()
 
-    L = laplacian["laplacian"]
-    _check_enclosed(nodes, interior, L, laplacian.grown)
+    at_interior = np.searchsorted(pde, interior) if with_ghost.size else slice(None)
+    L_interior = L[at_interior] if with_ghost.size else L
+    grown_rows = np.flatnonzero(np.isin(pde[laplacian.grown], interior))
+    _check_enclosed(particles, interior, L_interior,
+                    np.searchsorted(interior, pde[laplacian.grown][grown_rows]))
     if boundary_rows == "ssph":
-        _warn_if_weak(nodes, edge, edge_rows["value"])
-    if boundary_rows == "nodal":
-        # the boundary values are known: move them to the right-hand side and solve for
-        # the interior; negated, the rows have a positive diagonal (an M-matrix on grids)
-        unknowns = interior
-        known = np.zeros(len(nodes))
-        known[edge] = t_bar
-        matrix = L[:, interior]
-        matrix.data *= -1.0   # in place: scipy's negation copies slowly
-        rhs = L @ known - p
-    else:
-        unknowns = np.arange(len(nodes))
-        order_rows = np.concatenate([interior, edge])
-        permutation = np.empty_like(order_rows)
-        permutation[order_rows] = np.arange(order_rows.size)
-        matrix = sp.vstack([L, edge_rows["value"]], format="csr")[permutation]
-        rhs = np.concatenate([p, t_bar])[permutation]
+        _warn_if_weak(nodes, fixed, V)
+    matrix, rhs, unknowns = _assemble(nodes, particles, (pde, L, p), blocks, parts,
+                                      boundary_rows == "nodal")
     assembly_done = time.perf_counter()
 
     grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
     try:
         solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     except SolveError as error:
-        raise SolveError(f"{error}. {_diagnosis(nodes, L, interior, grown)}",
+        raise SolveError(f"{error}. {_diagnosis(nodes, L_interior, interior, grown)}",
                          error.info) from None
     temperature = np.empty(len(nodes))
-    temperature[edge] = t_bar
-    temperature[unknowns] = solved
+    temperature[fixed] = parts.t_bar
+    temperature[unknowns] = solved[:unknowns.size]
     solve_done = time.perf_counter()
 
     timings = {"operators": operators_done - start, "assembly": assembly_done - operators_done,
                "solve": solve_done - assembly_done}
     for step in ("search", "weights", "matrices"):
         timings[step] = sum(ops.timings[step] for _, ops in built)
-    return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings, L)
+    return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings,
+                    L_interior, particles.points[len(nodes):], solved[unknowns.size:])
+
+
+def _scaled(values, scale, power, what):
+    """``values * scale ** power``, refusing an overflow (the rows are in normalised
+    coordinates, where a derivative of order ``power`` is ``scale ** power`` times larger)."""
+    with np.errstate(over="ignore"):
+        for _ in range(power):
+            values = values * scale
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} times the node set's extent ({scale:.3g}) to the power "
+                         f"{power} overflows: rescale the problem")
+    return values
+
+
+def _assemble(nodes, particles, pde_rows, blocks, parts, nodal):
+    """The collocation system ``matrix @ [T(unknowns), T(ghosts)] = rhs`` and ``unknowns``.
+
+    With nodal Dirichlet rows the known temperatures move to the right-hand
+    side and the PDE rows are negated (a positive diagonal, an M-matrix on
+    grids, as for Dirichlet problems); the rows are then sorted by their node,
+    a node's PDE row before its boundary row.
+    """
+    pde, L, p = pde_rows
+    if nodal:
+        unknowns = np.sort(np.concatenate([nodes.interior, parts.flux]))
+        known = np.zeros(len(particles))
+        known[parts.dirichlet] = parts.t_bar
+        columns = np.concatenate([unknowns, np.arange(len(nodes), len(particles))])
+        pde_block = L[:, columns]
+        pde_block.data *= -1.0   # in place: scipy's negation copies slowly
+        stacked = [(pde, pde_block, L @ known - p)]
+        stacked += [(at, rows[:, columns], data - rows @ known) for at, rows, data in blocks]
+    else:
+        unknowns = np.arange(len(nodes))
+        stacked = [(pde, L, p)] + list(blocks)
+    if len(stacked) == 1:
+        return pde_block, stacked[0][2], unknowns
+    at = np.concatenate([b[0] for b in stacked])
+    order = np.argsort(at, kind="stable")
+    matrix = sp.vstack([b[1] for b in stacked], format="csr")[order]
+    return matrix, np.concatenate([b[2] for b in stacked])[order], unknowns
