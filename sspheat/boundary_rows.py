@@ -4,8 +4,9 @@ Every flux condition is ``dT/dn + alpha T = g`` (:mod:`sspheat.conditions`);
 its row at a boundary node is ``n . (Q2, Q3) + alpha T_i = g``, n the outward
 normal (``NodeSet.normals``) and (Q2, Q3) the SSPH estimate of the gradient.
 :func:`boundary_parts` splits the boundary nodes into Dirichlet and flux ones
-(with the corner rule below); :func:`ghost_particles` adds the fictitious
-nodes of ``flux_rows="ghost"``; :func:`flux_operators` builds the rows.
+(with the corner rule below); :func:`constrained_gradient` builds the default
+rows, :func:`ghost_particles` adds the fictitious nodes of ``flux_rows="ghost"``,
+:func:`node_rows` the operators of the other rows, and :func:`flux_matrix` the rows.
 
 Corners
 -------
@@ -22,11 +23,14 @@ leaves it counterclockwise and the bisector of the two edges' normals (see
   different quantity (for a 90 degree corner, ``(g_1 + g_2) / sqrt 2`` minus
   the Robin terms).
 
-A boundary node is a corner where its normal makes an angle of more than
-:data:`CORNER_ANGLE` with both chords to its two nearest boundary nodes'
-perpendiculars (a vertex of interior angle below 120 degrees; a circle needs
-at least 7 nodes not to look like one); its edge's normal is the
-perpendicular of the chord to its nearest boundary node of the same tag.
+A boundary node is a corner where its normal is more than :data:`CORNER_ANGLE`
+away from perpendicular to both chords to its two nearest boundary nodes (a
+vertex of interior angle below 120 degrees keeps the bisector; a circle needs
+at least 7 nodes not to look like a polygon); its edge's normal is the
+perpendicular of the chord to its nearest boundary node of the same tag. Not
+handling corners so costs much: on the unit square with mixed edges (see
+:func:`sspheat.solve_poisson`), the bisector and each corner's own tag gave
+Eq. (15) errors of 2.0, 0.76, 0.40, 0.15 % against 0.56, 0.15, 0.037, 0.0087 %.
 """
 
 from typing import NamedTuple
@@ -40,11 +44,13 @@ from .conditions import conditions_for
 from ._validation import evaluate_field
 from .nodes import NodeSet
 
-FLUX_ROWS = ("ghost", "plain")
+FLUX_ROWS = ("ghost", "constrained", "plain")
 """How Neumann and Robin nodes are treated (see :func:`sspheat.solve_poisson`)."""
 CORNER_ANGLE = np.radians(30.0)
 """A boundary node whose normal is this far from perpendicular to the chords to both its
 nearest boundary nodes is a corner (interior angle below 180 - 2 * 30 = 120 degrees)."""
+GHOST_DISTANCE = 0.5
+"""A ghost node sits this many spacings Delta outside its boundary node, along the normal."""
 GHOST_MIN_DISTANCE = 0.5
 """A ghost node closer than this many spacings Delta to a node or an earlier ghost (at a
 re-entrant corner, the ghosts of the two edges meet) is left out; its boundary node then
@@ -180,7 +186,8 @@ def _check_normals(nodes, flux, normals):
 
 
 def ghost_particles(nodes, flux):
-    """The particles with one ghost node ``x_b + Delta_b n_b`` outside each flux node.
+    """The particles with one ghost node ``x_b + GHOST_DISTANCE Delta_b n_b`` outside each
+    flux node (distances 0.3 to 1 Delta measured: 0.5 was steadiest; see solve_poisson).
 
     Ghosts closer than :data:`GHOST_MIN_DISTANCE` spacings to a node or an
     earlier ghost are left out.
@@ -193,7 +200,7 @@ def ghost_particles(nodes, flux):
         The flux nodes (indices into ``nodes``) that got a ghost, in the
         order of the ghosts.
     """
-    step = nodes.spacing[flux][:, None]
+    step = GHOST_DISTANCE * nodes.spacing[flux][:, None]
     candidates = nodes.points[flux] + step * nodes.normals[flux]
     distance, _ = cKDTree(nodes.points).query(candidates)
     keep = distance >= GHOST_MIN_DISTANCE * step[:, 0]
@@ -235,10 +242,101 @@ def node_rows(particles, nodes, index, derivatives, settings):
                  for name in derivatives]
 
 
-def flux_matrix(gradient, flux, normals, alpha, scale, n_columns):
-    """Rows ``n . grad T + alpha T`` at the flux nodes, in normalised coordinates (where
-    ``alpha`` becomes ``alpha * scale``), from the SSPH ``gradient`` = (dx, dy) operators."""
+def normal_derivative(gradient, normals):
+    """``n . grad`` from the (dx, dy) operators and one normal per row."""
     dx, dy = gradient
-    own = sp.csr_matrix((alpha * scale, (np.arange(flux.size), flux)),
-                        shape=(flux.size, n_columns))
-    return (sp.diags(normals[:, 0]) @ dx + sp.diags(normals[:, 1]) @ dy + own).tocsr()
+    return sp.diags(normals[:, 0]) @ dx + sp.diags(normals[:, 1]) @ dy
+
+
+def flux_matrix(normal_rows, flux, alpha, scale):
+    """Rows ``n . grad T + alpha T`` at the flux nodes, in normalised coordinates (where
+    ``alpha`` becomes ``alpha * scale``), from the rows of ``n . grad``."""
+    own = sp.csr_matrix((alpha * scale, (np.arange(flux.size), flux)), shape=normal_rows.shape)
+    return (normal_rows + own).tocsr()
+
+
+def constrained_gradient(nodes, flux, normals, settings):
+    """SSPH estimates of ``n . grad T`` at the flux nodes from a fit constrained by the PDE.
+
+    The Taylor fit of Eqs. (5)-(8) at a boundary node sees its neighbours on
+    one side only, so the second derivative along the normal, and with it the
+    gradient, is poorly determined. Here the weighted least-squares fit is
+    solved subject to ``Txx + Tyy = p`` at the node (a Lagrange multiplier):
+    with ``C z + c mu = e``, ``c . z = 0`` (c: the Laplacian's Taylor row, e:
+    that of ``n . grad``), the estimate is ``sum_j W_j (P_j . z) T_j + mu p``.
+    Unsound fits (fewer positive weights than Taylor terms, or a system of
+    reciprocal condition below ``min_rcond``) raise, or with
+    ``stencil_policy="grow"`` grow their support as :func:`sspheat.ssph_operators` does.
+
+    Returns
+    -------
+    rows : scipy.sparse.csr_matrix, shape (F, M)
+        The weights of the nodal temperatures, in normalised coordinates.
+    source_weight : ndarray, shape (F,)
+        ``mu``: the weight of the (normalised) source at each flux node.
+    """
+    from .basis import GROWTH_FACTOR, MAX_GROWTH_STEPS
+
+    radius = settings.support_factor * nodes.spacing[flux] / nodes.scale
+    rows, mu = [None] * flux.size, np.zeros(flux.size)
+    pending = np.arange(flux.size)
+    for _ in range(MAX_GROWTH_STEPS + 1):
+        sound, fits = _constrained_fits(nodes, flux[pending], normals[pending], radius[pending],
+                                        settings)
+        for k in np.flatnonzero(sound):
+            rows[pending[k]], mu[pending[k]] = fits[k]
+        if sound.all():
+            break
+        if settings.stencil_policy == "raise":
+            _raise_unsound(nodes, flux[pending[~sound]], "raise support_factor or pass "
+                           "stencil_policy='grow'")
+        pending = pending[~sound]
+        radius[pending] *= GROWTH_FACTOR
+    else:
+        _raise_unsound(nodes, flux[pending], "even with its support grown; check for "
+                       "collinear or isolated particles near it")
+    return sp.vstack(rows, format="csr"), mu
+
+
+def _constrained_fits(nodes, flux, normals, radius, settings):
+    """Per flux node: whether its constrained fit is sound, and (its row, mu)."""
+    from .basis import CUTOFF, _taylor_terms, taylor_exponents
+    from .stencils import find_stencils
+
+    exponents = taylor_exponents(settings.order)
+    terms = len(exponents)
+    points = nodes.search.points[flux]
+    stencil = find_stencils(nodes.search, points, radius)
+    h = radius / CUTOFF
+    q = np.minimum(stencil.distance / h[:, None], CUTOFF)
+    w = np.where(stencil.inside, settings.kernel.shape(q), 0.0)
+    P = _taylor_terms((nodes.search.points[stencil.neighbours] - points[:, None, :])
+                      / h[:, None, None], exponents)
+    kkt = np.zeros((flux.size, terms + 1, terms + 1))
+    kkt[:, :terms, :terms] = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
+    rhs = np.zeros((flux.size, terms + 1))
+    for t, (a, b) in enumerate(exponents):
+        if (a, b) in ((2, 0), (0, 2)):   # Txx + Tyy = 2 (Q20 + Q02) / h^2
+            kkt[:, t, terms] = kkt[:, terms, t] = 2.0 / h ** 2
+        elif (a, b) in ((1, 0), (0, 1)):
+            rhs[:, t] = normals[:, 0 if a else 1] / h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rcond = 1.0 / np.linalg.cond(kkt)
+    sound = ((w > 0).sum(axis=1) >= terms) & (rcond > settings.min_rcond)
+    z = np.zeros_like(rhs)
+    if sound.any():
+        z[sound] = np.linalg.solve(kkt[sound], rhs[sound][..., None])[..., 0]
+    weights = w * np.einsum("nkt,nt->nk", P, z[:, :terms])
+    fits = [(sp.csr_matrix((weights[k][stencil.inside[k]],
+                            (np.zeros(int(stencil.inside[k].sum()), dtype=int),
+                             stencil.neighbours[k][stencil.inside[k]])),
+                           shape=(1, len(nodes))), z[k, terms]) for k in range(flux.size)]
+    return sound, fits
+
+
+def _raise_unsound(nodes, bad, hint):
+    i = int(bad[0])
+    raise StencilError(i, tuple(float(v) for v in nodes.points[i]), 0, None,
+                       f"has too few particles in its support, or they lie so that its "
+                       f"PDE-constrained gradient fit is singular ({bad.size} flux node(s) in "
+                       f"all): {hint}", what="node")

@@ -1,9 +1,10 @@
 """Strong-form (collocation) SSPH solution of the Poisson equation Txx + Tyy = p.
 
 Every interior particle gives a PDE row, the SSPH Laplacian estimate equal to
-the source there; every boundary particle gives a Dirichlet row, either the
-nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
-(``sum_j K_1j T_j = T_bar_i``).
+the source there; every Dirichlet boundary particle gives a Dirichlet row, either
+the nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
+(``sum_j K_1j T_j = T_bar_i``); every Neumann or Robin particle gives a row
+``n . grad T + alpha T = g`` (:mod:`sspheat.boundary_rows`).
 
 A solve refuses to return numbers it cannot vouch for: it checks up front that
 the boundary nodes can carry a Dirichlet problem (:func:`check_dirichlet_problem`),
@@ -33,7 +34,8 @@ import scipy.sparse as sp
 from ._validation import as_points, evaluate_field, one_of
 from .basis import (SSPHSettings, StencilError, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
-from .boundary_rows import FLUX_ROWS, boundary_parts, flux_matrix, ghost_particles, node_rows
+from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
+                            ghost_particles, node_rows, normal_derivative)
 from .nodes import NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
@@ -68,14 +70,19 @@ class Solution:
     temperature : ndarray, shape (M,)
         Nodal temperatures.
     matrix : scipy.sparse.csr_matrix
-        The linear system that was solved, ``matrix @ temperature[unknowns] = rhs``,
-        in the node set's normalised coordinates (derivatives times
-        ``nodes.scale ** 2``). With nodal Dirichlet rows the boundary values are
-        eliminated: it is the interior block of the negated PDE rows. With SSPH
-        boundary rows it is the full (M, M) collocation matrix, one row per node.
+        The linear system that was solved,
+        ``matrix @ [temperature[unknowns], ghost_temperature] = rhs``, in the
+        node set's normalised coordinates (k-th derivatives times
+        ``nodes.scale ** k``). With nodal Dirichlet rows the Dirichlet values
+        are eliminated and the PDE rows negated: for a Dirichlet problem it is
+        the interior block of the negated PDE rows. With SSPH boundary rows
+        every node is an unknown. Rows are sorted by their node (a node with a
+        ghost has its PDE row, then its boundary row).
     rhs : ndarray
     unknowns : ndarray of int
-        The nodes whose temperatures are the unknowns of ``matrix``.
+        The nodes whose temperatures are the unknowns of ``matrix``: the
+        interior, Neumann and Robin nodes (and the Dirichlet ones with SSPH
+        boundary rows).
     grown : ndarray of int
         Nodes whose support ``stencil_policy="grow"`` enlarged.
     solve_info : sspheat.solvers.SolveInfo
@@ -85,6 +92,11 @@ class Solution:
         and ``"solve"``; ``"operators"`` splits into ``"search"``, ``"weights"``
         and ``"matrices"`` (see :class:`SSPHOperators`).
     settings : SSPHSettings
+    normalised_laplacian : scipy.sparse.csr_matrix
+        The PDE rows of the interior nodes in normalised coordinates; with
+        ghost nodes, their columns follow the M nodes'.
+    ghosts, ghost_temperature : ndarray, shapes (K, 2) and (K,)
+        The ghost nodes of ``flux_rows="ghost"`` and their values (K = 0 otherwise).
     """
 
     nodes: NodeSet
@@ -102,7 +114,7 @@ class Solution:
 
     @property
     def laplacian(self):
-        """SSPH Laplacian at the interior nodes in the points' units, shape (n_interior, M)."""
+        """SSPH Laplacian at the interior nodes in the points' units, shape (n_interior, M + K)."""
         return self.normalised_laplacian * (1.0 / self.nodes.scale / self.nodes.scale)
 
     def operators(self, points, derivatives=("value",), stencil_policy=None):
@@ -242,7 +254,7 @@ def _check_separation(nodes):
                          "separation; remove one of them or move them apart")
 
 
-def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="ghost",
+def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="constrained",
                   solver="auto", rtol=1e-10, **settings):
     """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
@@ -263,18 +275,43 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
         Dirichlet; a Neumann or Robin corner uses the normal of its own edge.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
-    flux_rows : {"ghost", "plain"}
+    flux_rows : {"constrained", "ghost", "plain"}
         The rows of the Neumann and Robin nodes, ``n . grad T + alpha T = g``
-        with the SSPH gradient and n from ``nodes.normals``:
+        with n from ``nodes.normals``. Measured Eq. (15) errors (%) on
+        scattered nodes of spacing 0.1, 0.05, 0.025, 0.0125 (seed 0; rate in
+        N^(-1/2)): the insulated pipe (annulus 0.5-1, inner T = 1, outer
+        convecting, h = 2, T_inf = 0), the annulus with T = e^x cos y + x^2 y
+        (inner Dirichlet, outer Robin alpha = 2), the unit square with
+        T = e^(xy) (left and bottom Dirichlet, right Neumann, top Robin 1),
+        the unit disc with T = e^(xy) and a Robin edge (alpha = 1):
 
-        - ``"ghost"`` (default): one ghost (fictitious) node outside each
-          such node, at ``x_b + Delta_b n_b``, and the node carries both a
-          PDE row and the boundary row (the approach of the Medusa library);
-          the ghosts join the supports of the nodes near them. Measured (Eq.
-          (15) errors, scattered nodes, spacing 0.1 / 0.05 / 0.025 / 0.0125):
-          MEASURED_GHOST
-        - ``"plain"``: the boundary row alone, from the one-sided support.
-          Measured on the same cases: MEASURED_PLAIN
+        - ``"constrained"`` (default): the SSPH gradient from a Taylor fit
+          constrained by the PDE at the node
+          (:func:`sspheat.boundary_rows.constrained_gradient`). Pipe 1.8e-1,
+          2.9e-2, 5.9e-3, 1.05e-3 (rate 2.54); annulus 1.0e-1, 2.6e-2,
+          6.6e-3, 1.5e-3 (2.09); square 5.6e-1, 1.5e-1, 3.7e-2, 8.7e-3
+          (2.09); disc 4.8e-1, 1.2e-1, 3.0e-2, 6.9e-3 (2.06). Monotone on
+          every case and seed tried, condition numbers as for Dirichlet
+          problems (up to 7e5), AMG works.
+        - ``"ghost"``: one ghost (fictitious) node outside each such node,
+          at ``x_b + 0.5 Delta_b n_b``, and the node carries both a PDE row
+          and the boundary row (the approach of the Medusa library). Pipe
+          2.1e-1, 4.0e-2, 2.9e-3, 4.5e-4 (3.16); annulus 1.8e-1, 6.7e-2,
+          4.6e-3, 1.1e-3 (2.68); square 3.7e-1, 8.8e-2, 1.8e-2, 3.6e-3
+          (2.33); disc 2.5e-1, 5.3e-2, 1.3e-2, then AMG fails to converge at
+          20,000 nodes. Best at the finest levels, but erratic: a sawtooth of
+          ghost values is nearly invisible to the rows (at ghost distance
+          0.6 Delta, seed 1: 11.5 % at spacing 0.05, condition 5e8).
+        - ``"plain"``: the gradient of the order-2 SSPH fit on the one-sided
+          support. Pipe 3.0e-1, 6.9e-2, 2.4e-2, 1.2e-2 (1.59); annulus
+          7.0e-2, 1.6e-2, 1.2e-2, 7.7e-3 (1.03, stalling); square 5.6e-1,
+          8.7e-2, 1.4e-1, 3.6e-3 (not monotone); disc 6.2e-1, 1.2e-1,
+          3.2e-2, 8.1e-3 (2.10).
+
+        Also measured, not offered: supports of d = 3 at the flux nodes (pipe
+        1.1e-2 plain, 5.0e-3 constrained at the finest level) and order 3 with
+        d = 3 (plain: 1.64 % at spacing 0.025 on the square; constrained:
+        annulus 4.4e-4 but the square's rate 1.71).
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
     **settings
@@ -311,10 +348,11 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
     >>> one = sspheat.Dirichlet(1.0)
     >>> sol = sspheat.solve_poisson(nodes, lambda x, y: 0 * x,
     ...                             {"left": one, "bottom": one, "right": sspheat.Insulated(),
-    ...                              "top": sspheat.Convection(h=2.0, T_inf=0.0)})
+    ...                              "top": sspheat.Convection(h=2.0, T_inf=0.0)},
+    ...                             stencil_policy="grow")   # the grid's corner (1, 1)
     >>> top = nodes.tags == "top"
     >>> bool(np.all(sol.temperature[top] < 1.0)), bool(np.all(sol.temperature > 0.0))
-    True True
+    (True, True)
     """
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
@@ -337,11 +375,16 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
     laplacian, (L,) = node_rows(particles, nodes, pde, ("laplacian",), settings)
     built = [(pde, laplacian)]
     blocks = []   # (rows' nodes, sparse rows over the particles, right-hand side)
-    if flux.size:
-        gradient, (dx, dy) = node_rows(particles, nodes, flux, ("dx", "dy"), settings)
+    if flux_rows == "constrained" and flux.size:
+        normal_rows, source_weight = constrained_gradient(nodes, flux, parts.normals, settings)
+        g = g - source_weight * _scaled(evaluate_field(source, *nodes.points[flux].T, "source"),
+                                        nodes.scale, 2, "the source")
+    elif flux.size:
+        gradient, dxdy = node_rows(particles, nodes, flux, ("dx", "dy"), settings)
         built.append((flux, gradient))
-        blocks.append((flux, flux_matrix((dx, dy), flux, parts.normals, parts.alpha,
-                                         nodes.scale, len(particles)), g))
+        normal_rows = normal_derivative(dxdy, parts.normals)
+    if flux.size:
+        blocks.append((flux, flux_matrix(normal_rows, flux, parts.alpha, nodes.scale), g))
     if boundary_rows == "ssph":
         value_ops, (V,) = node_rows(particles, nodes, fixed, ("value",), settings)
         built.append((fixed, value_ops))
