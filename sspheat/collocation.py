@@ -254,8 +254,8 @@ def _check_separation(nodes):
                          "separation; remove one of them or move them apart")
 
 
-def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="constrained",
-                  solver="auto", rtol=1e-10, **settings):
+def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
+                  flux_rows="constrained", solver="auto", rtol=1e-10, dirichlet=None, **settings):
     """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
     Parameters
@@ -314,6 +314,9 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
         annulus 4.4e-4 but the square's rate 1.71).
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
+    dirichlet : callable, optional
+        The former name of ``boundary``, still accepted as a keyword (with a
+        DeprecationWarning).
     **settings
         The fields of :class:`SSPHSettings` (kernel, support_factor, order,
         stencil_policy, min_rcond, engine); see :func:`sspheat.ssph_operators`.
@@ -356,6 +359,7 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
     """
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    boundary = _boundary_argument(boundary, dirichlet)
     settings = settings_from(settings)
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
     one_of(flux_rows, FLUX_ROWS, "flux_rows")
@@ -419,6 +423,21 @@ def solve_poisson(nodes, source, boundary, *, boundary_rows="nodal", flux_rows="
         timings[step] = sum(ops.timings[step] for _, ops in built)
     return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings,
                     L_interior, particles.points[len(nodes):], solved[unknowns.size:])
+
+
+def _boundary_argument(boundary, dirichlet):
+    """``boundary``, or the deprecated keyword ``dirichlet`` in its place."""
+    if dirichlet is None:
+        if boundary is None:
+            raise TypeError("solve_poisson needs the boundary conditions: a callable T_bar(x, y) "
+                            "or a mapping {tag: condition} as its third argument")
+        return boundary
+    if boundary is not None:
+        raise TypeError("give the boundary conditions once: as boundary (the third argument), "
+                        "not also as dirichlet")
+    warnings.warn("solve_poisson's keyword 'dirichlet' is now 'boundary' (or pass it as the "
+                  "third argument)", DeprecationWarning, stacklevel=3)
+    return dirichlet
 
 
 def _scaled(values, scale, power, what):

@@ -233,3 +233,13 @@ def test_ghost_solution_exposes_its_ghosts():
     np.testing.assert_allclose(sol.ghost_temperature, quadratic(*sol.ghosts.T), atol=1e-9)
     unknowns = np.concatenate([sol.temperature[sol.unknowns], sol.ghost_temperature])
     np.testing.assert_allclose(sol.matrix @ unknowns, sol.rhs, atol=1e-9)
+
+
+def test_the_former_keyword_dirichlet_still_works_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="now 'boundary'"):
+        old = sspheat.solve_poisson(GRID, six, dirichlet=quadratic).temperature
+    np.testing.assert_array_equal(old, sspheat.solve_poisson(GRID, six, quadratic).temperature)
+    with pytest.raises(TypeError, match="give the boundary conditions once"):
+        sspheat.solve_poisson(GRID, six, quadratic, dirichlet=quadratic)
+    with pytest.raises(TypeError, match="needs the boundary conditions"):
+        sspheat.solve_poisson(GRID, six)
