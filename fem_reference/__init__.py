@@ -12,8 +12,10 @@ Examples
 ((153,), 'direct')
 """
 
-from .errors import ErrorQuadrature
-from .export import export_fem, export_point_cloud
+from sspheat.export import export_point_cloud
+from sspheat.quadrature import ErrorQuadrature
+
+from .export import export_fem
 from .mesh import node_mesh, tensor_mesh
 from .solver import ELEMENTS, FEMResult, solve_on_nodes, solve_poisson
 

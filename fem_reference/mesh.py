@@ -8,6 +8,7 @@ import numpy as np
 from skfem import MeshQuad, MeshTri
 
 from sspheat._validation import integer_at_least, one_of, positive_number
+from sspheat.quadrature import AREA_TOLERANCE
 
 
 def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
@@ -41,10 +42,6 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     return MeshTri(points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])]))
 
 
-AREA_TOLERANCE = 0.03
-"""Largest relative difference between a node mesh's area and its domain's: polygons inscribed
-in circles of n nodes miss about 2 pi^2 / (3 n^2) of them (0.6 % of the plate with a hole at
-spacing 0.1)."""
 MIN_ANGLE_SINE = 1e-8
 """Triangles flatter than this (the sine of their smallest angle) are degenerate."""
 

@@ -36,9 +36,9 @@ from skfem.models.poisson import laplace
 
 import sspheat
 from sspheat._validation import evaluate_field, integer_at_least, one_of, relative_tolerance
+from sspheat.quadrature import ErrorQuadrature, check_intorder, check_problem
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
-from .errors import ErrorQuadrature, check_intorder, check_problem
 from .mesh import node_mesh, tensor_mesh
 
 ELEMENTS = {

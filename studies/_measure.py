@@ -30,8 +30,9 @@ import numpy as np
 
 import fem_reference
 import sspheat
-from fem_reference import ErrorQuadrature, node_mesh
+from fem_reference import node_mesh
 from sspheat._validation import evaluate_field
+from sspheat.quadrature import ErrorQuadrature
 
 from ._common import SUPPORT_FACTOR
 

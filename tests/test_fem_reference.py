@@ -116,6 +116,14 @@ def test_vtu_round_trip_for_fem_and_ssph(tmp_path):
     assert back.cells[0].type == "vertex"
 
 
+def test_the_quadrature_and_the_point_cloud_export_are_sspheat_s():
+    # fem_reference serves them from sspheat, which SSPH uses too: one implementation, no copy
+    from sspheat import export, quadrature
+
+    assert fem_reference.ErrorQuadrature is quadrature.ErrorQuadrature
+    assert fem_reference.export_point_cloud is export.export_point_cloud
+
+
 def test_export_rejects_bad_paths(tmp_path):
     res = fem_reference.solve_poisson(problems.example3(), 5, 9)
     with pytest.raises(ValueError, match="ending in .vtu or .xdmf"):

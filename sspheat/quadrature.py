@@ -1,4 +1,4 @@
-"""Continuous error norms by quadrature on a mesh, for any approximate field.
+"""Continuous error norms by quadrature on a triangulation of the domain, for any field.
 
 The same quadrature serves the FEM solution (interpolated by its basis) and
 the SSPH field (``Solution.evaluate`` at the quadrature points), so both
@@ -10,8 +10,9 @@ so a wrong shape cannot be broadcast into a wrong norm.
 Examples
 --------
 >>> import numpy as np, sspheat
->>> from fem_reference import ErrorQuadrature, tensor_mesh
->>> quad = ErrorQuadrature(tensor_mesh(9, 17, 1.0, 2.0), intorder=6)
+>>> from skfem import MeshTri
+>>> mesh = MeshTri.init_tensor(np.linspace(0.0, 1.0, 9), np.linspace(0.0, 2.0, 17))
+>>> quad = ErrorQuadrature(mesh, intorder=6)
 >>> p = sspheat.problems.example3()
 >>> x, y = quad.points.T
 >>> exact = p.exact(x, y)
@@ -23,14 +24,19 @@ import numpy as np
 from skfem import Basis, ElementQuad0, ElementTriP0, MeshQuad1, MeshTri1
 from skfem.quadrature import get_quadrature
 
-import sspheat
-from sspheat._validation import (check_finite, evaluate_field, field_values, integer_at_least,
-                                 real_array)
+from ._validation import (check_finite, evaluate_field, field_values, integer_at_least,
+                          real_array)
+from .problems import Problem
+
+AREA_TOLERANCE = 0.03
+"""Largest relative difference between a mesh's area and its domain's: polygons inscribed
+in circles of n nodes miss about 2 pi^2 / (3 n^2) of them (0.6 % of the plate with a hole at
+spacing 0.1)."""
 
 
 def check_problem(problem):
     """Raise TypeError unless ``problem`` is a :class:`sspheat.problems.Problem`."""
-    if not isinstance(problem, sspheat.problems.Problem):
+    if not isinstance(problem, Problem):
         raise TypeError("problem must be a sspheat.problems.Problem, got "
                         f"{type(problem).__name__}")
     return problem
@@ -96,8 +102,6 @@ class ErrorQuadrature:
                              f"outside problem {problem.name!r}'s domain "
                              f"[{x0:.6g}, {x1:.6g}] x [{y0:.6g}, {y1:.6g}]: mesh the problem's "
                              "domain")
-        from .mesh import AREA_TOLERANCE
-
         area, domain_area = float(self.weights.sum()), problem.domain.area
         if not abs(area - domain_area) <= AREA_TOLERANCE * domain_area:
             raise ValueError(f"the mesh has an area of {area:.6g}, problem {problem.name!r}'s "
