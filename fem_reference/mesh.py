@@ -49,9 +49,11 @@ MIN_ANGLE_SINE = 1e-8
 def node_mesh(nodes, domain):
     """A triangle mesh whose vertices are exactly ``nodes``, in their order, filling ``domain``.
 
-    The Delaunay triangulation of the nodes (in their normalised coordinates),
-    without the triangles whose centroid lies outside the domain: outside a
-    concave corner, across a hole. The result is checked: every node is a
+    The node set's own mesh where it has one (``nodes.cells``, as
+    :func:`sspheat.mesh_nodes` gives); otherwise the Delaunay triangulation of
+    the nodes (in their normalised coordinates), without the triangles whose
+    centroid lies outside the domain: outside a concave corner, across a
+    hole. The result is checked: every node is a
     vertex, no triangle is degenerate, and the vertices on the mesh's
     boundary are exactly the node set's boundary nodes (which fails where the
     boundary nodes are too sparse for the domain's concave parts).
@@ -77,9 +79,15 @@ def node_mesh(nodes, domain):
 
     if not isinstance(nodes, sspheat.NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    if not isinstance(domain, sspheat.domains.Domain):
+        raise TypeError(f"domain must be a sspheat.domains.Domain (such as problem.domain or "
+                        f"sspheat.domains.disc()), got {type(domain).__name__}")
     unit = nodes.search.points
-    triangles = Delaunay(unit).simplices
-    triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
+    if nodes.cells is not None:
+        triangles = nodes.cells
+    else:
+        triangles = Delaunay(unit).simplices
+        triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
     corners = unit[triangles]
     edges = np.roll(corners, -1, axis=1) - corners
     lengths = np.linalg.norm(edges, axis=2)

@@ -291,7 +291,8 @@ def solve_on_nodes(problem, nodes, element="P1", solver="auto", rtol=None, error
 
     The triangulation (:func:`fem_reference.node_mesh`) is constrained to the
     problem's domain, and vertex i is node i, so ``nodal_temperature`` lines
-    up with an SSPH solution on the same :class:`sspheat.NodeSet`.
+    up with an SSPH solution on the same :class:`sspheat.NodeSet`. A node set
+    made from a mesh (:func:`sspheat.mesh_nodes`) is solved on that mesh.
 
     Parameters
     ----------

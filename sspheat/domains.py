@@ -772,12 +772,16 @@ class MeshBoundary(NamedTuple):
         Each boundary loop's vertices, in order with the mesh on the left.
     tags : list of ndarray of str
         ``tags[l][k]``: tag of the facet from ``loops[l][k]`` to the next vertex.
+    cells : list of ndarray of int
+        The mesh's triangle and quad cells: one (K, 3) or (K, 4) array of
+        vertex indices per block of cells.
     """
 
     points: np.ndarray
     used: np.ndarray
     loops: list
     tags: list
+    cells: list
 
 
 def mesh_boundary(mesh_or_path):
@@ -788,7 +792,7 @@ def mesh_boundary(mesh_or_path):
     MeshBoundary
     """
     points, cells, named = _read_mesh(mesh_or_path)
-    cells = [c for c in cells if len(c)]
+    cells = [_cell_indices(c, len(points)) for c in cells if len(c)]
     if not cells:
         raise ValueError("the mesh has no triangle or quad cells, so it has no boundary "
                          "information; pass a 2D mesh of triangles or quads")
@@ -799,7 +803,25 @@ def mesh_boundary(mesh_or_path):
     tags = _facet_tags(edges, named, len(points))
     loops = _loops(edges, points)
     return MeshBoundary(points, used, [edges[loop, 0] for loop in loops],
-                        [tags[loop] for loop in loops])
+                        [tags[loop] for loop in loops], cells)
+
+
+def _cell_indices(cells, n):
+    """A block of cells as an int array of vertex indices in [0, n), or a clear error."""
+    cells = np.asarray(cells)
+    if cells.dtype.kind not in "iu":
+        raise TypeError(f"the mesh's cells must hold integer vertex indices, got {cells.dtype} "
+                        "values; pass cells of an integer type")
+    if cells.ndim != 2:
+        raise ValueError(f"the mesh's cells must be an array of shape (K, 3) or (K, 4), got "
+                         f"shape {cells.shape}")
+    outside = np.flatnonzero(((cells < 0) | (cells >= n)).any(axis=1))
+    if outside.size:
+        k = int(outside[0])
+        raise ValueError(f"mesh cell {k} has vertices {cells[k].tolist()}, but the mesh's "
+                         f"{n} vertices are numbered 0 to {n - 1} ({outside.size} cell(s) "
+                         "affected); fix the mesh's cells")
+    return cells.astype(np.int64)
 
 
 def _read_mesh(mesh_or_path):

@@ -424,7 +424,9 @@ def mesh_nodes(mesh):
     Returns
     -------
     NodeSet
-        The vertices in the mesh's order. Boundary nodes are the vertices of
+        The vertices in the mesh's order, with the mesh's cells as its
+        ``cells`` (quads split into two triangles by :func:`mesh_triangles`).
+        Boundary nodes are the vertices of
         the boundary facets; each takes the tag of the boundary facet that
         leaves it with the mesh on the left (tags as in
         :func:`sspheat.domains.from_mesh`), and its normal is the normalised
@@ -464,4 +466,33 @@ def mesh_nodes(mesh):
         on_boundary[loop] = True
         tags[loop] = loop_tags
         normals[loop] = corner_normals(facet_normals)
-    return NodeSet(boundary.points, on_boundary, tags.astype(str), normals)
+    return NodeSet(boundary.points, on_boundary, tags.astype(str), normals,
+                   cells=mesh_triangles(boundary.points, boundary.cells))
+
+
+def mesh_triangles(points, cells):
+    """Triangles (K, 3) of blocks of triangle and quad cells of vertices ``points``.
+
+    A quad is split along the diagonal whose two halves turn the same way as
+    it: either diagonal of a convex quad (then the one from its first vertex),
+    the one through the reflex vertex of a non-convex one.
+
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> mesh_triangles(square, [np.array([[0, 1, 2, 3]])]).tolist()
+    [[0, 1, 2], [0, 2, 3]]
+    """
+    triangles = [c for c in cells if c.shape[1] == 3]
+    quads = [c for c in cells if c.shape[1] == 4]
+    if quads:
+        q = np.concatenate(quads)
+        corners = points[q]
+
+        def turn(a, b, c):
+            u, v = corners[:, b] - corners[:, a], corners[:, c] - corners[:, a]
+            return np.sign(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+
+        first = (turn(0, 1, 2) == turn(0, 2, 3))[:, None]
+        triangles += [np.where(first, q[:, [0, 1, 2]], q[:, [0, 1, 3]]),
+                      np.where(first, q[:, [0, 2, 3]], q[:, [1, 2, 3]])]
+    return np.concatenate(triangles)

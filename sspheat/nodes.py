@@ -81,6 +81,12 @@ class NodeSet:
 
         :func:`uniform_grid` uses ``"nearest"``, so that d = 2 is the paper's
         h = Delta on its grids (with dx != dy the two rules differ).
+    cells : array_like of int, shape (K, 3), optional, keyword-only
+        Triangles (vertex indices into ``points``) of the mesh the particles
+        are the vertices of, as :func:`sspheat.mesh_nodes` gives them; a method
+        that needs a triangulation of the nodes (the FEM reference, error
+        quadrature) then uses this mesh instead of making one. Default None:
+        the node set is not a mesh's.
 
     Attributes
     ----------
@@ -105,8 +111,9 @@ class NodeSet:
         than two particles, two particles at the same position (closer than
         :data:`DUPLICATE_TOLERANCE` of the extent), an extent outside
         :data:`EXTENT_RANGE`, tags that are empty on a boundary particle or not
-        empty on another, or normals that are not of unit length on boundary
-        particles or not NaN elsewhere.
+        empty on another, normals that are not of unit length on boundary
+        particles or not NaN elsewhere, or cells that are not triangles of
+        integer indices of the points.
     """
 
     points: np.ndarray
@@ -114,6 +121,7 @@ class NodeSet:
     tags: np.ndarray = None
     normals: np.ndarray = None
     spacing_rule: str = field(default="neighbours", kw_only=True)
+    cells: np.ndarray = field(default=None, kw_only=True, repr=False)
     spacing: np.ndarray = field(init=False, repr=False)
     nearest_distance: np.ndarray = field(init=False, repr=False)
     origin: np.ndarray = field(init=False, repr=False)
@@ -125,6 +133,7 @@ class NodeSet:
         boundary = _boundary_mask(self.boundary, points.shape[0])
         tags, normals = _tags_and_normals(self.tags, self.normals, boundary)
         one_of(self.spacing_rule, SPACING_RULES, "spacing_rule")
+        cells = _triangles(self.cells, points.shape[0])
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
         origin, scale = _normalisation(points)
@@ -137,6 +146,9 @@ class NodeSet:
                           ("nearest_distance", nearest), ("origin", origin)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        if cells is not None:
+            cells.setflags(write=False)
+        object.__setattr__(self, "cells", cells)
         object.__setattr__(self, "scale", scale)
         object.__setattr__(self, "search", search)
 
@@ -228,6 +240,24 @@ def _tags_and_normals(tags, normals, boundary):
         raise ValueError(f"normals must be NaN at nodes off the boundary; node "
                          f"{int(not_nan[0])} has {normals[not_nan[0]].tolist()}")
     return tags, normals
+
+
+def _triangles(cells, m):
+    """Validated triangles of vertex indices in [0, m), as a new int array, or None."""
+    if cells is None:
+        return None
+    cells = np.asarray(cells)
+    if cells.ndim != 2 or cells.shape[1] != 3 or len(cells) == 0:
+        raise ValueError(f"cells must be triangles, an array of shape (K, 3) with K >= 1, got "
+                         f"shape {cells.shape}")
+    if cells.dtype.kind not in "iu":
+        raise TypeError(f"cells must hold integer vertex indices, got {cells.dtype} values")
+    outside = np.flatnonzero(((cells < 0) | (cells >= m)).any(axis=1))
+    if outside.size:
+        k = int(outside[0])
+        raise ValueError(f"cell {k} has vertices {cells[k].tolist()}, but the node set's "
+                         f"indices run from 0 to {m - 1} ({outside.size} cell(s) affected)")
+    return cells.astype(np.int64)
 
 
 def _unit_spacing(search, unit, points, rule):

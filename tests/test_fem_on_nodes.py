@@ -102,3 +102,85 @@ def test_second_probe_inputs_are_refused_with_a_message():
         domains.rectangle(1e308, 1e308)
     with pytest.raises(ValueError, match="smoothing length h must be finite and > 0"):
         sspheat.kernels.get_kernel("rgf").weight(np.array([0.1]), 0.0)
+
+
+def _jittered_square_mesh():
+    """A mesh of the unit square with jittered interior vertices and every cell cut along
+    the same diagonal: not the Delaunay triangulation of its vertices (checked where used)."""
+    import skfem
+
+    mesh = skfem.MeshTri.init_tensor(np.linspace(0, 1, 7), np.linspace(0, 1, 7))
+    p = mesh.p.copy()
+    inside = (p > 0).all(axis=0) & (p < 1).all(axis=0)
+    p[:, inside] += np.random.default_rng(3).uniform(-0.04, 0.04, (2, int(inside.sum())))
+    return skfem.MeshTri(p, mesh.t)
+
+
+def test_a_mesh_made_node_set_is_solved_on_its_own_mesh():
+    from scipy.spatial import Delaunay
+
+    mesh = _jittered_square_mesh()
+    nodes = sspheat.mesh_nodes(mesh.with_defaults())
+    np.testing.assert_array_equal(nodes.cells, mesh.t.T)
+    problem = quadratic_problem(domains.rectangle(1.0, 1.0))
+    fem = fem_reference.solve_on_nodes(problem, nodes, element="P1")
+    np.testing.assert_array_equal(fem.basis.mesh.t, mesh.t)
+    np.testing.assert_array_equal(fem.points, nodes.points)
+    # the nodes' own triangulation differs from the mesh, so the test above can fail
+    delaunay = {tuple(sorted(c)) for c in Delaunay(nodes.points).simplices.tolist()}
+    assert delaunay != {tuple(sorted(c)) for c in mesh.t.T.tolist()}
+    # a node set without its cells is triangulated anew
+    plain = sspheat.NodeSet(nodes.points, nodes.boundary)
+    assert plain.cells is None
+    assert not np.array_equal(fem_reference.node_mesh(plain, problem.domain).t, mesh.t)
+
+
+def test_a_quad_mesh_gives_two_triangles_a_quad_and_is_solved_on_them():
+    import skfem
+
+    quads = skfem.MeshQuad().refined(3).with_defaults()
+    nodes = sspheat.mesh_nodes(quads)
+    assert nodes.cells.shape == (2 * quads.t.shape[1], 3)
+    problem = quadratic_problem(domains.rectangle(1.0, 1.0))
+    fem = fem_reference.solve_on_nodes(problem, nodes, element="P2")
+    # scikit-fem orders each triangle's vertices; the triangles themselves are the same
+    np.testing.assert_array_equal(fem.basis.mesh.t.T, np.sort(nodes.cells, axis=1))
+    np.testing.assert_allclose(fem.nodal_temperature, quadratic(*nodes.points.T), atol=1e-9)
+    # a non-convex quad is split through its reflex vertex (1 here): both halves keep the
+    # quad's orientation and cover its area
+    dart = np.array([[0.0, 0.0], [0.4, 0.4], [1.0, 0.0], [0.4, 1.0]])
+    split = sspheat.node_generation.mesh_triangles(dart, [np.array([[0, 1, 2, 3]])])
+    np.testing.assert_array_equal(split, [[0, 1, 3], [1, 2, 3]])
+
+
+def test_node_set_cells_are_checked_and_read_only():
+    points = sspheat.uniform_grid(3, 3).points
+    boundary = np.arange(9) != 4
+    good = np.array([[0, 1, 4], [1, 2, 4]])
+    nodes = sspheat.NodeSet(points, boundary, cells=good)
+    with pytest.raises(ValueError, match="read-only"):
+        nodes.cells[0, 0] = 5
+    for cells, error, match in [
+            (good[:, :2], ValueError, r"shape \(K, 3\)"),
+            (np.zeros((0, 3), int), ValueError, r"shape \(K, 3\) with K >= 1"),
+            (good + 0.0, TypeError, "integer vertex indices"),
+            (good + 8, ValueError, "run from 0 to 8"),
+            (good - 1, ValueError, r"cell 0 has vertices \[-1, 0, 3\]")]:
+        with pytest.raises(error, match=match):
+            sspheat.NodeSet(points, boundary, cells=cells)
+
+
+@pytest.mark.parametrize("change, error, match", [
+    (lambda c: np.where(c == 4, 7, c), ValueError, r"vertices \[0, 1, 7\].* numbered 0 to 4"),
+    (lambda c: np.where(c == 4, -1, c), ValueError, r"vertices \[0, 1, -1\]"),
+    (lambda c: c + 0.5, TypeError, "must hold integer vertex indices, got float64"),
+])
+def test_a_meshio_mesh_with_bad_cell_indices_is_refused(change, error, match):
+    import meshio
+
+    points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]])
+    cells = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    mesh = meshio.Mesh(points, [("triangle", change(cells))])
+    for read in (domains.from_mesh, sspheat.mesh_nodes):
+        with pytest.raises(error, match=match):
+            read(mesh)
