@@ -8,7 +8,7 @@ helpers and point data of :mod:`sspheat.export`.
 import meshio
 
 from sspheat._validation import evaluate_field
-from sspheat.export import check_path, point_data, points_3d
+from sspheat.export import check_path, point_data, points_3d, write_mesh
 from sspheat.quadrature import check_problem
 
 from .solver import FEMResult
@@ -24,6 +24,5 @@ def export_fem(result, path, problem=None):
     exact = None
     if problem is not None and check_problem(problem).exact is not None:
         exact = evaluate_field(problem.exact, *result.points.T, "exact")
-    meshio.Mesh(points_3d(result.points), [(cell, mesh.t.T)],
-                point_data=point_data(result.nodal_temperature, exact)).write(path)
-    return path
+    return write_mesh(meshio.Mesh(points_3d(result.points), [(cell, mesh.t.T)],
+                                  point_data=point_data(result.nodal_temperature, exact)), path)

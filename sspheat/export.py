@@ -8,6 +8,7 @@ point data.
 """
 
 import importlib.util
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,8 @@ FORMATS = (".vtu", ".xdmf")
 
 
 def check_path(path):
-    """``path`` as a Path, if it names a file of :data:`FORMATS` in an existing folder."""
+    """``path`` as a Path, if it names a file of :data:`FORMATS` that can be written: not a
+    folder, in an existing folder this process may write in (and writable if it exists)."""
     path = Path(path)
     if path.suffix not in FORMATS:
         raise ValueError(f"cannot export to {path.name!r}: use a file name ending in "
@@ -26,8 +28,30 @@ def check_path(path):
     if path.suffix == ".xdmf" and importlib.util.find_spec("h5py") is None:
         raise ImportError("writing .xdmf needs the h5py package (pip install h5py); "
                           "or export to .vtu, which needs nothing more")
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot export to {path}: it is a folder; give the name of a "
+                                f"file in it, such as {path / ('solution' + path.suffix)}")
     if not path.parent.exists():
         raise FileNotFoundError(f"cannot export to {path}: folder {path.parent} does not exist")
+    if not path.parent.is_dir():
+        raise NotADirectoryError(f"cannot export to {path}: {path.parent} is a file, not a "
+                                 "folder")
+    target = path if path.exists() else path.parent
+    if not os.access(target, os.W_OK):
+        raise PermissionError(f"cannot export to {path}: no permission to write "
+                              f"{'that file' if target == path else 'in folder ' + str(target)}; "
+                              "choose a path you may write")
+    return path
+
+
+def write_mesh(mesh, path):
+    """``mesh.write(path)`` for a meshio mesh, saying which path the system refused and why
+    (a read-only file system, a full disk) instead of meshio's bare error."""
+    try:
+        mesh.write(path)
+    except OSError as exc:
+        raise type(exc)(f"could not write {path}: {exc.strerror or exc}; choose a path you "
+                        "may write") from exc
     return path
 
 
@@ -53,5 +77,5 @@ def export_point_cloud(points, temperature, path, exact=None):
     temperature = field_values(temperature, len(points), "temperature")
     exact = None if exact is None else field_values(exact, len(points), "exact")
     cells = [("vertex", np.arange(len(points)).reshape(-1, 1))]
-    meshio.Mesh(points_3d(points), cells, point_data=point_data(temperature, exact)).write(path)
-    return path
+    return write_mesh(meshio.Mesh(points_3d(points), cells,
+                                  point_data=point_data(temperature, exact)), path)

@@ -184,3 +184,10 @@ def test_a_meshio_mesh_with_bad_cell_indices_is_refused(change, error, match):
     for read in (domains.from_mesh, sspheat.mesh_nodes):
         with pytest.raises(error, match=match):
             read(mesh)
+
+
+@pytest.mark.parametrize("domain", [None, "disc", (1.0, 2.0)])
+def test_node_mesh_needs_a_domain(domain):
+    nodes = sspheat.scattered_nodes(DOMAINS["disc"], 0.2, seed=0)
+    with pytest.raises(TypeError, match="domain must be a sspheat.domains.Domain .* got"):
+        fem_reference.node_mesh(nodes, domain)

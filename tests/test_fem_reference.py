@@ -130,6 +130,38 @@ def test_export_rejects_bad_paths(tmp_path):
         fem_reference.export_fem(res, tmp_path / "out.txt")
     with pytest.raises(FileNotFoundError, match="does not exist"):
         fem_reference.export_fem(res, tmp_path / "missing" / "out.vtu")
+    (tmp_path / "folder.vtu").mkdir()
+    (tmp_path / "file").write_text("")
+    points = sspheat.uniform_grid(3, 3).points
+    for export in (lambda path: fem_reference.export_fem(res, path),
+                   lambda path: fem_reference.export_point_cloud(points, np.ones(9), path)):
+        with pytest.raises(IsADirectoryError, match="it is a folder; give the name of a file"):
+            export(tmp_path / "folder.vtu")
+        with pytest.raises(NotADirectoryError, match="file is a file, not a folder"):
+            export(tmp_path / "file" / "out.vtu")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder.vtu"]
+
+
+def test_export_to_a_path_without_write_permission_says_so(tmp_path, monkeypatch):
+    # the tests may run as root, whom file modes do not stop: the system's answers are faked
+    from sspheat import export
+
+    res = fem_reference.solve_poisson(problems.example3(), 5, 9)
+    with monkeypatch.context() as patch:
+        patch.setattr(export.os, "access", lambda path, mode: False)
+        with pytest.raises(PermissionError, match="no permission to write in folder"):
+            fem_reference.export_fem(res, tmp_path / "out.vtu")
+        (tmp_path / "old.vtu").write_text("")
+        with pytest.raises(PermissionError, match="no permission to write that file"):
+            fem_reference.export_fem(res, tmp_path / "old.vtu")
+
+    def refuse(mesh, path):
+        raise PermissionError(13, "Read-only file system")
+
+    monkeypatch.setattr(meshio.Mesh, "write", refuse)
+    with pytest.raises(PermissionError, match="could not write .*out.vtu: Read-only file system"):
+        fem_reference.export_point_cloud(sspheat.uniform_grid(3, 3).points, np.ones(9),
+                                         tmp_path / "out.vtu")
 
 
 @pytest.mark.parametrize("kw, error, match", [
