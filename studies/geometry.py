@@ -1,13 +1,14 @@
 """SSPH against FEM on the same scattered nodes of general domains: errors, rates and goals.
 
-    python -m studies.geometry            # the full default study (a few minutes on 2 cores)
-    python -m studies.geometry --quick    # two coarse spacings, well under a minute
+    python -m studies.geometry --jobs 2   # the full default study: 128 node sets, about 5 min
+    python -m studies.geometry --quick    # two coarse spacings and 2 seeds: about a minute
 
-Every problem of ``sspheat.problems.DOMAIN_PROBLEMS`` on scattered nodes of its domain,
-uniform and graded (:func:`graded_spacing`), refined in the spacing, solved by every method
-of ``studies._measure.METHODS`` on the same nodes and measured by one step
-(``studies._measure.measure``). Also compares the two spacing rules of ``sspheat.NodeSet``
-on the same nodes. Writes ``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
+Every problem of :data:`STUDY_PROBLEMS` (Example 1 and ``sspheat.problems.DOMAIN_PROBLEMS``)
+on scattered nodes of its domain, uniform and graded (:func:`graded_spacing`), each from
+several seeds, refined in the spacing, solved by every method of ``studies._measure.METHODS``
+on the same nodes and measured by one step (``studies._measure.measure``); tables and rates
+are of the mean over the seeds, and the spread over the seeds is reported beside them. Also
+compares the two spacing rules of ``sspheat.NodeSet`` on the same nodes. Writes ``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
 and ``figures/geometry_*.png`` into ``--out`` (``reports/`` by default).
 """
 
@@ -27,6 +28,9 @@ from ._common import (check_case_count, describe_failure, failure_lines, finishe
                       markdown_table, palette, parse_names, prepare_out, run_cases, run_header,
                       save_figure, staged_output, study_parser, write_csv, write_text, _items)
 
+STUDY_PROBLEMS = (*problems.DOMAIN_PROBLEMS, "example1")
+"""The problems on other domains, and Example 1 of the paper (its boundary data jump at its
+two hot corners)."""
 NODE_KINDS = ("uniform", "graded", "mesh")
 """Scattered nodes at a constant spacing, scattered nodes graded toward a focus, and the
 vertices of a scikit-fem mesh (only where scikit-fem makes one of the domain: :data:`MESHES`)."""
@@ -41,16 +45,28 @@ MAX_CASE_NODES = 200_000
 """Most nodes per node set: FEM P2 and both SSPH kernels on each stay within minutes."""
 NODES_FIGURE_LEVEL = 3
 SEED = 0
-"""Seed of every node set: the same run gives the same nodes."""
+"""Seed of the node sets drawn and of the spacing-rule comparison: the same run gives the
+same nodes."""
+SEEDS = 3
+"""Scattered node sets per problem, kind and spacing, from seeds 0, 1, ...: their spread says
+how much of a difference between two numbers is the nodes' chance."""
+QUICK_SEEDS = 2
+MAX_SEEDS = 10
 MAX_CASES = 200
-"""The most node sets (problem, kind, spacing) one run takes; the default has 32."""
+"""The most node sets (problem, kind, spacing, seed) one run takes. The default has 128
+(5 problems x 2 scattered kinds x 4 spacings x 3 seeds, and 8 meshes): measured 5 min 20 s
+with --jobs 2 on the project's 2-core machine shared with other runs (load 5 to 6), against
+65-72 s for --quick (44 node sets)."""
 GRADING_FOCUS = {
+    "example1": ((0.0, 2.0), (1.0, 2.0)),   # the hot corners, where the boundary data jump
     "l_shape_corner": (0.0, 0.0),       # the re-entrant corner, where T is singular
     "annulus_smooth": (0.5, 0.0),       # a point of the inner circle
     "disc_exp_xy": (0.5 ** 0.5, 0.5 ** 0.5),   # where e^(xy) is largest on the circle
     "plate_hole_smooth": (0.75, 0.5),   # a point of the hole
 }
-"""The point each problem's graded nodes are refined toward."""
+"""The point (or points: then toward the nearest) each problem's graded nodes are refined
+toward. Example 1's are the corners (0, b) and (a, b) of its default a = 1, b = 2, where
+T = T0 on the top edge meets T = 0 on the sides."""
 GRADING_EXPONENT = 0.5
 """Exponent a of :func:`graded_spacing`. Measured on l_shape_corner (SSPH RSGF, Eq. (15),
 h = 0.1 to 0.035, the distance floored at h^(1/(1-a)) instead of h): a = 1/3 gave a rate of
@@ -74,7 +90,8 @@ SMOOTH = ("annulus_smooth", "disc_exp_xy", "plate_hole_smooth")
 SSPH_METHODS = ("ssph-rsgf", "ssph-rgf")
 ERRORS = {"l2_nodal_percent": "Eq. (15) (%)", "l2_continuous": "continuous L2",
           "h1_seminorm": "H1 seminorm"}
-COLUMNS = (["problem", "node_kind", "method", "spacing", "level", "nodes", "boundary_nodes"]
+COLUMNS = (["problem", "node_kind", "method", "spacing", "level", "seed", "nodes",
+            "boundary_nodes"]
            + list(_measure.ROW_COLUMNS) + ["failure"])
 RULE_COLUMNS = ["problem", "node_kind", "spacing", "nodes", "spacing_rule", "raise_outcome",
                 "grown_nodes", "grow_outcome", "l2_nodal_percent", "condition"]
@@ -90,16 +107,23 @@ COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
 def graded_spacing(h, focus, exponent=GRADING_EXPONENT, length=GRADING_LENGTH):
     """The spacing function of graded nodes: ``h * (max(r, h) / length) ** exponent``.
 
-    r is the distance to ``focus``. At r = ``length`` the spacing is h; toward the focus
-    it shrinks like r^exponent, down to ``h * (h / length) ** exponent`` within h of it
-    (the floor keeps the node count of order (1/h)^2 and node generation fast).
+    r is the distance to ``focus``, a point (x, y) or a sequence of points (then the
+    distance to the nearest). At r = ``length`` the spacing is h; toward a focus it
+    shrinks like r^exponent, down to ``h * (h / length) ** exponent`` within h of it (the
+    floor keeps the node count of order (1/h)^2 and node generation fast).
 
     >>> s = graded_spacing(0.04, (0.0, 0.0))
     >>> [round(float(v), 4) for v in s(np.array([1.0, 0.25, 0.0]), np.zeros(3))]
     [0.04, 0.02, 0.008]
+    >>> two = graded_spacing(0.04, ((0.0, 0.0), (2.0, 0.0)))
+    >>> [round(float(v), 4) for v in two(np.array([0.25, 1.75, 2.0]), np.zeros(3))]
+    [0.02, 0.02, 0.008]
     """
+    foci = np.atleast_2d(np.asarray(focus, float))
+
     def spacing(x, y):
-        r = np.hypot(np.asarray(x, float) - focus[0], np.asarray(y, float) - focus[1])
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        r = np.min([np.hypot(x - fx, y - fy) for fx, fy in foci], axis=0)
         return h * (np.maximum(r, h) / length) ** exponent
     return spacing
 
@@ -130,15 +154,16 @@ def median_edge(mesh):
     return float(np.median(np.hypot(*(ends[:, 0] - ends[:, 1]))))
 
 
-def make_nodes(problem_name, kind, size):
-    """The problem and node set of one case: scattered nodes, uniform at spacing ``size`` or
-    graded toward the problem's :data:`GRADING_FOCUS` with base spacing ``size``; or the
-    vertices of its :data:`MESHES` mesh refined ``size`` times."""
+def make_nodes(problem_name, kind, size, seed=SEED):
+    """The problem and node set of one case: scattered nodes from ``seed``, uniform at
+    spacing ``size`` or graded toward the problem's :data:`GRADING_FOCUS` with base spacing
+    ``size``; or the vertices of its :data:`MESHES` mesh refined ``size`` times (``seed``
+    unused)."""
     problem = problems.get_problem(problem_name)
     if kind == "mesh":
         return problem, sspheat.mesh_nodes(MESHES[problem_name](size))
     spacing = size if kind == "uniform" else graded_spacing(size, GRADING_FOCUS[problem_name])
-    return problem, sspheat.scattered_nodes(problem.domain, spacing, seed=SEED)
+    return problem, sspheat.scattered_nodes(problem.domain, spacing, seed=seed)
 
 
 @dataclass(frozen=True)
@@ -150,6 +175,8 @@ class Case:
     size: float
     """The spacing h of scattered nodes, the refinement level of a mesh."""
     methods: tuple
+    seed: int = None
+    """The seed of scattered nodes; None for a mesh's."""
 
     def columns(self, method):
         """The columns that say which case a row is: known before it runs, or fails."""
@@ -157,12 +184,12 @@ class Case:
             return dict(problem=self.problem, node_kind=self.node_kind, method=method,
                         spacing=median_edge(MESHES[self.problem](self.size)), level=self.size)
         return dict(problem=self.problem, node_kind=self.node_kind, method=method,
-                    spacing=self.size)
+                    spacing=self.size, seed=self.seed)
 
 
 def run_case(case):
     """The rows of one node set, one per method; a method that raises gives a failure row."""
-    problem, nodes = make_nodes(case.problem, case.node_kind, case.size)
+    problem, nodes = make_nodes(case.problem, case.node_kind, case.size, case.seed)
     quadrature = _measure.quadrature_on(nodes, problem.domain)
     size = dict(nodes=len(nodes), boundary_nodes=int(nodes.boundary.sum()))
     rows = []
@@ -176,15 +203,24 @@ def run_case(case):
     return rows
 
 
-def study_cases(problem_names, kinds, spacings, methods, levels=MESH_LEVELS):
-    """Every node set of a run: the mesh kind only for the problems of :data:`MESHES`."""
-    return [Case(p, k, size, tuple(methods)) for p in problem_names for k in kinds
-            for size in (levels if k == "mesh" else spacings) if k != "mesh" or p in MESHES]
+def study_cases(problem_names, kinds, spacings, methods, levels=MESH_LEVELS, seeds=SEEDS):
+    """Every node set of a run: scattered ones from seeds 0 to ``seeds`` - 1, the mesh kind
+    (one node set a level) only for the problems of :data:`MESHES`."""
+    cases = []
+    for p in problem_names:
+        for k in kinds:
+            if k == "mesh":
+                cases += [Case(p, k, level, tuple(methods)) for level in levels if p in MESHES]
+            else:
+                cases += [Case(p, k, h, tuple(methods), seed) for h in spacings
+                          for seed in range(seeds)]
+    return cases
 
 
-def run_study(problem_names, kinds, spacings, methods, jobs=1, levels=MESH_LEVELS):
-    """All rows as a data frame with :data:`COLUMNS`; failed node sets and methods are rows."""
-    cases = study_cases(problem_names, kinds, spacings, methods, levels)
+def run_study(problem_names, kinds, spacings, methods, jobs=1, levels=MESH_LEVELS, seeds=SEEDS):
+    """All rows, one per node set and method, as a data frame with :data:`COLUMNS`; failed
+    node sets and methods are rows."""
+    cases = study_cases(problem_names, kinds, spacings, methods, levels, seeds)
     results = run_cases(run_case, cases, jobs, "geometry")
     rows = []
     for case, result in zip(cases, results):
@@ -193,8 +229,36 @@ def run_study(problem_names, kinds, spacings, methods, jobs=1, levels=MESH_LEVEL
         else:
             rows += result
     frame = pd.DataFrame(rows, columns=COLUMNS)
-    return frame.astype({c: "Int64" for c in ("level", "nodes", "boundary_nodes", "dofs",
-                                              "iterations", "grown_nodes")})
+    return frame.astype({c: "Int64" for c in INTEGER_COLUMNS})
+
+
+INTEGER_COLUMNS = ("level", "seed", "nodes", "boundary_nodes", "dofs", "iterations",
+                   "grown_nodes")
+CASE_KEYS = ["problem", "node_kind", "method", "spacing", "level"]
+"""The columns that name a case up to its seed."""
+
+
+def mean_over_seeds(frame):
+    """One row per case up to its seed: the mean of every number over the seeds (node counts
+    rounded), with :data:`COLUMNS` but ``seed``. A case fails if any of its seeds failed:
+    its failure names them, and it enters no table value or rate."""
+    numbers = [c for c in COLUMNS if c not in CASE_KEYS + ["seed", "solver", "failure"]]
+    rows = []
+    for key, group in frame.groupby(CASE_KEYS, sort=False, dropna=False):
+        row = dict(zip(CASE_KEYS, key))
+        row.update({c: pd.to_numeric(group[c], errors="coerce").astype(float).mean()
+                    for c in numbers})
+        row["solver"] = "/".join(dict.fromkeys(group.solver.dropna()))
+        failed = group[group.failure.notna()]
+        if len(failed):
+            seeds = ", ".join(str(s) for s in failed.seed.dropna())
+            row["failure"] = (f"failed for seed(s) {seeds} of {len(group)}: "
+                              if seeds else "") + str(failed.failure.iloc[0])
+        rows.append(row)
+    mean = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "seed"])
+    integers = [c for c in INTEGER_COLUMNS if c != "seed"]
+    mean[integers] = mean[integers].round()
+    return mean.astype({c: "Int64" for c in integers})
 
 
 def rule_nodes(problem_name, kind, h):
@@ -372,6 +436,96 @@ KIND_NAMES = {"uniform": "uniform scattered", "graded": "graded scattered",
               "mesh": "mesh vertices"}
 
 
+def range_text(values, digits=2):
+    """``"min–max"`` of the finite values, a dash if there are none."""
+    values = np.asarray(values, float)
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return "—"
+    return f"{values.min():.{digits}f}–{values.max():.{digits}f}"
+
+
+def equal_n_gains(frame, problem, method, error="l2_nodal_percent"):
+    """Error on uniform over graded scattered nodes at the same node count: at each finished
+    graded node set whose N lies within the finished uniform ones', the uniform error
+    interpolated linearly in log N, log error, over the graded error. Empty without overlap."""
+    sub = finished(frame[(frame.problem == problem) & (frame.method == method)])
+    sub = sub[np.isfinite(sub[error].astype(float)) & (sub[error].astype(float) > 0)]
+    uniform = sub[sub.node_kind == "uniform"].sort_values("nodes")
+    graded = sub[sub.node_kind == "graded"]
+    if len(uniform) < 2 or graded.empty:
+        return np.array([])
+    log_n = np.log(uniform.nodes.to_numpy(float))
+    log_e = np.log(uniform[error].to_numpy(float))
+    at = np.log(graded.nodes.to_numpy(float))
+    inside = (at >= log_n[0]) & (at <= log_n[-1])
+    return np.exp(np.interp(at[inside], log_n, log_e)) / graded[error].to_numpy(float)[inside]
+
+
+def example1_lines(frame, rates):
+    """Example 1 on uniform and on graded scattered nodes: rates and the gain at equal N."""
+    sub = frame[frame.problem == "example1"]
+    if not {"uniform", "graded"} <= set(sub.node_kind):
+        return []
+    rows = []
+    for m in dict.fromkeys(sub.method):
+        cells = [m]
+        for error in ("l2_nodal_percent", "l2_continuous"):
+            cells += [rate_text(rate_of(rates, "example1", kind, m, error))
+                      for kind in ("uniform", "graded")]
+            cells.append(range_text(equal_n_gains(frame, "example1", m, error)))
+        rows.append(cells)
+    focus = " and ".join(f"({x:g}, {y:g})" for x, y in GRADING_FOCUS["example1"])
+    return ([f"**Example 1 (T = 0 on three edges, T0 on y = b; a = 1, b = 2), nodes graded "
+             f"toward its hot corners {focus}, where the boundary data jump: rates in "
+             "N^(-1/2) on uniform and on graded scattered nodes, and the gain of graded nodes "
+             "at equal N (uniform error over graded error, the uniform one interpolated in "
+             "log N; range over the graded node sets within the uniform ones' N). Eq. (15) weighs "
+             "every node alike, so on graded nodes it weighs the corners' neighbourhood, "
+             "where T is large and least accurate, more than on uniform ones: the continuous "
+             "L2 error is the one comparable between the two kinds. Issue 9 asks to measure "
+             "the gain; no goal is set.**", ""]
+            + markdown_table(["method", "Eq. (15): uniform rate", "graded rate", "gain",
+                              "continuous L2: uniform rate", "graded rate", "gain"], rows)
+            + [""])
+
+
+def seed_rate_range(frame, problem, kind, method, error):
+    """The rates fitted to each seed's node sets, as ``"min–max"``."""
+    sub = frame[(frame.problem == problem) & (frame.node_kind == kind) & (frame.method == method)]
+    return range_text([group_rate(group, error) for _, group in sub.groupby("seed")])
+
+
+def spread_lines(frame, rates):
+    """How far apart the seeds' numbers lie, per problem, scattered node kind and method."""
+    scattered = frame[frame.seed.notna()]
+    seeds = scattered.seed.nunique()
+    if seeds < 2:
+        return []
+    rows = []
+    for (problem, kind, method), group in scattered.groupby(["problem", "node_kind", "method"],
+                                                            sort=False):
+        done = finished(group)
+        ratio = done.groupby("spacing").l2_nodal_percent.agg(
+            lambda v: v.max() / v.min() if len(v) > 1 and v.min() > 0 else np.nan)
+        rows.append([problem, KIND_NAMES[kind], method,
+                     f"{ratio.max():.2f}" if np.isfinite(ratio.max()) else "—",
+                     rate_text(rate_of(rates, problem, kind, method)),
+                     seed_rate_range(frame, problem, kind, method, "l2_nodal_percent"),
+                     rate_text(rate_of(rates, problem, kind, method, "l2_continuous")),
+                     seed_rate_range(frame, problem, kind, method, "l2_continuous")])
+    return ([f"## How much is the nodes' chance: {seeds} seeds", "",
+             f"Each scattered node set was made from seeds 0 to {seeds - 1}; the tables above "
+             "and their rates are of the mean over the seeds. Here: the largest ratio of the "
+             "largest to the smallest Eq. (15) error over the seeds at one spacing, and the "
+             "rate of the mean errors beside the range of the rates fitted to each seed's "
+             "node sets alone. A difference between two methods or node kinds smaller than "
+             "this spread is not a finding.", ""]
+            + markdown_table(["problem", "nodes", "method", "Eq. (15) max/min", "rate (mean)",
+                              "rate per seed", "L2 rate (mean)", "L2 rate per seed"], rows)
+            + [""])
+
+
 def ratio_lines(frame, smooth, ssph):
     """Eq. (15) of SSPH over FEM P1's on every node kind of the smooth problems."""
     rows = []
@@ -447,20 +601,26 @@ def _error_range(values):
     return f"{fmt(values.min(), 2)} to {fmt(values.max(), 2)} %"
 
 
-def report(frame, rates, rules, out, figures):
+def report(frame, mean, rates, rules, out, figures):
+    """``geometry.md``: ``frame`` has a row per node set and method, ``mean`` the means over
+    the seeds (:func:`mean_over_seeds`), ``rates`` their rates (:func:`rate_table`)."""
     lines = run_header("SSPH against FEM on scattered nodes of general domains", "geometry")
     levels = sorted(int(v) for v in frame.level.dropna().unique())
+    seeds = sorted(int(v) for v in frame.seed.dropna().unique())
     lines += [
-        "Each problem on scattered (Poisson-disk) nodes of its domain, seed "
-        f"{SEED}: *uniform* at spacing h, and *graded* with spacing "
-        f"h · (max(r, h) / {GRADING_LENGTH:g})^{GRADING_EXPONENT:g}, r the distance to a focus "
-        "(the L-shape: its re-entrant corner; the smooth problems: a boundary point, to show "
-        "that graded nodes work); and *mesh*: the vertices of a scikit-fem mesh of the domain, "
-        f"refined {', '.join(map(str, levels)) or 'no'} times (h: its median edge; only the "
-        "disc and the L-shape, which scikit-fem meshes without a mesh generator). SSPH: "
+        "Each problem on scattered (Poisson-disk) nodes of its domain, from seed(s) "
+        f"{', '.join(map(str, seeds)) or '—'}: *uniform* at spacing h, and *graded* with "
+        f"spacing h · (max(r, h) / {GRADING_LENGTH:g})^{GRADING_EXPONENT:g}, r the distance "
+        "to a focus (the L-shape: its re-entrant corner; Example 1: the nearer of its two hot "
+        "corners; the smooth problems: a boundary point, to show that graded nodes work); and "
+        "*mesh*: the vertices of a scikit-fem mesh of the domain, refined "
+        f"{', '.join(map(str, levels)) or 'no'} times (h: its median edge; only the disc and "
+        "the L-shape, which scikit-fem meshes without a mesh generator). Tables, rates and "
+        "plots are of the mean over the seeds; their spread is reported at the end. SSPH: "
         "collocation at d = 2 with the 'neighbours' spacing rule, nodal Dirichlet rows, "
-        "stencils that fail refused. FEM: P1 and P2 on the Delaunay "
-        "triangulation of exactly the same nodes.",
+        "stencils that fail refused. FEM: P1 and P2 on exactly the same nodes: the mesh's "
+        "own triangles for mesh vertices, the Delaunay triangulation of the scattered nodes "
+        "in the domain.",
         "",
         "- **Eq. (15)** is the paper's nodal L2 error in percent, over all nodes.",
         "- **continuous L2** and **H1 seminorm** are absolute errors integrated by a degree-"
@@ -471,14 +631,15 @@ def report(frame, rates, rules, out, figures):
         "nodes) over every node set but the coarsest, from those that finished.",
         "",
     ]
-    lines += goal_lines(frame, rates) + failure_lines(
-        frame, ["problem", "nodes", "h", "method"],
-        lambda r: [r.problem, r.node_kind, f"{r.spacing:g}", r.method])
+    lines += goal_lines(mean, rates) + example1_lines(mean, rates) + failure_lines(
+        frame, ["problem", "nodes", "h", "seed", "method"],
+        lambda r: [r.problem, r.node_kind, f"{r.spacing:g}",
+                   "" if pd.isna(r.seed) else r.seed, r.method])
     for name, title in figures:
         lines += [f"**{title}**", "", f"![{title}](figures/{name})", ""]
-    for problem in dict.fromkeys(frame.problem):
-        lines += problem_lines(frame, rates, problem)
-    lines += rule_lines(rules)
+    for problem in dict.fromkeys(mean.problem):
+        lines += problem_lines(mean, rates, problem)
+    lines += spread_lines(frame, rates) + rule_lines(rules)
     write_text(out / "geometry.md", "\n".join(lines))
 
 
@@ -595,6 +756,23 @@ def parse_spacings(text, option="--spacings"):
     return values
 
 
+def parse_seeds(text, option="--seeds"):
+    """The number of seeds, an integer from 1 to :data:`MAX_SEEDS`; ValueError otherwise.
+
+    >>> parse_seeds("3")
+    3
+    >>> parse_seeds("0")
+    Traceback (most recent call last):
+    ...
+    ValueError: --seeds '0' must be a whole number from 1 to 10 (node sets per spacing)
+    """
+    value = text.strip()
+    if not (value.isdigit() and 1 <= int(value) <= MAX_SEEDS):
+        raise ValueError(f"{option} {text!r} must be a whole number from 1 to {MAX_SEEDS} "
+                         "(node sets per spacing)")
+    return int(value)
+
+
 def check_spacings(spacings, problem_names):
     """ValueError if a spacing does not fit a chosen domain, before any work is done."""
     for name in problem_names:
@@ -617,38 +795,44 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true",
                         help=f"spacings {', '.join(map(str, QUICK_SPACINGS))} and mesh "
                              f"refinements {', '.join(map(str, SMALL_MESH_LEVELS))} only")
-    parser.add_argument("--problems", default=",".join(problems.DOMAIN_PROBLEMS),
-                        help="comma-separated, each once, from: "
-                             f"{', '.join(problems.DOMAIN_PROBLEMS)}")
+    parser.add_argument("--problems", default=",".join(STUDY_PROBLEMS),
+                        help=f"comma-separated, each once, from: {', '.join(STUDY_PROBLEMS)}")
     parser.add_argument("--spacings", help="comma-separated base spacings h of the scattered "
                         f"nodes, each once (default {','.join(map(str, DEFAULT_SPACINGS))}); "
                         f"meshes are then refined {', '.join(map(str, SMALL_MESH_LEVELS))} times")
     parser.add_argument("--node-kinds", default=",".join(NODE_KINDS),
                         help=f"comma-separated, each once, from: {', '.join(NODE_KINDS)}")
+    parser.add_argument("--seeds",
+                        help=f"scattered node sets per problem, kind and spacing, from seeds 0, "
+                             f"1, ... (1 to {MAX_SEEDS}; default {SEEDS}, {QUICK_SEEDS} with "
+                             "--quick)")
     args = parser.parse_args(argv)
     if args.spacings is not None and args.quick:
         parser.error("give --spacings or --quick, not both")
     try:
-        problem_names = parse_names(args.problems, list(problems.DOMAIN_PROBLEMS), "problem")
+        problem_names = parse_names(args.problems, list(STUDY_PROBLEMS), "problem")
         kinds = parse_names(args.node_kinds, list(NODE_KINDS), "node kind", "--node-kinds")
         spacings = (parse_spacings(args.spacings) if args.spacings is not None
                     else list(QUICK_SPACINGS if args.quick else DEFAULT_SPACINGS))
         check_spacings(spacings, problem_names)
+        seeds = (parse_seeds(args.seeds) if args.seeds is not None
+                 else QUICK_SEEDS if args.quick else SEEDS)
     except ValueError as exc:
         parser.error(str(exc))
     small = args.quick or args.spacings is not None
     levels = SMALL_MESH_LEVELS if small else MESH_LEVELS
-    check_case_count(parser, len(study_cases(problem_names, kinds, spacings, (), levels)),
-                     MAX_CASES, "--problems, --node-kinds and --spacings")
+    check_case_count(parser, len(study_cases(problem_names, kinds, spacings, (), levels, seeds)),
+                     MAX_CASES, "--problems, --node-kinds, --spacings and --seeds")
     out = prepare_out(parser, args.out)
     detail = max(spacings) if small else MAP_SPACING
     rules_h = max(spacings) if small else RULES_SPACING
 
     with staged_output(parser, out) as stage:
         frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs,
-                          levels)
+                          levels, seeds)
+        mean = mean_over_seeds(frame)
         rules = run_rules(problem_names, rules_h, args.jobs)
-        rates = rate_table(frame)
+        rates = rate_table(mean)
         write_csv(stage / "geometry.csv", frame)   # data first: plots cannot lose them
         write_csv(stage / "geometry_spacing_rules.csv", rules)
         figures = [("geometry_nodes.png", f"The node sets (scattered at h = "
@@ -656,18 +840,18 @@ def main(argv=None):
                     "boundary nodes coloured by tag, interior nodes grey"),
                    ("geometry_error_maps.png", f"|T_h − T| at the nodes, uniform nodes at h = "
                     f"{detail:g}: SSPH RSGF (left) and FEM P1 (right), one colour scale a row")]
-        report(frame, rates, rules, stage, figures)
+        report(frame, mean, rates, rules, stage, figures)
         plot_nodes(problem_names, kinds, stage / "figures" / "geometry_nodes.png")
         plot_error_maps(problem_names, detail, stage / "figures" / "geometry_error_maps.png")
-        plotted = finished(frame).problem.unique()
+        plotted = finished(mean).problem.unique()
         for problem in plotted:
-            plot_convergence(frame, problem,
+            plot_convergence(mean, problem,
                              stage / "figures" / f"geometry_convergence_{problem}.png")
     print(f"wrote {out / 'geometry.md'}, {out / 'geometry.csv'}, "
           f"{out / 'geometry_spacing_rules.csv'} and {len(plotted) + 2} figures")
     failed = frame.failure.notna().sum()
     if failed:
-        print(f"{failed} of {len(frame)} cases did not finish: listed in {out / 'geometry.md'}",
+        print(f"{failed} of {len(frame)} cases (node sets and methods) did not finish: listed in {out / 'geometry.md'}",
               file=sys.stderr)
 
 

@@ -130,9 +130,13 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     assert result.returncode == 0, result.stderr
     frame = pd.read_csv(tmp_path / "geometry.csv")
     assert list(frame.columns) == geometry.COLUMNS
-    # uniform and graded at 2 spacings, and the mesh refined twice (SMALL_MESH_LEVELS)
-    assert len(frame) == 3 * 2 * len(_measure.METHODS) and frame.failure.isna().all()
+    # uniform and graded at 2 spacings from SEEDS seeds each, and the mesh refined twice
+    # (SMALL_MESH_LEVELS, one node set a level)
+    scattered = 2 * 2 * geometry.SEEDS
+    assert len(frame) == (scattered + 2) * len(_measure.METHODS) and frame.failure.isna().all()
     assert sorted(frame.level.dropna().unique()) == list(geometry.SMALL_MESH_LEVELS)
+    assert sorted(frame.seed.dropna().unique()) == list(range(geometry.SEEDS))
+    assert frame[frame.node_kind == "mesh"].seed.isna().all()
     rules = pd.read_csv(tmp_path / "geometry_spacing_rules.csv")
     assert set(rules.spacing_rule) == {"nearest", "neighbours"}
     for name in ("nodes", "error_maps", "convergence_disc_exp_xy"):
@@ -140,6 +144,7 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     text = (tmp_path / "geometry.md").read_text()
     assert "python -m studies.geometry --problems disc_exp_xy" in text
     assert "## Goals of issue 9, as measured" in text and "met**" in text
+    assert f"## How much is the nodes' chance: {geometry.SEEDS} seeds" in text
 
 
 @pytest.mark.parametrize("args, message", [
@@ -152,6 +157,9 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     (["--spacings", "0.1", "--quick"], "not both"),
     (["--node-kinds", "gmsh"], "unknown node kind 'gmsh'"),
     (["--jobs", "0"], "--jobs must be at least 1"),
+    (["--seeds", "0"], "--seeds '0' must be a whole number from 1 to 10"),
+    (["--seeds", "2.5"], "--seeds '2.5' must be a whole number"),
+    (["--seeds", "10", "--spacings", "0.1,0.07,0.05"], "make 304 cases; one run takes at most 200"),
     (["--out", ""], "--out is empty"),
 ])
 def test_bad_arguments_exit_2_with_one_line(args, message, capsys, tmp_path):
@@ -185,3 +193,66 @@ def test_the_goals_are_judged_from_the_numbers(factor, power, rate, ratio):
     row = next(line for line in lines if line.startswith("| annulus_smooth | ssph-rsgf"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[2].startswith(f"{2 * power:.2f}") and cells[3] == rate and cells[5] == ratio
+
+
+def test_example1_is_graded_toward_both_hot_corners():
+    problem, nodes = geometry.make_nodes("example1", "graded", 0.1)
+    _, uniform = geometry.make_nodes("example1", "uniform", 0.1)
+    assert problem.name == "example1" and problem.domain.area == 2.0
+    for corner in geometry.GRADING_FOCUS["example1"]:
+        near = lambda pts: int((np.hypot(*(pts - corner).T) < 0.2).sum())
+        # measured: 47 and 48 nodes within 0.2 of a corner against 9 and 9 on uniform nodes
+        assert near(nodes.points) > 3 * near(uniform.points)
+
+
+def test_seeds_give_different_node_sets_and_the_mean_is_over_them(monkeypatch):
+    cases = geometry.study_cases(["disc_exp_xy"], ["uniform", "mesh"], [0.3], ["fem-P1"],
+                                 levels=(2,), seeds=3)
+    assert [(c.node_kind, c.seed) for c in cases] == [("uniform", 0), ("uniform", 1),
+                                                      ("uniform", 2), ("mesh", None)]
+    a, b = (geometry.make_nodes("disc_exp_xy", "uniform", 0.3, seed)[1] for seed in (0, 1))
+    assert len(a) != len(b) or not np.array_equal(a.points, b.points)
+    frame = geometry.run_study(["disc_exp_xy"], ["uniform", "mesh"], [0.3, 0.2], ["fem-P1"],
+                               levels=(2,), seeds=3)
+    mean = geometry.mean_over_seeds(frame)
+    assert len(mean) == 3 and "seed" not in mean.columns
+    for h, group in frame[frame.node_kind == "uniform"].groupby("spacing"):
+        row = mean[(mean.node_kind == "uniform") & (mean.spacing == h)].iloc[0]
+        assert row.l2_continuous == pytest.approx(group.l2_continuous.mean(), rel=1e-12)
+        assert row.nodes == round(group.nodes.mean())
+    # one failed seed makes the mean's case a failure, which enters no rate
+    frame["failure"] = frame.failure.astype(object)
+    frame.loc[frame.index[1], "failure"] = "SolveError: cannot vouch"
+    mean = geometry.mean_over_seeds(frame)
+    failed = mean[mean.failure.notna()]
+    assert len(failed) == 1 and failed.failure.iloc[0].startswith("failed for seed(s) 1 of 3")
+    assert np.isnan(geometry.rate_of(geometry.rate_table(mean), "disc_exp_xy", "uniform",
+                                     "fem-P1"))
+
+
+def test_the_gain_at_equal_n_interpolates_the_uniform_errors():
+    rows = [dict(problem="example1", node_kind=kind, method="fem-P1", spacing=h, nodes=n,
+                 l2_continuous=e, failure=np.nan)
+            for kind, h, n, e in (("uniform", 0.1, 100, 1.0), ("uniform", 0.05, 400, 0.25),
+                                  ("graded", 0.1, 200, 0.1), ("graded", 0.05, 800, 0.01))]
+    gains = geometry.equal_n_gains(pd.DataFrame(rows), "example1", "fem-P1", "l2_continuous")
+    # at N = 200 the uniform error is 1/2 (rate 2 in N^(-1/2)); N = 800 lies outside
+    np.testing.assert_allclose(gains, [5.0])
+
+
+def test_the_seed_spread_is_reported_from_each_seeds_fit():
+    rows = []
+    for seed, power in ((0, 0.9), (1, 1.1)):
+        for h, n in ((0.2, 100), (0.1, 400), (0.05, 1600)):
+            error = n ** -power
+            rows.append(dict(problem="disc_exp_xy", node_kind="uniform", method="ssph-rsgf",
+                             spacing=h, level=pd.NA, seed=seed, nodes=n, l2_nodal_percent=error,
+                             l2_continuous=error, h1_seminorm=error, failure=np.nan))
+    frame = pd.DataFrame(rows)
+    mean = frame.groupby(geometry.CASE_KEYS, dropna=False, as_index=False).mean(numeric_only=True)
+    mean["failure"] = np.nan
+    lines = geometry.spread_lines(frame, geometry.rate_table(mean))
+    row = next(line for line in lines if line.startswith("| disc_exp_xy"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[5] == "1.80–2.20" and cells[7] == "1.80–2.20"
+    assert float(cells[3]) == pytest.approx(1600 ** 0.2, abs=0.01)
