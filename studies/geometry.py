@@ -616,7 +616,8 @@ def report(frame, mean, rates, rules, out, figures):
         "*mesh*: the vertices of a scikit-fem mesh of the domain, refined "
         f"{', '.join(map(str, levels)) or 'no'} times (h: its median edge; only the disc and "
         "the L-shape, which scikit-fem meshes without a mesh generator). Tables, rates and "
-        "plots are of the mean over the seeds; their spread is reported at the end. SSPH: "
+        "plots are of the mean over the seeds (in the plots, a bar spans the seeds' range); "
+        "their spread is reported at the end. SSPH: "
         "collocation at d = 2 with the 'neighbours' spacing rule, nodal Dirichlet rows, "
         "stencils that fail refused. FEM: P1 and P2 on exactly the same nodes: the mesh's "
         "own triangles for mesh vertices, the Delaunay triangulation of the scattered nodes "
@@ -708,8 +709,12 @@ def plot_error_maps(problem_names, h, path):
     save_figure(path, fig)
 
 
-def plot_convergence(frame, problem, path):
-    """Eq. (15) and continuous L2 error against N, per method; a line style per node kind."""
+def plot_convergence(frame, problem, path, seeds=None):
+    """Eq. (15) and continuous L2 error against N, per method; a line style per node kind.
+
+    ``frame`` holds the means over the seeds; with ``seeds``, the rows of every seed, a
+    vertical bar at each point spans the seeds' smallest to largest error.
+    """
     plt = _pyplot()
     sub = finished(frame[frame.problem == problem])
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
@@ -721,6 +726,9 @@ def plot_convergence(frame, problem, path):
             ax.loglog(group.nodes, group[error], marker=marker, linestyle=line,
                       color=colours[method],
                       label=f"{method}, {kind}")
+            if seeds is not None:
+                low, high = seed_extremes(seeds, problem, kind, method, error, group.spacing)
+                ax.vlines(group.nodes, low, high, color=colours[method], alpha=0.6, lw=1.5)
         if len(sub):
             n = np.array([sub.nodes.min(), sub.nodes.max()], float)
             anchor = sub[error].median()
@@ -729,6 +737,15 @@ def plot_convergence(frame, problem, path):
         ax.set_ylabel(ERRORS[error])
         ax.set_title(f"{problem}: {ERRORS[error]}")
     save_figure(path, fig, axes, legend_size=7)
+
+
+def seed_extremes(frame, problem, kind, method, error, spacings):
+    """The smallest and the largest ``error`` over the finished seeds at each of ``spacings``
+    (NaN where none finished)."""
+    sub = finished(frame[(frame.problem == problem) & (frame.node_kind == kind)
+                         & (frame.method == method)])
+    by_spacing = sub.groupby("spacing")[error].agg(["min", "max"]).reindex(spacings)
+    return by_spacing["min"].to_numpy(float), by_spacing["max"].to_numpy(float)
 
 
 def parse_spacings(text, option="--spacings"):
@@ -846,7 +863,7 @@ def main(argv=None):
         plotted = finished(mean).problem.unique()
         for problem in plotted:
             plot_convergence(mean, problem,
-                             stage / "figures" / f"geometry_convergence_{problem}.png")
+                             stage / "figures" / f"geometry_convergence_{problem}.png", frame)
     print(f"wrote {out / 'geometry.md'}, {out / 'geometry.csv'}, "
           f"{out / 'geometry_spacing_rules.csv'} and {len(plotted) + 2} figures")
     failed = frame.failure.notna().sum()
