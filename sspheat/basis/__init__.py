@@ -28,12 +28,16 @@ Examples
 True
 """
 
+from ..kernels import CUTOFF
 from .errors import StencilError
+from .growth import GROWTH_FACTOR, MAX_GROWTH, MAX_GROWTH_STEPS
 from .operators import SSPHOperators, _evaluation_points, _operators, ssph_operators
 from .settings import DEFAULT_SUPPORT_FACTOR, SSPHSettings, settings_from
-from .taylor import NAMED_DERIVATIVES, _resolve_derivatives, taylor_exponents
+from .taylor import NAMED_DERIVATIVES, _resolve_derivatives, _taylor_terms, taylor_exponents
 
-# the underscored names are the package's interface to sspheat.collocation
-__all__ = ["DEFAULT_SUPPORT_FACTOR", "NAMED_DERIVATIVES", "SSPHOperators", "SSPHSettings",
-           "StencilError", "settings_from", "ssph_operators", "taylor_exponents",
-           "_evaluation_points", "_operators", "_resolve_derivatives"]
+# every name sspheat.basis had before it became a package, which the modules of the SSPH
+# equations (collocation, boundary rows) import; the underscored ones are for them only
+__all__ = ["CUTOFF", "DEFAULT_SUPPORT_FACTOR", "GROWTH_FACTOR", "MAX_GROWTH", "MAX_GROWTH_STEPS",
+           "NAMED_DERIVATIVES", "SSPHOperators", "SSPHSettings", "StencilError", "settings_from",
+           "ssph_operators", "taylor_exponents", "_evaluation_points", "_operators",
+           "_resolve_derivatives", "_taylor_terms"]
