@@ -8,6 +8,7 @@ import numpy as np
 from skfem import MeshQuad, MeshTri
 
 from sspheat._validation import integer_at_least, one_of, positive_number
+from sspheat.quadrature import AREA_TOLERANCE
 
 
 def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
@@ -41,10 +42,6 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     return MeshTri(points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])]))
 
 
-AREA_TOLERANCE = 0.03
-"""Largest relative difference between a node mesh's area and its domain's: polygons inscribed
-in circles of n nodes miss about 2 pi^2 / (3 n^2) of them (0.6 % of the plate with a hole at
-spacing 0.1)."""
 MIN_ANGLE_SINE = 1e-8
 """Triangles flatter than this (the sine of their smallest angle) are degenerate."""
 
@@ -52,9 +49,11 @@ MIN_ANGLE_SINE = 1e-8
 def node_mesh(nodes, domain):
     """A triangle mesh whose vertices are exactly ``nodes``, in their order, filling ``domain``.
 
-    The Delaunay triangulation of the nodes (in their normalised coordinates),
-    without the triangles whose centroid lies outside the domain: outside a
-    concave corner, across a hole. The result is checked: every node is a
+    The node set's own mesh where it has one (``nodes.cells``, as
+    :func:`sspheat.mesh_nodes` gives); otherwise the Delaunay triangulation of
+    the nodes (in their normalised coordinates), without the triangles whose
+    centroid lies outside the domain: outside a concave corner, across a
+    hole. The result is checked: every node is a
     vertex, no triangle is degenerate, and the vertices on the mesh's
     boundary are exactly the node set's boundary nodes (which fails where the
     boundary nodes are too sparse for the domain's concave parts).
@@ -80,9 +79,15 @@ def node_mesh(nodes, domain):
 
     if not isinstance(nodes, sspheat.NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    if not isinstance(domain, sspheat.domains.Domain):
+        raise TypeError(f"domain must be a sspheat.domains.Domain (such as problem.domain or "
+                        f"sspheat.domains.disc()), got {type(domain).__name__}")
     unit = nodes.search.points
-    triangles = Delaunay(unit).simplices
-    triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
+    if nodes.cells is not None:
+        triangles = nodes.cells
+    else:
+        triangles = Delaunay(unit).simplices
+        triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
     corners = unit[triangles]
     edges = np.roll(corners, -1, axis=1) - corners
     lengths = np.linalg.norm(edges, axis=2)
