@@ -311,7 +311,7 @@ def test_non_finite_source_or_boundary_values_are_refused(data, bad, which):
         return values
 
     fields = {"source": problem.source, "dirichlet": problem.dirichlet, which: spoilt}
-    assert_refused(lambda: sspheat.solve_poisson(nodes, **fields), f"{which}(x, y)",
+    assert_refused(lambda: sspheat.solve_poisson(nodes, fields["source"], fields["dirichlet"]), f"{which}(x, y)",
                    "NaN or infinite")
 
 
@@ -324,4 +324,4 @@ def test_fields_of_the_wrong_shape_are_refused(shape, which):
     problem = problems.example3()
     fields = {"source": problem.source, "dirichlet": problem.dirichlet,
               which: lambda x, y: np.ones(shape)}
-    assert_refused(lambda: sspheat.solve_poisson(nodes, **fields), f"{which}(x, y)", "shape")
+    assert_refused(lambda: sspheat.solve_poisson(nodes, fields["source"], fields["dirichlet"]), f"{which}(x, y)", "shape")
