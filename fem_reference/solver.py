@@ -38,10 +38,10 @@ from skfem.models.poisson import laplace
 
 import sspheat
 from sspheat._validation import evaluate_field, integer_at_least, one_of, relative_tolerance
+from sspheat.quadrature import ErrorQuadrature, check_intorder, check_problem
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
 from .boundary import apply_conditions, tag_mesh
-from .errors import ErrorQuadrature, check_intorder, check_problem
 from .mesh import node_mesh, tensor_mesh
 
 ELEMENTS = {
@@ -297,7 +297,8 @@ def solve_on_nodes(problem, nodes, element="P1", solver="auto", rtol=None, error
 
     The triangulation (:func:`fem_reference.node_mesh`) is constrained to the
     problem's domain, and vertex i is node i, so ``nodal_temperature`` lines
-    up with an SSPH solution on the same :class:`sspheat.NodeSet`.
+    up with an SSPH solution on the same :class:`sspheat.NodeSet`. A node set
+    made from a mesh (:func:`sspheat.mesh_nodes`) is solved on that mesh.
 
     Parameters
     ----------

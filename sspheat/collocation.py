@@ -1,9 +1,10 @@
 """Strong-form (collocation) SSPH solution of the Poisson equation Txx + Tyy = p.
 
 Every interior particle gives a PDE row, the SSPH Laplacian estimate equal to
-the source there; every boundary particle gives a Dirichlet row, either the
-nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
-(``sum_j K_1j T_j = T_bar_i``).
+the source there; every Dirichlet boundary particle gives a Dirichlet row, either
+the nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
+(``sum_j K_1j T_j = T_bar_i``); every Neumann or Robin particle gives a row
+``n . grad T + alpha T = g`` (:mod:`sspheat.boundary_rows`).
 
 A solve refuses to return numbers it cannot vouch for: it checks up front that
 the boundary nodes can carry a Dirichlet problem (:func:`check_dirichlet_problem`),
@@ -33,6 +34,8 @@ import scipy.sparse as sp
 from ._validation import as_points, evaluate_field, one_of
 from .basis import (SSPHSettings, StencilError, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
+from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
+                            ghost_particles, node_rows, normal_derivative)
 from .nodes import NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
@@ -67,14 +70,19 @@ class Solution:
     temperature : ndarray, shape (M,)
         Nodal temperatures.
     matrix : scipy.sparse.csr_matrix
-        The linear system that was solved, ``matrix @ temperature[unknowns] = rhs``,
-        in the node set's normalised coordinates (derivatives times
-        ``nodes.scale ** 2``). With nodal Dirichlet rows the boundary values are
-        eliminated: it is the interior block of the negated PDE rows. With SSPH
-        boundary rows it is the full (M, M) collocation matrix, one row per node.
+        The linear system that was solved,
+        ``matrix @ [temperature[unknowns], ghost_temperature] = rhs``, in the
+        node set's normalised coordinates (k-th derivatives times
+        ``nodes.scale ** k``). With nodal Dirichlet rows the Dirichlet values
+        are eliminated and the PDE rows negated: for a Dirichlet problem it is
+        the interior block of the negated PDE rows. With SSPH boundary rows
+        every node is an unknown. Rows are sorted by their node (a node with a
+        ghost has its PDE row, then its boundary row).
     rhs : ndarray
     unknowns : ndarray of int
-        The nodes whose temperatures are the unknowns of ``matrix``.
+        The nodes whose temperatures are the unknowns of ``matrix``: the
+        interior, Neumann and Robin nodes (and the Dirichlet ones with SSPH
+        boundary rows).
     grown : ndarray of int
         Nodes whose support ``stencil_policy="grow"`` enlarged.
     solve_info : sspheat.solvers.SolveInfo
@@ -84,6 +92,11 @@ class Solution:
         and ``"solve"``; ``"operators"`` splits into ``"search"``, ``"weights"``
         and ``"matrices"`` (see :class:`SSPHOperators`).
     settings : SSPHSettings
+    normalised_laplacian : scipy.sparse.csr_matrix
+        The PDE rows of the interior nodes in normalised coordinates; with
+        ghost nodes, their columns follow the M nodes'.
+    ghosts, ghost_temperature : ndarray, shapes (K, 2) and (K,)
+        The ghost nodes of ``flux_rows="ghost"`` and their values (K = 0 otherwise).
     """
 
     nodes: NodeSet
@@ -96,10 +109,12 @@ class Solution:
     timings: dict
     settings: SSPHSettings = field(repr=False)
     normalised_laplacian: sp.csr_matrix = field(repr=False)
+    ghosts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    ghost_temperature: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @property
     def laplacian(self):
-        """SSPH Laplacian at the interior nodes in the points' units, shape (n_interior, M)."""
+        """SSPH Laplacian at the interior nodes in the points' units, shape (n_interior, M + K)."""
         return self.normalised_laplacian * (1.0 / self.nodes.scale / self.nodes.scale)
 
     def operators(self, points, derivatives=("value",), stencil_policy=None):
@@ -133,17 +148,6 @@ class Solution:
         """SSPH estimates (Q2, Q3) of (dT/dx, dT/dy) at ``xy``; shape (K, 2)."""
         ops = self.operators(xy, ("dx", "dy"), stencil_policy)
         return np.column_stack([ops["dx"] @ self.temperature, ops["dy"] @ self.temperature])
-
-
-def _node_operators(nodes, index, derivative, settings):
-    """SSPH operator rows at the nodes ``index``, in normalised coordinates; a
-    StencilError names the node."""
-    try:
-        return _operators(nodes, nodes.points[index], nodes.spacing[index],
-                          _resolve_derivatives((derivative,), settings.order), settings,
-                          units="normalised")
-    except StencilError as error:
-        raise error.relabel(int(index[error.index]), "node") from None
 
 
 def check_dirichlet_problem(nodes):
@@ -250,20 +254,69 @@ def _check_separation(nodes):
                          "separation; remove one of them or move them apart")
 
 
-def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="auto", rtol=1e-10,
-                  **settings):
-    """Solve ``Txx + Tyy = source`` with ``T = dirichlet`` on the boundary nodes by SSPH collocation.
+def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
+                  flux_rows="constrained", solver="auto", rtol=1e-10, dirichlet=None, **settings):
+    """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
     Parameters
     ----------
     nodes : NodeSet
-    source, dirichlet : callable
-        ``f(x, y)`` vectorised over arrays; ``source`` is evaluated at the
-        interior nodes, ``dirichlet`` at the boundary nodes.
+    source : callable
+        ``p(x, y)``, vectorised over arrays; evaluated at the interior nodes
+        (and, with ghost nodes, at the Neumann and Robin nodes too).
+    boundary : callable or mapping
+        A callable ``T_bar(x, y)`` prescribes the temperature on every
+        boundary node (the paper's problems); a mapping ``{tag: condition}``
+        gives each tag of ``nodes.tags`` a condition of :mod:`sspheat.conditions`
+        (``Dirichlet``, ``Neumann``, ``Robin``, ``Insulated``, ``HeatFlux``,
+        ``Convection``), see :func:`sspheat.conditions.conditions_for`.
+        Corners between edges of different conditions follow the rule of
+        :mod:`sspheat.boundary_rows`: a corner next to a Dirichlet part is
+        Dirichlet; a Neumann or Robin corner uses the normal of its own edge.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
+    flux_rows : {"constrained", "ghost", "plain"}
+        The rows of the Neumann and Robin nodes, ``n . grad T + alpha T = g``
+        with n from ``nodes.normals``. Measured Eq. (15) errors (%) on
+        scattered nodes of spacing 0.1, 0.05, 0.025, 0.0125 (seed 0; rate in
+        N^(-1/2)): the insulated pipe (annulus 0.5-1, inner T = 1, outer
+        convecting, h = 2, T_inf = 0), the annulus with T = e^x cos y + x^2 y
+        (inner Dirichlet, outer Robin alpha = 2), the unit square with
+        T = e^(xy) (left and bottom Dirichlet, right Neumann, top Robin 1),
+        the unit disc with T = e^(xy) and a Robin edge (alpha = 1):
+
+        - ``"constrained"`` (default): the SSPH gradient from a Taylor fit
+          constrained by the PDE at the node
+          (:func:`sspheat.boundary_rows.constrained_gradient`). Pipe 1.8e-1,
+          2.9e-2, 5.9e-3, 1.05e-3 (rate 2.54); annulus 1.0e-1, 2.6e-2,
+          6.6e-3, 1.5e-3 (2.09); square 5.6e-1, 1.5e-1, 3.7e-2, 8.7e-3
+          (2.09); disc 4.8e-1, 1.2e-1, 3.0e-2, 6.9e-3 (2.06). Monotone on
+          every case and seed tried, condition numbers as for Dirichlet
+          problems (up to 7e5), AMG works.
+        - ``"ghost"``: one ghost (fictitious) node outside each such node,
+          at ``x_b + 0.5 Delta_b n_b``, and the node carries both a PDE row
+          and the boundary row (the approach of the Medusa library). Pipe
+          2.1e-1, 4.0e-2, 2.9e-3, 4.5e-4 (3.16); annulus 1.8e-1, 6.7e-2,
+          4.6e-3, 1.1e-3 (2.68); square 3.7e-1, 8.8e-2, 1.8e-2, 3.6e-3
+          (2.33); disc 2.5e-1, 5.3e-2, 1.3e-2, then AMG fails to converge at
+          20,000 nodes. Best at the finest levels, but erratic: a sawtooth of
+          ghost values is nearly invisible to the rows (at ghost distance
+          0.6 Delta, seed 1: 11.5 % at spacing 0.05, condition 5e8).
+        - ``"plain"``: the gradient of the order-2 SSPH fit on the one-sided
+          support. Pipe 3.0e-1, 6.9e-2, 2.4e-2, 1.2e-2 (1.59); annulus
+          7.0e-2, 1.6e-2, 1.2e-2, 7.7e-3 (1.03, stalling); square 5.6e-1,
+          8.7e-2, 1.4e-1, 3.6e-3 (not monotone); disc 6.2e-1, 1.2e-1,
+          3.2e-2, 8.1e-3 (2.10).
+
+        Also measured, not offered: supports of d = 3 at the flux nodes (pipe
+        1.1e-2 plain, 5.0e-3 constrained at the finest level) and order 3 with
+        d = 3 (plain: 1.64 % at spacing 0.025 on the square; constrained:
+        annulus 4.4e-4 but the square's rate 1.71).
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
+    dirichlet : callable, optional
+        The former name of ``boundary``, still accepted as a keyword (with a
+        DeprecationWarning).
     **settings
         The fields of :class:`SSPHSettings` (kernel, support_factor, order,
         stencil_policy, min_rcond, engine); see :func:`sspheat.ssph_operators`.
@@ -271,78 +324,158 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     Returns
     -------
     Solution
+        ``temperature`` at the nodes, in their order; the ghosts' positions
+        and values are ``Solution.ghosts`` and ``Solution.ghost_temperature``.
 
     Raises
     ------
     ValueError
-        On bad input, or a node set whose boundary cannot carry a Dirichlet
-        problem (see :func:`check_dirichlet_problem`).
+        On bad input: a node set whose boundary cannot carry the problem (see
+        :func:`check_dirichlet_problem`), a tag without a condition or a
+        condition for a tag the nodes do not carry, no condition fixing the
+        temperature level (pure Neumann), non-finite data, Neumann or Robin
+        nodes without normals.
     StencilError
         If a node has no sound SSPH stencil.
     sspheat.solvers.SolveError
         If the linear solve cannot be vouched for: non-finite values, a
         residual or a condition number above the limits of :mod:`sspheat.solvers`.
+
+    Examples
+    --------
+    A plate with an insulated right edge and a convective top (T = 1 at the left
+    and bottom, fluid at 0): the top is cooled below the wall temperature.
+
+    >>> import numpy as np, sspheat
+    >>> nodes = sspheat.uniform_grid(9, 9)
+    >>> one = sspheat.Dirichlet(1.0)
+    >>> sol = sspheat.solve_poisson(nodes, lambda x, y: 0 * x,
+    ...                             {"left": one, "bottom": one, "right": sspheat.Insulated(),
+    ...                              "top": sspheat.Convection(h=2.0, T_inf=0.0)},
+    ...                             stencil_policy="grow")   # the grid's corner (1, 1)
+    >>> top = nodes.tags == "top"
+    >>> bool(np.all(sol.temperature[top] < 1.0)), bool(np.all(sol.temperature > 0.0))
+    (True, True)
     """
     if not isinstance(nodes, NodeSet):
         raise TypeError(f"nodes must be a sspheat.NodeSet, got {type(nodes).__name__}")
+    boundary = _boundary_argument(boundary, dirichlet)
     settings = settings_from(settings)
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
+    one_of(flux_rows, FLUX_ROWS, "flux_rows")
     solver, rtol, maxiter = check_solver_options(solver, rtol, MAXITER)
     check_dirichlet_problem(nodes)
     _check_separation(nodes)
-    interior = nodes.interior
-    edge = np.flatnonzero(nodes.boundary)
-    # the PDE rows are in normalised coordinates, where the Laplacian is scale^2 times larger
-    p = evaluate_field(source, *nodes.points[interior].T, "source")
-    with np.errstate(over="ignore"):
-        p = p * nodes.scale * nodes.scale
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"the source times the node set's squared extent ({nodes.scale:.3g}^2) "
-                         "overflows: rescale the problem")
-    t_bar = evaluate_field(dirichlet, *nodes.points[edge].T, "dirichlet")
+    parts = boundary_parts(nodes, boundary)
+    interior, flux, fixed = nodes.interior, parts.flux, parts.dirichlet
     start = time.perf_counter()
-    laplacian = _node_operators(nodes, interior, "laplacian", settings)
-    built = [(interior, laplacian)]
+    particles, with_ghost = (ghost_particles(nodes, flux) if flux_rows == "ghost" and flux.size
+                             else (nodes, flux[:0]))
+    pde = np.sort(np.concatenate([interior, with_ghost])) if with_ghost.size else interior
+    # the rows are in normalised coordinates, where a k-th derivative is scale^k times larger
+    p = _scaled(evaluate_field(source, *nodes.points[pde].T, "source"), nodes.scale, 2,
+                "the source")
+    g = _scaled(parts.g, nodes.scale, 1, "the Neumann / Robin data")
+    laplacian, (L,) = node_rows(particles, nodes, pde, ("laplacian",), settings)
+    built = [(pde, laplacian)]
+    blocks = []   # (rows' nodes, sparse rows over the particles, right-hand side)
+    if flux_rows == "constrained" and flux.size:
+        normal_rows, source_weight = constrained_gradient(nodes, flux, parts.normals, settings)
+        g = g - source_weight * _scaled(evaluate_field(source, *nodes.points[flux].T, "source"),
+                                        nodes.scale, 2, "the source")
+    elif flux.size:
+        gradient, dxdy = node_rows(particles, nodes, flux, ("dx", "dy"), settings)
+        built.append((flux, gradient))
+        normal_rows = normal_derivative(dxdy, parts.normals)
+    if flux.size:
+        blocks.append((flux, flux_matrix(normal_rows, flux, parts.alpha, nodes.scale), g))
     if boundary_rows == "ssph":
-        edge_rows = _node_operators(nodes, edge, "value", settings)
-        built.append((edge, edge_rows))
+        value_ops, (V,) = node_rows(particles, nodes, fixed, ("value",), settings)
+        built.append((fixed, value_ops))
+        blocks.append((fixed, V, parts.t_bar))
     operators_done = time.perf_counter()
 
-    L = laplacian["laplacian"]
-    _check_enclosed(nodes, interior, L, laplacian.grown)
+    at_interior = np.searchsorted(pde, interior) if with_ghost.size else slice(None)
+    L_interior = L[at_interior] if with_ghost.size else L
+    grown_rows = np.flatnonzero(np.isin(pde[laplacian.grown], interior))
+    _check_enclosed(particles, interior, L_interior,
+                    np.searchsorted(interior, pde[laplacian.grown][grown_rows]))
     if boundary_rows == "ssph":
-        _warn_if_weak(nodes, edge, edge_rows["value"])
-    if boundary_rows == "nodal":
-        # the boundary values are known: move them to the right-hand side and solve for
-        # the interior; negated, the rows have a positive diagonal (an M-matrix on grids)
-        unknowns = interior
-        known = np.zeros(len(nodes))
-        known[edge] = t_bar
-        matrix = L[:, interior]
-        matrix.data *= -1.0   # in place: scipy's negation copies slowly
-        rhs = L @ known - p
-    else:
-        unknowns = np.arange(len(nodes))
-        order_rows = np.concatenate([interior, edge])
-        permutation = np.empty_like(order_rows)
-        permutation[order_rows] = np.arange(order_rows.size)
-        matrix = sp.vstack([L, edge_rows["value"]], format="csr")[permutation]
-        rhs = np.concatenate([p, t_bar])[permutation]
+        _warn_if_weak(nodes, fixed, V)
+    matrix, rhs, unknowns = _assemble(nodes, particles, (pde, L, p), blocks, parts,
+                                      boundary_rows == "nodal")
     assembly_done = time.perf_counter()
 
     grown = np.sort(np.concatenate([rows[ops.grown] for rows, ops in built]))
     try:
         solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     except SolveError as error:
-        raise SolveError(f"{error}. {_diagnosis(nodes, L, interior, grown)}",
+        raise SolveError(f"{error}. {_diagnosis(nodes, L_interior, interior, grown)}",
                          error.info) from None
     temperature = np.empty(len(nodes))
-    temperature[edge] = t_bar
-    temperature[unknowns] = solved
+    temperature[fixed] = parts.t_bar
+    temperature[unknowns] = solved[:unknowns.size]
     solve_done = time.perf_counter()
 
     timings = {"operators": operators_done - start, "assembly": assembly_done - operators_done,
                "solve": solve_done - assembly_done}
     for step in ("search", "weights", "matrices"):
         timings[step] = sum(ops.timings[step] for _, ops in built)
-    return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings, L)
+    return Solution(nodes, temperature, matrix, rhs, unknowns, grown, info, timings, settings,
+                    L_interior, particles.points[len(nodes):], solved[unknowns.size:])
+
+
+def _boundary_argument(boundary, dirichlet):
+    """``boundary``, or the deprecated keyword ``dirichlet`` in its place."""
+    if dirichlet is None:
+        if boundary is None:
+            raise TypeError("solve_poisson needs the boundary conditions: a callable T_bar(x, y) "
+                            "or a mapping {tag: condition} as its third argument")
+        return boundary
+    if boundary is not None:
+        raise TypeError("give the boundary conditions once: as boundary (the third argument), "
+                        "not also as dirichlet")
+    warnings.warn("solve_poisson's keyword 'dirichlet' is now 'boundary' (or pass it as the "
+                  "third argument)", DeprecationWarning, stacklevel=3)
+    return dirichlet
+
+
+def _scaled(values, scale, power, what):
+    """``values * scale ** power``, refusing an overflow (the rows are in normalised
+    coordinates, where a derivative of order ``power`` is ``scale ** power`` times larger)."""
+    with np.errstate(over="ignore"):
+        for _ in range(power):
+            values = values * scale
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} times the node set's extent ({scale:.3g}) to the power "
+                         f"{power} overflows: rescale the problem")
+    return values
+
+
+def _assemble(nodes, particles, pde_rows, blocks, parts, nodal):
+    """The collocation system ``matrix @ [T(unknowns), T(ghosts)] = rhs`` and ``unknowns``.
+
+    With nodal Dirichlet rows the known temperatures move to the right-hand
+    side and the PDE rows are negated (a positive diagonal, an M-matrix on
+    grids, as for Dirichlet problems); the rows are then sorted by their node,
+    a node's PDE row before its boundary row.
+    """
+    pde, L, p = pde_rows
+    if nodal:
+        unknowns = np.sort(np.concatenate([nodes.interior, parts.flux]))
+        known = np.zeros(len(particles))
+        known[parts.dirichlet] = parts.t_bar
+        columns = np.concatenate([unknowns, np.arange(len(nodes), len(particles))])
+        pde_block = L[:, columns]
+        pde_block.data *= -1.0   # in place: scipy's negation copies slowly
+        stacked = [(pde, pde_block, L @ known - p)]
+        stacked += [(at, rows[:, columns], data - rows @ known) for at, rows, data in blocks]
+    else:
+        unknowns = np.arange(len(nodes))
+        stacked = [(pde, L, p)] + list(blocks)
+    if len(stacked) == 1:
+        return pde_block, stacked[0][2], unknowns
+    at = np.concatenate([b[0] for b in stacked])
+    order = np.argsort(at, kind="stable")
+    matrix = sp.vstack([b[1] for b in stacked], format="csr")[order]
+    return matrix, np.concatenate([b[2] for b in stacked])[order], unknowns

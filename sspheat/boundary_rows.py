@@ -1,0 +1,342 @@
+"""Boundary rows of the SSPH collocation system for Neumann and Robin conditions.
+
+Every flux condition is ``dT/dn + alpha T = g`` (:mod:`sspheat.conditions`);
+its row at a boundary node is ``n . (Q2, Q3) + alpha T_i = g``, n the outward
+normal (``NodeSet.normals``) and (Q2, Q3) the SSPH estimate of the gradient.
+:func:`boundary_parts` splits the boundary nodes into Dirichlet and flux ones
+(with the corner rule below); :func:`constrained_gradient` builds the default
+rows, :func:`ghost_particles` adds the fictitious nodes of ``flux_rows="ghost"``,
+:func:`node_rows` the operators of the other rows, and :func:`flux_matrix` the rows.
+
+Corners
+-------
+A node generator gives a corner (a polygon vertex) the tag of the edge that
+leaves it counterclockwise and the bisector of the two edges' normals (see
+:mod:`sspheat.domains`). Where two edges meet at a corner the rule is:
+
+- a corner between a Dirichlet part and a flux part is Dirichlet, with the
+  data of the Dirichlet part at the corner (as the Dirichlet nodes of finite
+  elements include the end points of Dirichlet facets);
+- a flux corner imposes the condition of its own tag with the normal of its
+  own edge, not the bisector: the data of a condition are the normal
+  derivative along that edge, and the bisector's normal derivative is a
+  different quantity (for a 90 degree corner, ``(g_1 + g_2) / sqrt 2`` minus
+  the Robin terms).
+
+A boundary node is a corner where its normal is more than :data:`CORNER_ANGLE`
+away from perpendicular to both chords to its two nearest boundary nodes (a
+vertex of interior angle below 120 degrees keeps the bisector; a circle needs
+at least 7 nodes not to look like a polygon); its edge's normal is the
+perpendicular of the chord to its nearest boundary node of the same tag. Not
+handling corners so costs much: on the unit square with mixed edges (see
+:func:`sspheat.solve_poisson`), the bisector and each corner's own tag gave
+Eq. (15) errors of 2.0, 0.76, 0.40, 0.15 % against 0.56, 0.15, 0.037, 0.0087 %.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from .basis import StencilError, _operators, _resolve_derivatives
+from .conditions import conditions_for
+from ._validation import evaluate_field
+from .nodes import NodeSet
+
+FLUX_ROWS = ("ghost", "constrained", "plain")
+"""How Neumann and Robin nodes are treated (see :func:`sspheat.solve_poisson`)."""
+CORNER_ANGLE = np.radians(30.0)
+"""A boundary node whose normal is this far from perpendicular to the chords to both its
+nearest boundary nodes is a corner (interior angle below 180 - 2 * 30 = 120 degrees)."""
+GHOST_DISTANCE = 0.5
+"""A ghost node sits this many spacings Delta outside its boundary node, along the normal."""
+GHOST_MIN_DISTANCE = 0.5
+"""A ghost node closer than this many spacings Delta to a node or an earlier ghost (at a
+re-entrant corner, the ghosts of the two edges meet) is left out; its boundary node then
+carries the flux row alone."""
+
+
+class BoundaryParts(NamedTuple):
+    """The boundary nodes split by the kind of their condition (after the corner rule).
+
+    Attributes
+    ----------
+    dirichlet : ndarray of int
+        Nodes with ``T = t_bar``.
+    t_bar : ndarray
+        Their temperatures.
+    flux : ndarray of int
+        Nodes with ``n . grad T + alpha T = g``.
+    normals, alpha, g : ndarray, shapes (F, 2), (F,), (F,)
+        At the flux nodes: the normal of the row (a corner's edge normal), the
+        Robin coefficient (0 for Neumann) and the data.
+    corners : ndarray of int
+        The boundary nodes found to be corners (see the module's notes).
+    """
+
+    dirichlet: np.ndarray
+    t_bar: np.ndarray
+    flux: np.ndarray
+    normals: np.ndarray
+    alpha: np.ndarray
+    g: np.ndarray
+    corners: np.ndarray
+
+
+def boundary_parts(nodes, boundary):
+    """Resolve ``boundary`` (a callable or a mapping {tag: condition}) over the boundary nodes.
+
+    Parameters
+    ----------
+    nodes : NodeSet
+    boundary : callable or mapping
+        See :func:`sspheat.conditions.conditions_for`.
+
+    Returns
+    -------
+    BoundaryParts
+
+    Raises
+    ------
+    ValueError
+        A tag without a condition or a condition without a tag, no condition
+        fixing the temperature level, non-finite data, or flux nodes without
+        normals.
+
+    Examples
+    --------
+    >>> import sspheat
+    >>> nodes = sspheat.uniform_grid(4, 4)
+    >>> parts = boundary_parts(nodes, {"left": sspheat.Dirichlet(0.0),
+    ...                                "bottom": sspheat.Dirichlet(0.0),
+    ...                                "right": sspheat.Insulated(),
+    ...                                "top": sspheat.Robin(1.0, 2.0)})
+    >>> parts.flux.tolist(), parts.normals.tolist()   # the corner (1, 1) is "top": normal (0, 1)
+    ([7, 11, 13, 14, 15], [[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [0.0, 1.0]])
+    >>> parts.dirichlet.tolist()   # the corners (1, 0) and (0, 1) meet a Dirichlet edge
+    [0, 1, 2, 3, 4, 8, 12]
+    """
+    edge = np.flatnonzero(nodes.boundary)
+    tags = nodes.tags[edge]
+    conditions = conditions_for(boundary, tags.tolist())
+    if callable(boundary) and not isinstance(boundary, dict):
+        # Dirichlet everywhere: one evaluation, as solve_poisson always did
+        t_bar = evaluate_field(boundary, *nodes.points[edge].T, "dirichlet")
+        return BoundaryParts(edge, t_bar, edge[:0], np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                             edge[:0])
+    kind = np.array([conditions[t].kind for t in tags.tolist()])
+    flux = kind != "dirichlet"
+    normals = nodes.normals[edge].copy()
+    corners, edge_normals, dirichlet_neighbour = _corners(nodes.points[edge], tags, normals,
+                                                          kind == "dirichlet")
+    normals[corners] = edge_normals
+    # a flux corner next to a Dirichlet part takes that part's condition
+    owner = tags.astype(object)
+    takes_over = corners[flux[corners] & (dirichlet_neighbour >= 0)]
+    owner[takes_over] = tags[dirichlet_neighbour[flux[corners] & (dirichlet_neighbour >= 0)]]
+    flux[takes_over] = False
+    _check_normals(nodes, edge[flux], normals[flux])
+    values = np.empty(edge.size)
+    alpha = np.zeros(edge.size)
+    for tag in sorted(set(owner.tolist())):
+        at = np.flatnonzero(owner == tag)
+        values[at] = conditions[tag].data(*nodes.points[edge[at]].T)
+        alpha[at] = conditions[tag].alpha
+    return BoundaryParts(edge[~flux], values[~flux], edge[flux], normals[flux], alpha[flux],
+                         values[flux], edge[corners])
+
+
+def _corners(points, tags, normals, is_dirichlet):
+    """Corners among the boundary nodes: their positions in ``points``, their edge normals,
+    and for each the position of a Dirichlet node next to it (-1 if none)."""
+    none = np.zeros(0, dtype=int)
+    if len(points) < 3 or np.isnan(normals).any(axis=1).all():
+        return none, np.zeros((0, 2)), none
+    _, near = cKDTree(points).query(points, k=3)
+    near = near[:, 1:]
+    chords = points[near] - points[:, None, :]
+    chords /= np.linalg.norm(chords, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore"):
+        off = np.abs(np.einsum("nkd,nd->nk", chords, normals)).min(axis=1)
+    corners = np.flatnonzero(off > np.sin(CORNER_ANGLE))
+    same = tags[near[corners]] == tags[corners][:, None]
+    pick = np.where(same[:, 0] | ~same[:, 1], 0, 1)
+    chord = chords[corners, pick]
+    edge_normals = np.column_stack([chord[:, 1], -chord[:, 0]])
+    edge_normals *= np.sign(np.einsum("nd,nd->n", edge_normals, normals[corners]))[:, None]
+    # where no neighbour shares the tag, the chord is along the other edge: keep the bisector
+    lone = ~same.any(axis=1)
+    edge_normals[lone] = normals[corners[lone]]
+    next_dirichlet = is_dirichlet[near[corners]]
+    dirichlet_neighbour = np.where(next_dirichlet.any(axis=1),
+                                   near[corners, np.argmax(next_dirichlet, axis=1)], -1)
+    return corners, edge_normals, dirichlet_neighbour
+
+
+def _check_normals(nodes, flux, normals):
+    missing = np.flatnonzero(np.isnan(normals).any(axis=1))
+    if missing.size:
+        i = int(flux[missing[0]])
+        raise ValueError(f"boundary node {i} at ({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}) "
+                         f"with tag {str(nodes.tags[i])!r} has a Neumann or Robin condition but "
+                         f"no normal ({missing.size} such node(s)): build the nodes with outward "
+                         "normals, NodeSet(points, boundary, tags, normals), or with "
+                         "sspheat.scattered_nodes / mesh_nodes, which fill them in")
+
+
+def ghost_particles(nodes, flux):
+    """The particles with one ghost node ``x_b + GHOST_DISTANCE Delta_b n_b`` outside each
+    flux node (distances 0.3 to 1 Delta measured: 0.5 was steadiest; see solve_poisson).
+
+    Ghosts closer than :data:`GHOST_MIN_DISTANCE` spacings to a node or an
+    earlier ghost are left out.
+
+    Returns
+    -------
+    particles : NodeSet
+        ``nodes`` followed by the ghosts (tag ``"ghost"``, boundary True).
+    with_ghost : ndarray of int
+        The flux nodes (indices into ``nodes``) that got a ghost, in the
+        order of the ghosts.
+    """
+    step = GHOST_DISTANCE * nodes.spacing[flux][:, None]
+    candidates = nodes.points[flux] + step * nodes.normals[flux]
+    distance, _ = cKDTree(nodes.points).query(candidates)
+    keep = distance >= GHOST_MIN_DISTANCE * step[:, 0]
+    close_pairs = cKDTree(candidates).query_pairs(GHOST_MIN_DISTANCE * float(step.max()),
+                                                  output_type="ndarray")
+    for a, b in close_pairs[np.argsort(close_pairs[:, 1], kind="stable")]:
+        if keep[a] and keep[b] and (np.linalg.norm(candidates[a] - candidates[b])
+                                    < GHOST_MIN_DISTANCE * min(step[a, 0], step[b, 0])):
+            keep[b] = False
+    ghosts = candidates[keep]
+    particles = NodeSet(np.vstack([nodes.points, ghosts]),
+                        np.concatenate([nodes.boundary, np.ones(len(ghosts), dtype=bool)]),
+                        np.concatenate([nodes.tags, np.full(len(ghosts), "ghost")]),
+                        spacing_rule=nodes.spacing_rule)
+    return particles, flux[keep]
+
+
+ORDERS = {"value": 0, "dx": 1, "dy": 1, "laplacian": 2}
+
+
+def node_rows(particles, nodes, index, derivatives, settings):
+    """SSPH operators at the nodes ``index`` of ``nodes`` (with their own spacing), over the
+    ``particles`` (``nodes`` itself, or with ghosts appended), as derivatives in the
+    normalised coordinates of ``nodes``; a StencilError names the node.
+
+    Returns the :class:`sspheat.SSPHOperators` and a list of the operators, in the order
+    of ``derivatives``.
+    """
+    try:
+        ops = _operators(particles, nodes.points[index], nodes.spacing[index],
+                         _resolve_derivatives(derivatives, settings.order), settings,
+                         units="normalised")
+    except StencilError as error:
+        raise error.relabel(int(index[error.index]), "node") from None
+    # d/du in the particles' unit coordinates is (their scale / nodes' scale) d/du of the
+    # nodes'; both scales are powers of two, so the conversion is exact
+    ratio = nodes.scale / particles.scale
+    return ops, [ops[name] * ratio ** ORDERS[name] if ratio != 1.0 else ops[name]
+                 for name in derivatives]
+
+
+def normal_derivative(gradient, normals):
+    """``n . grad`` from the (dx, dy) operators and one normal per row."""
+    dx, dy = gradient
+    return sp.diags(normals[:, 0]) @ dx + sp.diags(normals[:, 1]) @ dy
+
+
+def flux_matrix(normal_rows, flux, alpha, scale):
+    """Rows ``n . grad T + alpha T`` at the flux nodes, in normalised coordinates (where
+    ``alpha`` becomes ``alpha * scale``), from the rows of ``n . grad``."""
+    own = sp.csr_matrix((alpha * scale, (np.arange(flux.size), flux)), shape=normal_rows.shape)
+    return (normal_rows + own).tocsr()
+
+
+def constrained_gradient(nodes, flux, normals, settings):
+    """SSPH estimates of ``n . grad T`` at the flux nodes from a fit constrained by the PDE.
+
+    The Taylor fit of Eqs. (5)-(8) at a boundary node sees its neighbours on
+    one side only, so the second derivative along the normal, and with it the
+    gradient, is poorly determined. Here the weighted least-squares fit is
+    solved subject to ``Txx + Tyy = p`` at the node (a Lagrange multiplier):
+    with ``C z + c mu = e``, ``c . z = 0`` (c: the Laplacian's Taylor row, e:
+    that of ``n . grad``), the estimate is ``sum_j W_j (P_j . z) T_j + mu p``.
+    Unsound fits (fewer positive weights than Taylor terms, or a system of
+    reciprocal condition below ``min_rcond``) raise, or with
+    ``stencil_policy="grow"`` grow their support as :func:`sspheat.ssph_operators` does.
+
+    Returns
+    -------
+    rows : scipy.sparse.csr_matrix, shape (F, M)
+        The weights of the nodal temperatures, in normalised coordinates.
+    source_weight : ndarray, shape (F,)
+        ``mu``: the weight of the (normalised) source at each flux node.
+    """
+    from .basis import GROWTH_FACTOR, MAX_GROWTH_STEPS
+
+    radius = settings.support_factor * nodes.spacing[flux] / nodes.scale
+    rows, mu = [None] * flux.size, np.zeros(flux.size)
+    pending = np.arange(flux.size)
+    for _ in range(MAX_GROWTH_STEPS + 1):
+        sound, fits = _constrained_fits(nodes, flux[pending], normals[pending], radius[pending],
+                                        settings)
+        for k in np.flatnonzero(sound):
+            rows[pending[k]], mu[pending[k]] = fits[k]
+        if sound.all():
+            break
+        if settings.stencil_policy == "raise":
+            _raise_unsound(nodes, flux[pending[~sound]], "raise support_factor or pass "
+                           "stencil_policy='grow'")
+        pending = pending[~sound]
+        radius[pending] *= GROWTH_FACTOR
+    else:
+        _raise_unsound(nodes, flux[pending], "even with its support grown; check for "
+                       "collinear or isolated particles near it")
+    return sp.vstack(rows, format="csr"), mu
+
+
+def _constrained_fits(nodes, flux, normals, radius, settings):
+    """Per flux node: whether its constrained fit is sound, and (its row, mu)."""
+    from .basis import CUTOFF, _taylor_terms, taylor_exponents
+    from .stencils import find_stencils
+
+    exponents = taylor_exponents(settings.order)
+    terms = len(exponents)
+    points = nodes.search.points[flux]
+    stencil = find_stencils(nodes.search, points, radius)
+    h = radius / CUTOFF
+    q = np.minimum(stencil.distance / h[:, None], CUTOFF)
+    w = np.where(stencil.inside, settings.kernel.shape(q), 0.0)
+    P = _taylor_terms((nodes.search.points[stencil.neighbours] - points[:, None, :])
+                      / h[:, None, None], exponents)
+    kkt = np.zeros((flux.size, terms + 1, terms + 1))
+    kkt[:, :terms, :terms] = np.matmul(P.transpose(0, 2, 1) * w[:, None, :], P)
+    rhs = np.zeros((flux.size, terms + 1))
+    for t, (a, b) in enumerate(exponents):
+        if (a, b) in ((2, 0), (0, 2)):   # Txx + Tyy = 2 (Q20 + Q02) / h^2
+            kkt[:, t, terms] = kkt[:, terms, t] = 2.0 / h ** 2
+        elif (a, b) in ((1, 0), (0, 1)):
+            rhs[:, t] = normals[:, 0 if a else 1] / h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rcond = 1.0 / np.linalg.cond(kkt)
+    sound = ((w > 0).sum(axis=1) >= terms) & (rcond > settings.min_rcond)
+    z = np.zeros_like(rhs)
+    if sound.any():
+        z[sound] = np.linalg.solve(kkt[sound], rhs[sound][..., None])[..., 0]
+    weights = w * np.einsum("nkt,nt->nk", P, z[:, :terms])
+    fits = [(sp.csr_matrix((weights[k][stencil.inside[k]],
+                            (np.zeros(int(stencil.inside[k].sum()), dtype=int),
+                             stencil.neighbours[k][stencil.inside[k]])),
+                           shape=(1, len(nodes))), z[k, terms]) for k in range(flux.size)]
+    return sound, fits
+
+
+def _raise_unsound(nodes, bad, hint):
+    i = int(bad[0])
+    raise StencilError(i, tuple(float(v) for v in nodes.points[i]), 0, None,
+                       f"has too few particles in its support, or they lie so that its "
+                       f"PDE-constrained gradient fit is singular ({bad.size} flux node(s) in "
+                       f"all): {hint}", what="node")
