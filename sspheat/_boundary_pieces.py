@@ -12,7 +12,9 @@ an edge, radial on a circle (``(p - c) / |p - c|``, reversed for a hole), so
 it is also defined at points just off a circle, such as those on the chords
 of a mesh. At a polygon corner, where two pieces are equally near, it is the
 normalised mean of their normals: the bisector, as in
-:meth:`sspheat.domains.Domain.boundary_nodes`.
+:meth:`sspheat.domains.Domain.boundary_nodes`; asked for one tag, only that
+tag's pieces count, so a corner between two tags gets each tag's own edge
+normal (the rule of the SSPH flux rows, :mod:`sspheat.boundary_rows`).
 
 Examples
 --------
@@ -26,6 +28,8 @@ Examples
 >>> square = BoundaryPieces(domains.rectangle(1.0, 1.0))
 >>> np.round(square.outward_normals(np.array([[0.0, 0.0]])), 4).tolist()   # corner: bisector
 [[-0.7071, -0.7071]]
+>>> square.outward_normals(np.array([[0.0, 0.0]]), tag="left").tolist()   # the left edge's
+[[-1.0, 0.0]]
 """
 
 import numpy as np
@@ -121,8 +125,12 @@ class BoundaryPieces:
         edges = np.broadcast_to(self._edge_normals, (len(points), *self._edge_normals.shape))
         return np.concatenate([edges, self._signs[None, :, None] * radial], axis=1)
 
-    def outward_normals(self, points):
+    def outward_normals(self, points, tag=None):
         """The outward unit normal at points on (or just off) the boundary, shape (K, 2).
+
+        With a ``tag``, only the pieces of that tag count: at a corner between
+        two tags, each tag's normal is that of its own edge (the normal its
+        flux data are meant along); at a corner within one tag, the bisector.
 
         Raises
         ------
@@ -132,9 +140,13 @@ class BoundaryPieces:
         """
         points = np.asarray(points, float).reshape(-1, 2)
         normals = np.empty_like(points)
+        if tag is not None and tag not in self.tags:
+            raise ValueError(f"no boundary piece is tagged {tag!r}; the tags are "
+                             f"{sorted(set(self.tags.tolist()))}")
+        others = np.zeros(len(self), bool) if tag is None else self.tags != tag
         for part in self.chunks(len(points)):
             p = points[part]
-            dist = self.distances(p)
+            dist = np.where(others, np.inf, self.distances(p))
             nearest = dist.min(axis=1)
             far = np.flatnonzero(~(nearest <= OFF_BOUNDARY_LIMIT * self.size))
             if far.size:
@@ -145,7 +157,7 @@ class BoundaryPieces:
                                  "outward normal is only defined on the boundary")
             # the pieces as near as the nearest: one, or the two edges at a corner
             near = dist <= nearest[:, None] + ON_PIECE_TOLERANCE * self.size
-            total = np.sum(self._piece_normals(p) * near[..., None], axis=1)
+            total = np.sum(np.where(near[..., None], self._piece_normals(p), 0.0), axis=1)
             length = np.hypot(total[:, 0], total[:, 1])
             if not np.all(length > 1e-12):
                 i = int(np.flatnonzero(~(length > 1e-12))[0])

@@ -18,9 +18,11 @@ Normals: ``dT/dn`` uses the outward normal of the domain's own geometry at the
 point where the datum is asked (see :mod:`sspheat._boundary_pieces`): the
 edge's normal on a polygon edge, the radial direction on a circle (also at
 points just off it, such as the quadrature points on a mesh's chords), the
-bisector at a polygon corner, as the node sets' normals. Points farther from
-the boundary than :data:`sspheat._boundary_pieces.OFF_BOUNDARY_LIMIT` of the
-domain's size are refused.
+normal of the tag's own edge at a corner between two tags (the normal the
+SSPH flux rows use there), the bisector at a corner within one tag. Points
+farther from the boundary than
+:data:`sspheat._boundary_pieces.OFF_BOUNDARY_LIMIT` of the domain's size are
+refused.
 
 Examples
 --------
@@ -388,22 +390,23 @@ def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
     exact, gx, gy = fields["solution"], fields["x-derivative"], fields["y-derivative"]
     pieces = BoundaryPieces(domain)
 
-    def normal_derivative(x, y):
-        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        n = pieces.outward_normals(np.column_stack([x.ravel(), y.ravel()]))
-        return (n[:, 0] * gx(x, y).ravel() + n[:, 1] * gy(x, y).ravel()).reshape(x.shape)
-
-    def robin_data(alpha):
-        return lambda x, y: normal_derivative(x, y) + alpha * exact(x, y)
+    def flux_data(tag, alpha):
+        """``dT/dn + alpha T`` with the normal of the tag's own boundary pieces."""
+        def data(x, y):
+            x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+            n = pieces.outward_normals(np.column_stack([x.ravel(), y.ravel()]), tag)
+            dTdn = (n[:, 0] * gx(x, y).ravel() + n[:, 1] * gy(x, y).ravel()).reshape(x.shape)
+            return dTdn + alpha * exact(x, y) if alpha else dTdn
+        return data
 
     conditions = {}
     for tag, (kind, alpha) in kinds.items():
         if kind == "dirichlet":
             conditions[tag] = Dirichlet(exact)
         elif kind == "neumann":
-            conditions[tag] = Neumann(normal_derivative)
+            conditions[tag] = Neumann(flux_data(tag, 0.0))
         else:
-            conditions[tag] = Robin(alpha, robin_data(alpha))
+            conditions[tag] = Robin(alpha, flux_data(tag, alpha))
     return Problem(f"mms:{expression.strip()}", fields["Laplacian (the source)"], exact, None,
                    lambda x, y: (gx(x, y), gy(x, y)), a, b, smooth=True, domain=domain,
                    boundary=conditions)

@@ -141,23 +141,43 @@ def test_source_and_gradient_are_those_of_the_formula(rng):
     np.testing.assert_allclose(gy, (p.exact(x, y + step) - p.exact(x, y - step)) / (2 * step), atol=1e-7)
 
 
+EDGE_NORMALS = {"bottom": (0.0, -1.0), "right": (1.0, 0.0), "top": (0.0, 1.0), "left": (-1.0, 0.0)}
+
+
+def own_edge_normals(nodes):
+    """Each boundary node's normal along its own tag's edge (the bisector at the L-shape's
+    re-entrant corner, which lies within one tag), as the SSPH flux rows use."""
+    normals = nodes.normals.copy()
+    for tag, n in EDGE_NORMALS.items():
+        normals[nodes.tags == tag] = n
+    x, y = nodes.points.T
+    reentrant = nodes.tags == "reentrant"
+    normals[reentrant & (x == 0) & (y < 0)] = (1.0, 0.0)
+    normals[reentrant & (y == 0) & (x > 0)] = (0.0, -1.0)
+    return normals
+
+
 @pytest.mark.parametrize("domain", [domains.rectangle(1.0, 2.0), domains.annulus(0.5, 1.0),
                                     domains.l_shape(), domains.plate_with_hole()],
                          ids=lambda d: d.name)
-def test_boundary_data_use_the_node_sets_normals_corners_included(domain):
+def test_boundary_data_use_each_tags_own_normal_corners_included(domain):
     spec = {tag: ("neumann" if k % 2 else ("robin", 1.5)) for k, tag in enumerate(domain.tags)}
     spec[domain.tags[0]] = "dirichlet"
     p = manufactured("exp(x*y)*sin(y) + x", domain=domain, boundary=spec)
     nodes = domain.boundary_nodes(0.1)
     x, y = nodes.points.T
     gx, gy = p.gradient(x, y)
-    dTdn = nodes.normals[:, 0] * gx + nodes.normals[:, 1] * gy
+    normals = own_edge_normals(nodes)
+    dTdn = normals[:, 0] * gx + normals[:, 1] * gy
     for tag, condition in p.boundary.items():
         on = nodes.tags == tag
         expected = {"dirichlet": p.exact(x, y), "neumann": dTdn,
                     "robin": dTdn + 1.5 * p.exact(x, y)}[condition.kind]
         np.testing.assert_allclose(condition.data(x[on], y[on]), expected[on], atol=1e-12)
         assert condition.alpha == (1.5 if condition.kind == "robin" else 0.0)
+    if domain.name == "l_shape":   # the re-entrant corner keeps the bisector, as its nodes do
+        origin = np.flatnonzero((x == 0) & (y == 0))
+        np.testing.assert_allclose(normals[origin], [[2 ** -0.5, -2 ** -0.5]])
 
 
 def test_normal_derivative_on_chords_uses_the_radial_normal_and_refuses_inner_points():
