@@ -41,6 +41,21 @@ ENCLOSURE_DIRECTIONS = 8
 """Directions in which the boundary nodes must reach at least as far as the interior ones."""
 EXPOSED_TOLERANCE = 1e-9
 """An interior node whose neighbours leave an angular gap of pi (1 - this) or more is exposed."""
+EMPTY_REGION_GAP = 2.0 * np.pi / 3.0
+"""An interior node whose stencil neighbours leave an angular gap of this (120 degrees) or
+more borders an empty region: an unmarked hole, re-entrant edge or missing chunk, whose rim
+nodes see their neighbours curve around it, so that the gap stays below pi. Measured with
+the 'neighbours' rule at d = 2 (largest gap of any interior node, supports not grown): 72-83
+degrees on scattered nodes, uniform and graded, of every domain of sspheat.domains; 99 on
+perturbed grids at 45 % jitter (81 at 30 %); 60-70 on mesh vertices of the disc, L-shape and
+square. Rim nodes of unmarked circular holes of radius R, spacing h: every one 163-171 at
+R / h = 10-20, 124-162 at R / h = 3-6, the median 125 (the least 97) at R / h = 2; nodes
+bordering a disc of removed nodes: up to 145-196. At d = 2.5-4 legitimate gaps were 65-81
+and rims still reached 124 (d = 4, R / h = 5); at d = 1.6 perturbed grids (45 %) gave 167,
+so the check needs d >= :data:`EMPTY_REGION_MIN_SUPPORT`."""
+EMPTY_REGION_MIN_SUPPORT = 2.0
+"""Smallest support_factor at which :data:`EMPTY_REGION_GAP` is checked: smaller supports
+hold so few neighbours that legitimate interior nodes leave gaps as large as a hole's rim."""
 MIN_SEPARATION = 0.05
 """Smallest accepted nearest-node distance in units of a node's spacing Delta ('neighbours'
 rule). Measured on a 9x18 grid of [0, 1] x [0, 2] with one node added next to another,
@@ -196,13 +211,24 @@ def _diagnosis(nodes, laplacian, interior, grown):
     return ("Suspect: " + "; ".join(parts) + ".") if parts else ""
 
 
-def _check_enclosed(nodes, interior, laplacian, grown_rows):
-    """Raise if an interior node has every stencil neighbour in one closed half-plane: it is on
-    the edge of the node cloud, so a part of the boundary is not marked (an ill-posed problem).
+def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
+    """Raise if an interior node lies on the edge of the node cloud or borders an empty region.
 
-    Grown supports are left out, and so are node sets with the paper's 'nearest' spacing
-    rule: there a particle close to another gets a tiny support, which can be one-sided well
-    inside the domain; the solve's own checks judge those.
+    From the largest angular gap between the stencil neighbours of each interior node:
+
+    - pi or more (all neighbours in one closed half-plane): the node is on the
+      edge of the node cloud, so a part of the boundary is not marked;
+    - :data:`EMPTY_REGION_GAP` or more (with support_factor at least
+      :data:`EMPTY_REGION_MIN_SUPPORT`): the node borders a region without
+      nodes, such as a hole whose edge nodes are not marked as boundary nodes.
+
+    Either way the Dirichlet problem is not the one meant (an unmarked hole
+    gave a 1.4 % error instead of 0.0025 %, silently). Grown supports are left
+    out, and so are node sets with the paper's 'nearest' spacing rule: there a
+    particle close to another gets a tiny support, which can be one-sided well
+    inside the domain (gaps of up to 210 degrees were measured on perturbed
+    grids); the solve's own checks judge those. The gaps come from the stencils
+    already built: the check costs one pass over the Laplacian's entries.
     """
     if nodes.spacing_rule == "nearest":
         return
@@ -219,6 +245,21 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows):
                          f"it lies on the edge of the node set, as do {exposed.size} interior "
                          "node(s) in all, so part of the boundary is not marked and the "
                          "Dirichlet problem is ill-posed; mark the nodes on the domain's boundary")
+    if settings.support_factor < EMPTY_REGION_MIN_SUPPORT:
+        return
+    bordering = np.flatnonzero(gaps >= EMPTY_REGION_GAP)
+    if bordering.size:
+        nodes_named = interior[bordering]
+        i, gap = int(nodes_named[0]), float(np.degrees(gaps[bordering[0]]))
+        listed = ", ".join(str(int(k)) for k in nodes_named[:10])
+        raise ValueError(f"{bordering.size} interior node(s) border a region without nodes "
+                         f"(nodes {listed}{', ...' if bordering.size > 10 else ''}; node {i} "
+                         f"at ({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}) sees no "
+                         f"neighbour over {gap:.0f} degrees, against at most about 100 inside "
+                         "a domain): an unmarked hole, re-entrant edge or missing part of the "
+                         "domain, so the Dirichlet problem is not the one meant; mark the nodes "
+                         "on the edge of that region as boundary nodes (NodeSet(points, "
+                         "boundary)) and give them boundary values, or fill it with nodes")
 
 
 def _warn_if_weak(nodes, edge, value_rows):
@@ -309,7 +350,7 @@ def solve_poisson(nodes, source, dirichlet, *, boundary_rows="nodal", solver="au
     operators_done = time.perf_counter()
 
     L = laplacian["laplacian"]
-    _check_enclosed(nodes, interior, L, laplacian.grown)
+    _check_enclosed(nodes, interior, L, laplacian.grown, settings)
     if boundary_rows == "ssph":
         _warn_if_weak(nodes, edge, edge_rows["value"])
     if boundary_rows == "nodal":

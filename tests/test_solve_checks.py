@@ -295,3 +295,39 @@ def test_ssph_boundary_rows_that_barely_weight_their_node_warn():
         warnings.simplefilter("error")
         sspheat.solve_poisson(grid, p.source, p.dirichlet, boundary_rows="ssph",
                               stencil_policy="grow")
+
+
+def _without_boundary(nodes, tag):
+    return sspheat.NodeSet(nodes.points, nodes.boundary & (nodes.tags != tag))
+
+
+@pytest.mark.parametrize("radius, spacing", [(0.5, 0.05), (0.25, 0.05), (0.1, 0.05)])
+def test_unmarked_holes_are_refused(radius, spacing):
+    # an unmarked hole of the annulus gave a 1.40 % error instead of 0.0025 %, silently; its rim
+    # nodes see their neighbours curve round the hole, so no half-plane is empty (gap < 180)
+    nodes = sspheat.scattered_nodes(sspheat.domains.annulus(radius, 1.0), spacing)
+    p = problems.annulus_smooth(radius, 1.0)
+    with pytest.raises(ValueError, match=r"border a region without nodes .*mark the nodes"):
+        sspheat.solve_poisson(_without_boundary(nodes, "inner"), p.source, p.dirichlet)
+
+
+def test_a_missing_chunk_of_nodes_is_refused():
+    nodes = sspheat.scattered_nodes(sspheat.domains.rectangle(1.0, 1.0), 0.025)
+    keep = np.hypot(*(nodes.points - 0.5).T) > 0.1
+    p = problems.exp_xy(1.0, 1.0)
+    with pytest.raises(ValueError, match="border a region without nodes"):
+        sspheat.solve_poisson(sspheat.NodeSet(nodes.points[keep], nodes.boundary[keep]),
+                              p.source, p.dirichlet)
+
+
+def test_marked_holes_and_jittered_grids_still_solve():
+    # the largest gaps inside legitimate node sets: 83 degrees (scattered), 99 (45 % jitter);
+    # errors measured 0.00253 % and 0.0171 % (margins of 20 % and 15 %)
+    p = problems.annulus_smooth()
+    nodes = sspheat.scattered_nodes(p.domain, 0.05)
+    sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 0.003
+    grid = sspheat.perturbed_grid(33, 65, 1.0, 2.0, fraction=0.45, seed=1)
+    p = problems.exp_xy()
+    sol = sspheat.solve_poisson(grid, p.source, p.dirichlet)
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*grid.points.T)) < 0.02
