@@ -105,9 +105,7 @@ def real_array(values, name):
     ...
     TypeError: source(x, y) must be real numbers, got complex values (dtype complex128); ...
     """
-    if np.ma.isMaskedArray(values):
-        raise TypeError(f"{name} is a masked array: its masked values would be used as they are; "
-                        "pass np.ma.filled(values, fill) or drop the masked entries")
+    refuse_masked(values, name)
     try:
         arr = np.asarray(values)
     except ValueError as exc:   # a ragged sequence
@@ -123,6 +121,27 @@ def real_array(values, name):
         return arr.astype(float)
     got = "values that are not real numbers" if arr.dtype.kind == "O" else f"dtype {arr.dtype}"
     raise TypeError(f"{name} must be an array of real numbers, got {got}")
+
+
+def refuse_masked(values, name):
+    """Raise if ``values`` is a masked array: numpy would use its masked entries as they are."""
+    if np.ma.isMaskedArray(values):
+        raise TypeError(f"{name} is a masked array: its masked values would be used as they are; "
+                        "pass np.ma.filled(values, fill) or drop the masked entries")
+
+
+def refuse_booleans(values, name):
+    """Raise if ``values`` holds booleans: where numbers are measured, a mask is a mistake.
+
+    >>> refuse_booleans(np.array([True, False]), "numerical values")
+    Traceback (most recent call last):
+    ...
+    TypeError: numerical values must be numbers, got booleans (a mask?); pass the values themselves
+    """
+    dtype = values.dtype if hasattr(values, "dtype") else np.asarray(values).dtype
+    if dtype.kind == "b":
+        raise TypeError(f"{name} must be numbers, got booleans (a mask?); pass the values "
+                        "themselves")
 
 
 def relative_tolerance(value, name):

@@ -310,9 +310,10 @@ class PolygonLoop:
 
     @property
     def area(self):
-        """Enclosed area."""
+        """Enclosed area (inf or NaN if it overflows: :class:`Domain` refuses it)."""
         v, ahead = self.vertices, np.roll(self.vertices, -1, axis=0)
-        return 0.5 * float(np.sum(v[:, 0] * ahead[:, 1] - ahead[:, 0] * v[:, 1]))
+        with np.errstate(over="ignore", invalid="ignore"):
+            return 0.5 * float(np.sum(v[:, 0] * ahead[:, 1] - ahead[:, 0] * v[:, 1]))
 
     @property
     def bounds(self):
@@ -384,8 +385,9 @@ class CircleLoop:
 
     @property
     def area(self):
-        """Enclosed area, pi r^2."""
-        return float(np.pi * self.radius ** 2)
+        """Enclosed area, pi r^2 (inf if that overflows: :class:`Domain` refuses it)."""
+        with np.errstate(over="ignore"):
+            return float(np.pi * np.float64(self.radius) ** 2)
 
     @property
     def bounds(self):
@@ -507,6 +509,11 @@ class Domain:
             if pairs.any():
                 i, j = int(first[pairs][0]), int(second[pairs][0])
                 raise ValueError(f"holes {i} and {j} overlap or touch; holes must be disjoint")
+        area = self.area
+        if not (np.isfinite(area) and area > 0):
+            raise ValueError(f"the domain's area ({area:.3g}) is not a positive, finite "
+                             f"floating-point number at its size ({size:.3g}); rescale it (the "
+                             "method is scale-invariant)")
 
     @property
     def loops(self):
@@ -708,6 +715,10 @@ def polygon(vertices, holes=(), tags=None):
     ValueError: polygon is not simple (Self-intersection[0.5 0.5]): its edges must not cross or touch; give the vertices in order round the boundary
     """
     vertices = as_points(vertices, "polygon vertices")
+    if isinstance(tags, str):
+        raise TypeError(f"tags must be a sequence of one tag per edge, got the string {tags!r}; "
+                        "pass a list such as [\"bottom\", \"right\", ...] (to give every edge "
+                        "one tag, use [tag] * number_of_edges)")
     if tags is None:
         closing = len(vertices) > 3 and np.array_equal(vertices[0], vertices[-1])
         tags = tuple(f"edge{k}" for k in range(len(vertices) - closing))

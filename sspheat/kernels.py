@@ -135,14 +135,15 @@ def get_kernel(kernel):
                              f"{', '.join(repr(k) for k in BUILTIN)}, or pass a callable shape(q)")
         return BUILTIN[kernel]
     if callable(kernel):
-        probe = real_array(kernel(np.array([0.0, 1.0, 1.99, 2.0, 3.0])), "kernel(q)")
-        if probe.shape != (5,) or not np.all(np.isfinite(probe)):
-            raise ValueError("a kernel callable must map an array of q values to an array "
-                             "of finite weights of the same shape")
-        if probe[0] <= 0 or probe[3] != 0 or probe[4] != 0:
-            raise ValueError("a kernel callable must be positive at q = 0 and zero for q >= 2 "
-                             f"(got shape(0) = {probe[0]}, shape(2) = {probe[3]})")
         name = getattr(kernel, "__name__", type(kernel).__name__)
+        probe = real_array(kernel(np.array([0.0, 1.0, 1.99, 2.0, 3.0])), f"kernel {name}(q)")
+        if probe.shape != (5,) or not np.all(np.isfinite(probe)):
+            raise ValueError(f"kernel {name}: a kernel callable must map an array of q values "
+                             "to an array of finite weights of the same shape")
+        if probe[0] <= 0 or probe[3] != 0 or probe[4] != 0:
+            raise ValueError(f"kernel {name}: a kernel callable must be positive at q = 0 and "
+                             "zero for q >= 2 "
+                             f"(got shape(0) = {probe[0]}, shape(2) = {probe[3]})")
 
         def shape(q):
             # a user's function is trusted with nothing: its weights are checked as real numbers

@@ -49,6 +49,10 @@ MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
 MAX_NODES = 10 ** 7
 """Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2)."""
+MIN_SPACING_ULPS = 2 ** 16
+"""Smallest spacing, in units in the last place of the domain's largest coordinate: below
+it floating point cannot place nodes distinctly (a disc of radius 1 at x = 1e15, where
+coordinates step by 0.125, gave coincident nodes at spacing 0.1)."""
 PROBES = 4096
 """Random points at which the spacing is sampled before the nodes are placed."""
 
@@ -134,6 +138,7 @@ def scattered_nodes(domain, spacing, seed=0):
     probes = _uniform_points(domain, PROBES, rng)
     probe_spacing = spacing(probes)
     domain.check_spacing(probe_spacing)
+    _check_resolution(domain, float(np.min(probe_spacing)))
     estimate = domain.area * float(np.mean(probe_spacing ** -2.0))
     if estimate > MAX_NODES:
         raise ValueError(f"this spacing needs about {estimate:.3g} nodes, more than MAX_NODES = "
@@ -147,6 +152,18 @@ def scattered_nodes(domain, spacing, seed=0):
                    np.arange(n_b + n_i) < n_b,
                    np.concatenate([boundary.tags, np.full(n_i, "")]),
                    np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]))
+
+
+def _check_resolution(domain, smallest):
+    """Raise unless a spacing of ``smallest`` spans :data:`MIN_SPACING_ULPS` units in the
+    last place of the domain's coordinates."""
+    magnitude = float(np.max(np.abs(domain.bounding_box)))
+    if smallest < MIN_SPACING_ULPS * np.spacing(magnitude):
+        raise ValueError(f"spacing {smallest:.3g} is too fine for coordinates of magnitude "
+                         f"{magnitude:.3g}, which floating point resolves only to "
+                         f"{np.spacing(magnitude):.3g}: nodes would coincide; shift the domain "
+                         "toward the origin (the method is translation-invariant) or use a "
+                         f"spacing of at least {MIN_SPACING_ULPS * np.spacing(magnitude):.3g}")
 
 
 def _uniform_points(domain, count, rng):

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validation import as_points, integer_at_least, one_of, positive_number
+from ._validation import as_points, integer_at_least, one_of, positive_number, refuse_masked
 from .neighbours import BucketGrid, KDTree, neighbour_search
 
 SPACING_RULES = ("nearest", "neighbours")
@@ -158,6 +158,7 @@ class NodeSet:
 
 
 def _boundary_mask(boundary, n):
+    refuse_masked(boundary, "boundary")
     boundary = np.asarray(boundary)
     if boundary.shape != (n,):
         raise ValueError(f"boundary must be a mask with one entry per point, shape ({n},), "
@@ -192,6 +193,8 @@ UNIT_TOLERANCE = 1e-9
 def _tags_and_normals(tags, normals, boundary):
     """Validated per-node tags and normals, with the defaults of :class:`NodeSet`."""
     m = boundary.shape[0]
+    refuse_masked(tags, "tags")
+    refuse_masked(normals, "normals")
     if tags is None:
         tags = np.where(boundary, "boundary", "")
     else:

@@ -13,10 +13,12 @@ Examples
 
 import numpy as np
 
-from ._validation import check_finite, real_array
+from ._validation import check_finite, real_array, refuse_booleans
 
 
 def _pair(numerical, exact):
+    refuse_booleans(numerical, "numerical values")
+    refuse_booleans(exact, "exact values")
     numerical = real_array(numerical, "numerical values")
     exact = real_array(exact, "exact values")
     if numerical.shape != exact.shape or numerical.ndim != 1:

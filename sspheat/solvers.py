@@ -22,7 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ._validation import field_values, integer_at_least, one_of, relative_tolerance
+from ._validation import (field_values, integer_at_least, one_of, refuse_booleans,
+                          relative_tolerance)
 
 SOLVERS = ("direct", "amg", "auto")
 AUTO_DIRECT_LIMIT = 20_000
@@ -122,6 +123,8 @@ def _linear_system(A, rhs):
         raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}")
     if np.iscomplexobj(A.data):
         raise TypeError("A must be real, got complex entries")
+    refuse_booleans(A, "A")
+    refuse_booleans(rhs, "rhs")
     rhs = field_values(rhs, A.shape[0], "rhs")
     return A.tocsr(), rhs
 
@@ -133,6 +136,8 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
     solved directly even with ``solver="amg"``, and ``SolveInfo.solver`` says so: there the
     hierarchy has one level, and BiCGStab can break down on its exact preconditioner.
     """
+    refuse_booleans(A, "A")
+    refuse_booleans(rhs, "rhs")
     if not np.all(np.isfinite(rhs)):
         raise ValueError("the right-hand side overflows (it has non-finite values): the source "
                          "or boundary data are too large for double precision; rescale them")

@@ -1,6 +1,7 @@
 """Every public entry point rejects bad input with a message that says what is wrong."""
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 
 import sspheat
@@ -102,3 +103,74 @@ def test_evaluate_rejects_bad_points():
 def test_norms_reject_bad_input(num, exact, match):
     with pytest.raises(ValueError, match=match):
         sspheat.l2_error_percent(num, exact)
+
+
+GRID = sspheat.uniform_grid(5, 10, 1.0, 2.0)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: sspheat.NodeSet(GRID.points, np.ma.masked_array(GRID.boundary)),
+    lambda: sspheat.NodeSet(GRID.points, GRID.boundary, np.ma.masked_array(GRID.tags),
+                            GRID.normals),
+    lambda: sspheat.NodeSet(GRID.points, GRID.boundary, GRID.tags,
+                            np.ma.masked_array(GRID.normals)),
+    lambda: sspheat.solve_poisson(GRID, EX3.source, EX3.dirichlet,
+                                  kernel=lambda q: np.ma.masked_array(np.where(q < 2, 2 - q, 0.0))),
+    lambda: sspheat.scattered_nodes(sspheat.domains.disc(), lambda x, y: np.ma.masked_array(
+        0.1 + 0 * x)),
+])
+def test_masked_arrays_are_refused_everywhere(call):
+    with pytest.raises(TypeError, match="masked array"):
+        call()
+
+
+MASK = np.array([True, False, True])
+
+
+@pytest.mark.parametrize("call", [
+    lambda: sspheat.l2_error_percent(MASK, np.ones(3)),
+    lambda: sspheat.l2_error_percent(np.ones(3), MASK),
+    lambda: sspheat.max_error(MASK, np.ones(3)),
+    lambda: sspheat.solvers.solve_linear(sp.eye(3, format="csr"), MASK),
+    lambda: sspheat.solvers.solve_linear(sp.eye(3, format="csr", dtype=bool), np.ones(3)),
+    lambda: sspheat.solvers.solve_checked(sp.eye(3, format="csr"), MASK, "direct", 1e-10, 10),
+])
+def test_booleans_are_refused_as_values(call):
+    with pytest.raises(TypeError, match="got booleans"):
+        call()
+
+
+def test_polygon_tags_must_be_one_per_edge_not_a_string():
+    square = [[0, 0], [1, 0], [1, 1], [0, 1]]
+    for tags in ("abcd", "wall"):
+        with pytest.raises(TypeError, match="sequence of one tag per edge"):
+            sspheat.domains.polygon(square, tags=tags)
+    assert sspheat.domains.polygon(square, tags=["wall"] * 4).tags == ("wall",)
+
+
+@pytest.mark.parametrize("kernel", [lambda q: np.full(np.shape(q), "x"), lambda q: "x"])
+def test_kernels_returning_strings_are_named(kernel):
+    def my_kernel(q):
+        return kernel(q)
+
+    with pytest.raises(TypeError, match=r"kernel my_kernel\(q\) must be an array of real"):
+        sspheat.solve_poisson(GRID, EX3.source, EX3.dirichlet, kernel=my_kernel)
+
+
+@pytest.mark.parametrize("make", [lambda: sspheat.domains.disc(1e300),
+                                  lambda: sspheat.domains.disc(1e-300),
+                                  lambda: sspheat.domains.polygon([[0, 0], [1e300, 0], [0, 1e300]])])
+def test_domains_whose_area_is_not_representable_are_refused(make):
+    with np.errstate(all="ignore"):
+        with pytest.raises(ValueError, match="area .* is not a positive, finite"):
+            make()
+
+
+def test_spacings_below_the_coordinates_resolution_are_refused():
+    # at x = 1e15 coordinates step by 0.125: this gave a ZeroDivisionError deep inside
+    with pytest.raises(ValueError, match="too fine for coordinates of magnitude 1e"):
+        sspheat.scattered_nodes(sspheat.domains.disc(1.0, (1e15, 0.0)), 0.1)
+    # 2^17 units in the last place: just inside the limit, the guarantee of MIN_DISTANCE holds
+    offset = 0.05 / (2 ** 17 * np.spacing(1.0))
+    nodes = sspheat.scattered_nodes(sspheat.domains.disc(1.0, (offset, 0.0)), 0.05)
+    assert nodes.nearest_distance.min() >= sspheat.node_generation.MIN_DISTANCE * 0.05 * (1 - 1e-6)
