@@ -68,6 +68,12 @@ import shapely
 from ._validation import as_points, check_finite, positive_number, real_array
 from .nodes import EXTENT_RANGE
 
+CORNER_ANGLE = np.pi / 12
+"""A polygon vertex where the boundary turns by this (15 degrees) or more, or where the tag
+changes, is a corner: always a boundary node. Nodes run along the chains of edges between
+corners at the spacing, so a finely sampled curve (a 30,000-gon) gets nodes at the spacing,
+not one at each vertex; where a chain turns by less than 15 degrees at a vertex, the
+straight line between two nodes deviates from it by at most 0.07 spacings."""
 MIN_CIRCLE_NODES = 3
 """Fewest nodes on a circle, however coarse the spacing."""
 CIRCLE_SEGMENTS = 256
@@ -336,21 +342,44 @@ class PolygonLoop:
         return self._shape
 
     def discretise(self, spacing, hole):
-        """Nodes, tags and outward normals, travelling with the domain on the left."""
+        """Nodes, tags and outward normals, travelling with the domain on the left.
+
+        Nodes are spaced along each chain of edges between corners (see
+        :data:`CORNER_ANGLE`), corners included.
+        """
         vertices, tags = (_reversed_loop(self.vertices, self.tags) if hole
                           else (self.vertices, self.tags))
         edges = np.roll(vertices, -1, axis=0) - vertices
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         edge_normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / lengths[:, None]
+        before = np.roll(edges, 1, axis=0)
+        turn = np.arctan2(before[:, 0] * edges[:, 1] - before[:, 1] * edges[:, 0],
+                          np.einsum("ij,ij->i", before, edges))
+        tags = np.asarray(tags)
+        corner = (np.abs(turn) >= CORNER_ANGLE) | (tags != np.roll(tags, 1))
+        corner[0] |= not corner.any()
+        # edges in order from the first corner; chain c runs from corner c to corner c + 1
+        edge = np.roll(np.arange(len(edges)), -int(np.argmax(corner)))
+        first_edge = np.flatnonzero(corner[edge])
+        along = np.cumsum(lengths[edge]) - lengths[edge]      # arc length before each edge
+        chain_length = np.add.reduceat(lengths[edge], first_edge)
+        single = np.diff(np.append(first_edge, len(edge))) == 1
 
         def locate(piece, t):
-            return vertices[piece] + t[:, None] * edges[piece]
+            arc = along[first_edge[piece]] + t * chain_length[piece]
+            k = np.clip(np.searchsorted(along, arc, side="right") - 1, first_edge[piece],
+                        np.append(first_edge[1:], len(edge))[piece] - 1)
+            # a chain of one edge: exactly the point at fraction t of it
+            fraction = np.where(single[piece], t, (arc - along[k]) / lengths[edge[k]])
+            return vertices[edge[k]] + fraction[:, None] * edges[edge[k]], edge[k]
 
-        piece, t = _equidistributed(lengths, locate, spacing, np.ones(len(lengths)))
-        normals = edge_normals[piece]
+        piece, t = _equidistributed(chain_length, lambda p, t: locate(p, t)[0], spacing,
+                                    np.ones(len(chain_length)))
+        points, on_edge = locate(piece, t)
+        normals = edge_normals[on_edge]
         at_corner = t == 0.0
-        normals[at_corner] = corner_normals(edge_normals)[piece[at_corner]]
-        return locate(piece, t), np.asarray(tags)[piece], normals
+        normals[at_corner] = corner_normals(edge_normals)[edge[first_edge[piece[at_corner]]]]
+        return points, tags[on_edge], normals
 
 
 def _reversed_loop(vertices, tags):

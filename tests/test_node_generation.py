@@ -281,3 +281,26 @@ def test_nodeset_defaults_for_tags_and_normals():
 def test_nodeset_rejects_bad_tags_and_normals(tags, normals, error, match):
     with pytest.raises(error, match=match):
         sspheat.NodeSet(POINTS, [True, True, False], tags=tags, normals=normals)
+
+
+def test_finely_sampled_polygons_get_nodes_at_the_spacing_not_at_every_vertex():
+    # a 30,000-gon took over 60 s (a node at every vertex, 2e-4 apart at spacing 0.05);
+    # nodes now run along the chains between corners (turns of 15 degrees or more)
+    angle = np.linspace(0.0, 2 * np.pi, 30000, endpoint=False)
+    r = 1 + 0.3 * np.cos(5 * angle)
+    star = domains.polygon(np.column_stack([r * np.cos(angle), r * np.sin(angle)]),
+                           tags=["star"] * 30000)
+    points, tags, normals = star.boundary_nodes(0.05)
+    gaps = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
+    assert gaps.max() <= 0.05 and gaps.min() > 0.045   # measured 0.0496-0.0500
+    assert np.allclose(np.hypot(*normals.T), 1.0)
+    nodes = sspheat.scattered_nodes(star, 0.05)
+    assert len(nodes) < 1500   # measured 1,415; a node per vertex gave 31,215
+
+
+def test_a_tag_change_on_a_straight_edge_stays_a_node():
+    square = domains.polygon([[0, 0], [0.5, 0], [1, 0], [1, 1], [0, 1]],
+                             tags=["hot", "cold", "wall", "wall", "wall"])
+    points, tags, _ = square.boundary_nodes(0.3)
+    assert [0.5, 0.0] in points.tolist()
+    assert tags[points.tolist().index([0.5, 0.0])] == "cold"
