@@ -14,7 +14,9 @@ Conventions, the same for every domain and for the node sets built on them:
 - Going round a loop, the domain is on the left: the outer loop runs
   counterclockwise, holes run clockwise (whatever order their vertices were
   given in); the outward normal is then the tangent turned clockwise.
-- A corner (a polygon vertex) is always a boundary node. It takes the tag of
+- A corner (a polygon vertex where the boundary turns by :data:`CORNER_ANGLE`
+  or more, or where the tag changes) is always a boundary node; between
+  corners, nodes run along the chain of edges at the spacing. A corner takes the tag of
   the edge that *leaves* it in that direction of travel, and its normal is
   the normalised mean of the outward unit normals of the two edges that meet
   there (the bisector; at the re-entrant corner of the L-shape it points into
