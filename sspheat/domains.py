@@ -14,7 +14,9 @@ Conventions, the same for every domain and for the node sets built on them:
 - Going round a loop, the domain is on the left: the outer loop runs
   counterclockwise, holes run clockwise (whatever order their vertices were
   given in); the outward normal is then the tangent turned clockwise.
-- A corner (a polygon vertex) is always a boundary node. It takes the tag of
+- A corner (a polygon vertex where the boundary turns by :data:`CORNER_ANGLE`
+  or more, or where the tag changes) is always a boundary node; between
+  corners, nodes run along the chain of edges at the spacing. A corner takes the tag of
   the edge that *leaves* it in that direction of travel, and its normal is
   the normalised mean of the outward unit normals of the two edges that meet
   there (the bisector; at the re-entrant corner of the L-shape it points into
@@ -68,6 +70,12 @@ import shapely
 from ._validation import as_points, check_finite, positive_number, real_array
 from .nodes import EXTENT_RANGE
 
+CORNER_ANGLE = np.pi / 12
+"""A polygon vertex where the boundary turns by this (15 degrees) or more, or where the tag
+changes, is a corner: always a boundary node. Nodes run along the chains of edges between
+corners at the spacing, so a finely sampled curve (a 30,000-gon) gets nodes at the spacing,
+not one at each vertex; where a chain turns by less than 15 degrees at a vertex, the
+straight line between two nodes deviates from it by at most 0.07 spacings."""
 MIN_CIRCLE_NODES = 3
 """Fewest nodes on a circle, however coarse the spacing."""
 CIRCLE_SEGMENTS = 256
@@ -310,9 +318,10 @@ class PolygonLoop:
 
     @property
     def area(self):
-        """Enclosed area."""
+        """Enclosed area (inf or NaN if it overflows: :class:`Domain` refuses it)."""
         v, ahead = self.vertices, np.roll(self.vertices, -1, axis=0)
-        return 0.5 * float(np.sum(v[:, 0] * ahead[:, 1] - ahead[:, 0] * v[:, 1]))
+        with np.errstate(over="ignore", invalid="ignore"):
+            return 0.5 * float(np.sum(v[:, 0] * ahead[:, 1] - ahead[:, 0] * v[:, 1]))
 
     @property
     def bounds(self):
@@ -335,21 +344,44 @@ class PolygonLoop:
         return self._shape
 
     def discretise(self, spacing, hole):
-        """Nodes, tags and outward normals, travelling with the domain on the left."""
+        """Nodes, tags and outward normals, travelling with the domain on the left.
+
+        Nodes are spaced along each chain of edges between corners (see
+        :data:`CORNER_ANGLE`), corners included.
+        """
         vertices, tags = (_reversed_loop(self.vertices, self.tags) if hole
                           else (self.vertices, self.tags))
         edges = np.roll(vertices, -1, axis=0) - vertices
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         edge_normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / lengths[:, None]
+        before = np.roll(edges, 1, axis=0)
+        turn = np.arctan2(before[:, 0] * edges[:, 1] - before[:, 1] * edges[:, 0],
+                          np.einsum("ij,ij->i", before, edges))
+        tags = np.asarray(tags)
+        corner = (np.abs(turn) >= CORNER_ANGLE) | (tags != np.roll(tags, 1))
+        corner[0] |= not corner.any()
+        # edges in order from the first corner; chain c runs from corner c to corner c + 1
+        edge = np.roll(np.arange(len(edges)), -int(np.argmax(corner)))
+        first_edge = np.flatnonzero(corner[edge])
+        along = np.cumsum(lengths[edge]) - lengths[edge]      # arc length before each edge
+        chain_length = np.add.reduceat(lengths[edge], first_edge)
+        single = np.diff(np.append(first_edge, len(edge))) == 1
 
         def locate(piece, t):
-            return vertices[piece] + t[:, None] * edges[piece]
+            arc = along[first_edge[piece]] + t * chain_length[piece]
+            k = np.clip(np.searchsorted(along, arc, side="right") - 1, first_edge[piece],
+                        np.append(first_edge[1:], len(edge))[piece] - 1)
+            # a chain of one edge: exactly the point at fraction t of it
+            fraction = np.where(single[piece], t, (arc - along[k]) / lengths[edge[k]])
+            return vertices[edge[k]] + fraction[:, None] * edges[edge[k]], edge[k]
 
-        piece, t = _equidistributed(lengths, locate, spacing, np.ones(len(lengths)))
-        normals = edge_normals[piece]
+        piece, t = _equidistributed(chain_length, lambda p, t: locate(p, t)[0], spacing,
+                                    np.ones(len(chain_length)))
+        points, on_edge = locate(piece, t)
+        normals = edge_normals[on_edge]
         at_corner = t == 0.0
-        normals[at_corner] = corner_normals(edge_normals)[piece[at_corner]]
-        return locate(piece, t), np.asarray(tags)[piece], normals
+        normals[at_corner] = corner_normals(edge_normals)[edge[first_edge[piece[at_corner]]]]
+        return points, tags[on_edge], normals
 
 
 def _reversed_loop(vertices, tags):
@@ -384,8 +416,9 @@ class CircleLoop:
 
     @property
     def area(self):
-        """Enclosed area, pi r^2."""
-        return float(np.pi * self.radius ** 2)
+        """Enclosed area, pi r^2 (inf if that overflows: :class:`Domain` refuses it)."""
+        with np.errstate(over="ignore"):
+            return float(np.pi * np.float64(self.radius) ** 2)
 
     @property
     def bounds(self):
@@ -507,6 +540,11 @@ class Domain:
             if pairs.any():
                 i, j = int(first[pairs][0]), int(second[pairs][0])
                 raise ValueError(f"holes {i} and {j} overlap or touch; holes must be disjoint")
+        area = self.area
+        if not (np.isfinite(area) and area > 0):
+            raise ValueError(f"the domain's area ({area:.3g}) is not a positive, finite "
+                             f"floating-point number at its size ({size:.3g}); rescale it (the "
+                             "method is scale-invariant)")
 
     @property
     def loops(self):
@@ -708,6 +746,10 @@ def polygon(vertices, holes=(), tags=None):
     ValueError: polygon is not simple (Self-intersection[0.5 0.5]): its edges must not cross or touch; give the vertices in order round the boundary
     """
     vertices = as_points(vertices, "polygon vertices")
+    if isinstance(tags, str):
+        raise TypeError(f"tags must be a sequence of one tag per edge, got the string {tags!r}; "
+                        "pass a list such as [\"bottom\", \"right\", ...] (to give every edge "
+                        "one tag, use [tag] * number_of_edges)")
     if tags is None:
         closing = len(vertices) > 3 and np.array_equal(vertices[0], vertices[-1])
         tags = tuple(f"edge{k}" for k in range(len(vertices) - closing))
