@@ -27,7 +27,6 @@ Examples
 """
 
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +36,8 @@ from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2
 from skfem.models.poisson import laplace
 
 import sspheat
-from sspheat._validation import evaluate_field, integer_at_least, one_of, relative_tolerance
+from sspheat._validation import (evaluate_field, integer_at_least, one_of, relative_tolerance,
+                                 warn_caller)
 from sspheat.quadrature import ErrorQuadrature, check_intorder, check_problem
 from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
@@ -201,12 +201,11 @@ def _warn_if_loose(rtol, element, degree):
     """
     default = default_rtol(degree)
     if rtol > default:
-        warnings.warn(f"rtol={rtol:g} is looser than {default:g}, the default for {element}: "
-                      "the AMG solve's algebraic error can then exceed the discretisation "
-                      "error and inflate the error norms (measured: rtol=1e-6 made the P1 L2 "
-                      "error 2.8 times the direct solver's at 5x10^5 DOFs); leave rtol at its "
-                      "default unless you have checked against solver='direct'",
-                      UserWarning, stacklevel=3)
+        warn_caller(f"rtol={rtol:g} is looser than {default:g}, the default for {element}: "
+                    "the AMG solve's algebraic error can then exceed the discretisation "
+                    "error and inflate the error norms (measured: rtol=1e-6 made the P1 L2 "
+                    "error 2.8 times the direct solver's at 5x10^5 DOFs); leave rtol at its "
+                    "default unless you have checked against solver='direct'")
 
 
 def _assemble(problem, basis):

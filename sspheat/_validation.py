@@ -5,8 +5,13 @@ argument, what is wrong with it and what to do instead.
 """
 
 import numbers
+import sys
+import warnings
 
 import numpy as np
+
+MAX_STACK_DEPTH = 50
+"""How many frames :func:`warn_caller` looks up for the caller outside the library."""
 
 
 def as_points(points, name="points"):
@@ -155,3 +160,18 @@ def relative_tolerance(value, name):
         raise ValueError(f"{name} must be a relative tolerance between 0 and 1 (exclusive), "
                          f"got {value!r}: a relative residual of 1 or more is met by x = 0")
     return value
+
+
+def warn_caller(message, category=UserWarning):
+    """Warn, attributing the warning to the first caller outside sspheat and fem_reference.
+
+    A fixed ``stacklevel`` points into the library whenever a check is reached
+    through another path; the user needs the line of their own code.
+    """
+    # by module name, not file: dataclasses' generated __init__ has no file of its own
+    frame, level = sys._getframe(1), 2   # stacklevel 2 is warn_caller's caller
+    while (frame is not None and level < MAX_STACK_DEPTH
+           and frame.f_globals.get("__name__", "").split(".")[0] in ("sspheat", "fem_reference")):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level)
+

@@ -25,14 +25,13 @@ True
 """
 
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
-from ._validation import as_points, evaluate_field, one_of
-from .basis import (SSPHSettings, StencilError, _evaluation_points, _operators,
+from ._validation import as_points, evaluate_field, one_of, warn_caller
+from .basis import (SSPHSettings, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
@@ -272,11 +271,11 @@ def _warn_if_weak(nodes, edge, value_rows):
     weak = np.flatnonzero(own < MIN_OWN_WEIGHT)
     if weak.size:
         i = int(edge[weak[0]])
-        warnings.warn(f"{weak.size} SSPH boundary row(s) give their own node a weight below "
-                      f"{MIN_OWN_WEIGHT:g} (node {i} at ({nodes.points[i, 0]:.6g}, "
-                      f"{nodes.points[i, 1]:.6g}): {own[weak[0]]:.3g}); such rows barely tie the "
-                      "boundary values down and the solution may not converge: use "
-                      "boundary_rows='nodal' or a peaked kernel", UserWarning, stacklevel=3)
+        warn_caller(f"{weak.size} SSPH boundary row(s) give their own node a weight below "
+                    f"{MIN_OWN_WEIGHT:g} (node {i} at ({nodes.points[i, 0]:.6g}, "
+                    f"{nodes.points[i, 1]:.6g}): {own[weak[0]]:.3g}); such rows barely tie the "
+                    "boundary values down and the solution may not converge: use "
+                    "boundary_rows='nodal' or a peaked kernel")
 
 
 def _check_separation(nodes):
@@ -476,8 +475,8 @@ def _boundary_argument(boundary, dirichlet):
     if boundary is not None:
         raise TypeError("give the boundary conditions once: as boundary (the third argument), "
                         "not also as dirichlet")
-    warnings.warn("solve_poisson's keyword 'dirichlet' is now 'boundary' (or pass it as the "
-                  "third argument)", DeprecationWarning, stacklevel=3)
+    warn_caller("solve_poisson's keyword 'dirichlet' is now 'boundary' (or pass it as the "
+                "third argument)", DeprecationWarning)
     return dirichlet
 
 

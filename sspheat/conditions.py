@@ -248,7 +248,7 @@ def conditions_for(boundary, tags):
                         f"{type(boundary).__name__}")
     for tag, condition in boundary.items():
         if not isinstance(condition, BoundaryCondition):
-            hint = (f"; wrap it as sspheat.Dirichlet(...)" if callable(condition)
+            hint = ("; wrap it as sspheat.Dirichlet(...)" if callable(condition)
                     or isinstance(condition, numbers.Real) else "")
             raise TypeError(f"the condition for tag {tag!r} must be a sspheat boundary condition "
                             f"(Dirichlet, Neumann, Robin, Insulated, HeatFlux, Convection), got "

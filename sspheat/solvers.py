@@ -15,14 +15,13 @@ and a condition number below :data:`MAX_CONDITION`. It raises
 :class:`SolveError` otherwise, carrying the :class:`SolveInfo`.
 """
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ._validation import (field_values, integer_at_least, one_of, refuse_booleans,
+from ._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
 
 SOLVERS = ("direct", "amg", "auto")
@@ -85,8 +84,8 @@ def check_solver_options(solver, rtol, maxiter):
     one_of(solver, SOLVERS, "solver")
     rtol = relative_tolerance(rtol, "rtol")
     if rtol > WARN_RTOL and solver != "direct":
-        warnings.warn(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
-                      "the accuracy, not the discretisation", UserWarning, stacklevel=3)
+        warn_caller(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
+                    "the accuracy, not the discretisation")
     return solver, rtol, integer_at_least(maxiter, 1, "maxiter")
 
 

@@ -174,3 +174,15 @@ def test_spacings_below_the_coordinates_resolution_are_refused():
     offset = 0.05 / (2 ** 17 * np.spacing(1.0))
     nodes = sspheat.scattered_nodes(sspheat.domains.disc(1.0, (offset, 0.0)), 0.05)
     assert nodes.nearest_distance.min() >= sspheat.node_generation.MIN_DISTANCE * 0.05 * (1 - 1e-6)
+
+
+def test_support_factors_far_above_the_measured_range_are_refused():
+    with pytest.raises(ValueError, match=r"support_factor 1e\+09 is above 10"):
+        sspheat.SSPHSettings(support_factor=1e9)
+
+
+def test_support_factors_above_the_measured_range_warn_at_the_callers_line():
+    nodes, p = sspheat.uniform_grid(9, 18, 1.0, 2.0), sspheat.problems.example3()
+    with pytest.warns(UserWarning, match="above the measured range") as record:
+        sspheat.solve_poisson(nodes, p.source, p.dirichlet, support_factor=6.0)
+    assert record[0].filename == __file__   # the user's line, not the library's
