@@ -2,12 +2,16 @@
 
 A study solves a problem on a :class:`sspheat.NodeSet` with any method of :data:`METHODS`
 (``solve(name, problem, nodes)``) and gets a :class:`MethodResult`: nodal temperatures, a
-field and a gradient evaluator at any points, solver information and timings with the keys
-of :data:`TIMING_COLUMNS`. :func:`measure` turns a result into the error columns of
-:data:`ERROR_COLUMNS`, computed the same way for every method: Eq. (15) and the largest
-error at the nodes, and the continuous L2 and H1-seminorm errors by quadrature on one
-triangulation of the nodes (:func:`quadrature_on`), where each method is evaluated with its
-own approximant (SSPH: its kernel estimate and derivative estimates; FEM: its basis).
+field and a gradient evaluator at any points, solver information, timings with the keys of
+:data:`TIMING_COLUMNS` and their steps (keys of :data:`STEP_COLUMNS`). :func:`measure`
+turns a result into the columns of :data:`ROW_COLUMNS`, computed the same way for every
+method: Eq. (15) and the largest error at the nodes, and the continuous L2 and H1-seminorm
+errors by quadrature, where each method is evaluated with its own approximant (SSPH: its
+kernel estimate and derivative estimates; FEM: its basis).
+
+A method is added in one place, :data:`METHODS`: an :class:`SSPH` or :class:`FEM` entry
+with its settings. The entries of :data:`NODE_SET_METHODS` run on any node set; the others
+(FEM on the tensor mesh) on the nodes of ``sspheat.uniform_grid`` of a rectangle only.
 
 Examples
 --------
@@ -22,18 +26,20 @@ True
 True
 """
 
-import functools
+import dataclasses
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-import fem_reference
 import sspheat
-from fem_reference import ErrorQuadrature, node_mesh
 from sspheat._validation import evaluate_field
 
 from ._common import SUPPORT_FACTOR
+
+# fem_reference (scikit-fem) is imported where it is used: the performance study measures
+# the peak memory of SSPH cases, which must not include it
 
 ERROR_INTORDER = 6
 """Degree of the quadrature rule of the continuous errors, the same for every method: at
@@ -44,10 +50,14 @@ TIMING_COLUMNS = ("setup_seconds", "solve_seconds", "total_seconds")
 """Setup (SSPH: stencils, weights, assembly; FEM: mesh, basis, assembly), the linear
 solve, and their sum: the same keys for every method."""
 INFO_COLUMNS = ("dofs", "solver", "iterations", "condition", "grown_nodes")
-"""Unknowns, linear solver, its iterations, the condition number estimate of the system
-(NaN where the method does not estimate one), nodes whose SSPH support was grown."""
+"""Unknowns, linear solver used, its iterations, the condition number estimate of the
+system (NaN where the method does not estimate one), nodes whose SSPH support was grown."""
 ROW_COLUMNS = ERROR_COLUMNS + TIMING_COLUMNS + INFO_COLUMNS + ("measure_seconds",)
 """The columns :func:`measure` returns."""
+STEP_COLUMNS = ("step_search", "step_weights", "step_matrices", "step_assembly", "step_mesh",
+                "step_basis")
+"""The steps of a setup, in seconds: SSPH neighbour search, weights, sparse matrices and
+assembly; FEM mesh, basis and assembly (a method has the steps it takes)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +78,10 @@ class MethodResult:
         The keys of :data:`INFO_COLUMNS`.
     timings : dict
         The keys of :data:`TIMING_COLUMNS`, in seconds.
+    steps : dict
+        Some keys of :data:`STEP_COLUMNS`: the steps of the setup this method takes.
+    mesh : skfem.Mesh or None
+        The mesh the field is piecewise polynomial on (FEM), None for a meshless field.
     """
 
     method: str
@@ -76,23 +90,13 @@ class MethodResult:
     gradient: object
     info: dict
     timings: dict
+    steps: dict = field(default_factory=dict)
+    mesh: object = None
 
 
 def _timings(setup, solve_seconds):
     return dict(setup_seconds=setup, solve_seconds=solve_seconds,
                 total_seconds=setup + solve_seconds)
-
-
-def _solve_ssph(kernel, problem, nodes):
-    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=kernel,
-                                support_factor=SUPPORT_FACTOR)
-    t = sol.timings
-    field = SSPHField(sol)
-    return MethodResult(
-        f"ssph-{kernel}", sol.temperature, field, field.gradient,
-        dict(dofs=len(nodes), solver=sol.solve_info.solver, iterations=sol.solve_info.iterations,
-             condition=sol.solve_info.condition, grown_nodes=int(sol.grown.size)),
-        _timings(t["operators"] + t["assembly"], t["solve"]))
 
 
 class SSPHField:
@@ -125,20 +129,30 @@ class SSPHField:
 
 class FEMField:
     """A finite element function (a scikit-fem basis and its DOF vector) at any points
-    of its mesh: the containing cell, the reference coordinates, then the basis there."""
+    of its mesh, triangles or quadrilaterals: the containing cell, the reference
+    coordinates, then the basis there. The cell finder is built at the first call."""
 
     def __init__(self, basis, dofs):
-        from matplotlib.tri import Triangulation
+        self.basis, self.dofs, self._finder = basis, np.asarray(dofs), None
 
-        self.basis, self.dofs = basis, np.asarray(dofs)
-        # matplotlib's trapezoid map finds cells 70 times faster than scikit-fem's
-        # element_finder (measured: 0.03 s against 2.3 s for 24,000 points)
-        mesh = basis.mesh
-        self._finder = Triangulation(mesh.p[0], mesh.p[1], mesh.t.T).get_trifinder()
+    def _cells(self, x, y):
+        if self._finder is None:
+            from matplotlib.tri import Triangulation
+
+            t = self.basis.mesh.t
+            # a quadrilateral is found as either of its two triangles
+            triangles = t if len(t) == 3 else np.hstack([t[[0, 1, 2]], t[[0, 2, 3]]])
+            self._cell_of = np.tile(np.arange(t.shape[1]), len(triangles.T) // t.shape[1])
+            # matplotlib's trapezoid map finds cells 70 times faster than scikit-fem's
+            # element_finder (measured: 0.03 s against 2.3 s for 24,000 points)
+            mesh = self.basis.mesh
+            self._finder = Triangulation(mesh.p[0], mesh.p[1], triangles.T).get_trifinder()
+        found = self._finder(x, y)
+        return np.where(found < 0, -1, self._cell_of[found])
 
     def _basis_at(self, xy):
         x = np.ascontiguousarray(np.asarray(xy, float).T)
-        cells = self._finder(x[0], x[1])
+        cells = self._cells(x[0], x[1])
         if np.any(cells < 0):
             i = int(np.flatnonzero(cells < 0)[0])
             raise ValueError(f"{int((cells < 0).sum())} point(s) lie outside the FEM mesh (the "
@@ -158,43 +172,198 @@ class FEMField:
         return sum(c[k][:, None] * f.grad[:, :, 0].T for k, f in enumerate(fields))
 
 
-def _solve_fem(element, problem, nodes):
-    res = fem_reference.solve_on_nodes(problem, nodes, element=element, errors=False)
-    t = res.timings
-    field = FEMField(res.basis, res.solution)
-    return MethodResult(
-        f"fem-{element}", res.nodal_temperature, field, field.gradient,
-        dict(dofs=res.dofs, solver=res.solver, iterations=res.iterations, condition=np.nan,
-             grown_nodes=0),
-        _timings(t["mesh"] + t["basis"] + t["assembly"], t["solve"]))
+def grid_shape(nodes, domain):
+    """``(nx, ny)`` if ``nodes`` are exactly ``sspheat.uniform_grid(nx, ny, a, b)`` and
+    ``domain`` is the rectangle [0, a] x [0, b]; None otherwise.
+
+    >>> import sspheat
+    >>> grid_shape(sspheat.uniform_grid(5, 9, 1.0, 2.0), sspheat.domains.rectangle(1.0, 2.0))
+    (5, 9)
+    >>> print(grid_shape(sspheat.uniform_grid(5, 9), sspheat.domains.rectangle(1.0, 2.0)))
+    None
+    """
+    x0, y0, a, b = domain.bounding_box
+    if (x0, y0) != (0.0, 0.0) or not np.isclose(domain.area, a * b, rtol=1e-12, atol=0.0):
+        return None
+    points = nodes.points
+    nx, ny = np.unique(points[:, 0]).size, np.unique(points[:, 1]).size
+    if nx < 3 or ny < 3 or nx * ny != len(points):
+        return None
+    x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
+    grid = np.array_equal(points[:, 0], x.ravel()) and np.array_equal(points[:, 1], y.ravel())
+    return (nx, ny) if grid else None
 
 
-METHODS = {
-    "ssph-rsgf": functools.partial(_solve_ssph, "rsgf"),
-    "ssph-rgf": functools.partial(_solve_ssph, "rgf"),
-    "fem-P1": functools.partial(_solve_fem, "P1"),
-    "fem-P2": functools.partial(_solve_fem, "P2"),
-}
-"""Every method a study can run on a node set: name -> ``solve(problem, nodes)``.
-SSPH at the paper's d = 2 with nodal Dirichlet rows; FEM on the Delaunay triangulation of
-exactly the nodes (:func:`fem_reference.solve_on_nodes`)."""
+@dataclass(frozen=True)
+class SSPH:
+    """SSPH collocation (:func:`sspheat.solve_poisson`) with these settings, on any nodes.
+
+    ``name`` is its key in :data:`METHODS`; the other fields are passed to the solve.
+    """
+
+    name: str
+    kernel: str
+    support_factor: float = SUPPORT_FACTOR
+    boundary_rows: str = "nodal"
+    solver: str = "auto"
+    kind: ClassVar[str] = "ssph"
+    any_nodes: ClassVar[bool] = True
+
+    @property
+    def variant(self):
+        return self.kernel
+
+    @property
+    def label(self):
+        return f"SSPH {self.kernel.upper()}"
+
+    def __call__(self, problem, nodes):
+        sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=self.kernel,
+                                    support_factor=self.support_factor,
+                                    boundary_rows=self.boundary_rows, solver=self.solver)
+        t = sol.timings
+        ssph_field = SSPHField(sol)
+        info = sol.solve_info
+        return MethodResult(
+            self.name, sol.temperature, ssph_field, ssph_field.gradient,
+            dict(dofs=len(nodes), solver=info.solver, iterations=info.iterations,
+                 condition=info.condition, grown_nodes=int(sol.grown.size)),
+            _timings(t["operators"] + t["assembly"], t["solve"]),
+            {f"step_{s}": t[s] for s in ("search", "weights", "matrices", "assembly")})
 
 
-def solve(method, problem, nodes):
+@dataclass(frozen=True)
+class FEM:
+    """scikit-fem with ``element`` on a mesh whose vertices are the nodes: ``mesh="nodes"``
+    their triangulation (:func:`fem_reference.solve_on_nodes`, any node set, P1 and P2),
+    ``mesh="tensor"`` the tensor mesh of a uniform grid of the rectangle
+    (:func:`fem_reference.solve_poisson`: P1 and P2 on triangles, Q1 and Q2)."""
+
+    name: str
+    element: str
+    mesh: str = "nodes"
+    solver: str = "auto"
+    kind: ClassVar[str] = "fem"
+
+    @property
+    def variant(self):
+        return self.element
+
+    @property
+    def label(self):
+        return f"FEM {self.element}"
+
+    @property
+    def any_nodes(self):
+        return self.mesh == "nodes"
+
+    def __call__(self, problem, nodes):
+        import fem_reference
+
+        if self.mesh == "nodes":
+            res = fem_reference.solve_on_nodes(problem, nodes, element=self.element,
+                                               solver=self.solver, errors=False)
+        else:
+            res = fem_reference.solve_poisson(problem, *self._grid(problem, nodes),
+                                              element=self.element, solver=self.solver,
+                                              errors=False)
+            if not np.array_equal(res.points, nodes.points):
+                raise RuntimeError(f"{self.name}: the tensor mesh's vertices are not the nodes")
+        t = res.timings
+        fem_field = FEMField(res.basis, res.solution)
+        return MethodResult(
+            self.name, res.nodal_temperature, fem_field, fem_field.gradient,
+            dict(dofs=res.dofs, solver=res.solver, iterations=res.iterations, condition=np.nan,
+                 grown_nodes=0),
+            _timings(t["mesh"] + t["basis"] + t["assembly"], t["solve"]),
+            {f"step_{s}": t[s] for s in ("mesh", "basis", "assembly")}, res.basis.mesh)
+
+    def _grid(self, problem, nodes):
+        shape = grid_shape(nodes, problem.domain)
+        if shape is None:
+            raise ValueError(f"{self.name} solves on the tensor mesh of a rectangle: give the "
+                             "nodes of sspheat.uniform_grid(nx, ny, a, b) of the problem's "
+                             f"rectangle [0, a] x [0, b], or use one of "
+                             f"{', '.join(NODE_SET_METHODS)}")
+        return shape
+
+
+METHODS = {entry.name: entry for entry in (
+    SSPH("ssph-rsgf", "rsgf"),
+    SSPH("ssph-rgf", "rgf"),
+    SSPH("ssph-rsgf-direct", "rsgf", solver="direct"),
+    SSPH("ssph-rsgf-amg", "rsgf", solver="amg"),
+    FEM("fem-P1", "P1"),
+    FEM("fem-P2", "P2"),
+    FEM("fem-tensor-P1", "P1", "tensor"),
+    FEM("fem-tensor-P2", "P2", "tensor"),
+    FEM("fem-tensor-Q1", "Q1", "tensor"),
+    FEM("fem-tensor-Q2", "Q2", "tensor"),
+    FEM("fem-tensor-P1-direct", "P1", "tensor", "direct"),
+    FEM("fem-tensor-P1-amg", "P1", "tensor", "amg"),
+)}
+"""Every method a study can run: name -> its entry, called as ``entry(problem, nodes)``.
+SSPH at the paper's d = 2 with nodal Dirichlet rows unless the entry says otherwise; linear
+solvers ``"auto"`` unless named (see :func:`sspheat.solve_poisson`,
+:func:`fem_reference.solve_poisson`)."""
+NODE_SET_METHODS = tuple(name for name, entry in METHODS.items()
+                         if entry.any_nodes and entry.solver == "auto")
+"""The methods that run on any node set (not only on a uniform grid of a rectangle), each
+with the automatic choice of its linear solver: what a study of node sets runs (the entries
+that name a solver are the performance study's)."""
+
+
+def solve(method, problem, nodes, **settings):
     """``problem`` solved on ``nodes`` by the method named ``method``: a :class:`MethodResult`.
 
-    Raises ValueError for an unknown name, and whatever the method raises when it cannot
-    vouch for a result (:class:`sspheat.StencilError`, :class:`sspheat.SolveError`, ...).
+    ``settings`` replace fields of the entry for this solve (a study that sweeps one,
+    such as the support sweep's ``support_factor``). Raises ValueError for an unknown name
+    or setting, and whatever the method raises when it cannot vouch for a result
+    (:class:`sspheat.StencilError`, :class:`sspheat.SolveError`, ...).
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
-    return METHODS[method](problem, nodes)
+    entry = METHODS[method]
+    if settings:
+        known = {f.name for f in dataclasses.fields(entry)} - {"name"}
+        unknown = sorted(set(settings) - known)
+        if unknown:
+            raise ValueError(f"method {method!r} has no setting {unknown[0]!r}; its settings "
+                             f"are {', '.join(sorted(known))}")
+        entry = dataclasses.replace(entry, **settings)
+    return entry(problem, nodes)
+
+
+def triangulation(nodes, domain):
+    """The triangle mesh whose vertices are the nodes: the tensor mesh (diagonals from
+    lower left to upper right) for a uniform grid of a rectangle, whose Delaunay
+    triangulation has no unique diagonals; :func:`fem_reference.node_mesh` otherwise."""
+    from fem_reference import node_mesh, tensor_mesh
+
+    shape = grid_shape(nodes, domain)
+    if shape is None:
+        return node_mesh(nodes, domain)
+    _, _, a, b = domain.bounding_box
+    return tensor_mesh(*shape, a, b, "tri")
 
 
 def quadrature_on(nodes, domain, intorder=ERROR_INTORDER):
-    """The error quadrature on the triangulation of the nodes (:func:`fem_reference.node_mesh`),
-    the mesh of the FEM methods on these nodes: every method is measured on it."""
-    return ErrorQuadrature(node_mesh(nodes, domain), intorder)
+    """The error quadrature on the :func:`triangulation` of the nodes, the mesh of the FEM
+    methods on these nodes."""
+    from fem_reference import ErrorQuadrature
+
+    return ErrorQuadrature(triangulation(nodes, domain), intorder)
+
+
+def quadrature_of(result, nodes, domain, intorder=ERROR_INTORDER):
+    """The quadrature a result is measured on by itself: its own mesh if it has one (a FEM
+    field is piecewise polynomial there, so the rule integrates it cell by cell), else
+    :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes)."""
+    from fem_reference import ErrorQuadrature
+
+    if result.mesh is None:
+        return quadrature_on(nodes, domain, intorder)
+    return ErrorQuadrature(result.mesh, intorder)
 
 
 def measure(problem, nodes, result, quadrature):
@@ -207,9 +376,11 @@ def measure(problem, nodes, result, quadrature):
     nodes : sspheat.NodeSet
         The nodes ``result.temperature`` belongs to.
     result : MethodResult
-    quadrature : fem_reference.ErrorQuadrature
-        Usually :func:`quadrature_on` the nodes; the continuous errors are its integrals of
-        ``result.evaluate`` and ``result.gradient`` at its points.
+    quadrature : fem_reference.ErrorQuadrature or None
+        Usually :func:`quadrature_on` the nodes, or :func:`quadrature_of` the result; the
+        continuous errors are its integrals of ``result.evaluate`` and ``result.gradient``
+        at its points. None measures at the nodes only: the continuous columns are NaN
+        (fair for problems that are not separable, see the project's notes on the paper).
     """
     if problem.exact is None:
         raise ValueError(f"problem {problem.name!r} has no exact solution: there is no error "
@@ -220,11 +391,14 @@ def measure(problem, nodes, result, quadrature):
                          f"{len(nodes)} nodes; give one per node")
     start = time.perf_counter()
     exact = evaluate_field(problem.exact, *nodes.points.T, "exact")
-    points = quadrature.points
     row = dict(l2_nodal_percent=sspheat.l2_error_percent(temperature, exact),
                max_error=sspheat.max_error(temperature, exact),
-               l2_continuous=quadrature.l2_error(result.evaluate(points), problem),
-               h1_seminorm=quadrature.h1_seminorm_error(result.gradient(points), problem))
+               l2_continuous=np.nan, h1_seminorm=np.nan)
+    if quadrature is not None:
+        points = quadrature.points
+        row["l2_continuous"] = quadrature.l2_error(result.evaluate(points), problem)
+        if problem.gradient is not None:   # else no H1 error (Example 1 is not in H1)
+            row["h1_seminorm"] = quadrature.h1_seminorm_error(result.gradient(points), problem)
     row.update({k: result.timings[k] for k in TIMING_COLUMNS})
     row.update({k: result.info[k] for k in INFO_COLUMNS})
     row["measure_seconds"] = time.perf_counter() - start

@@ -8,49 +8,41 @@ into ``--out`` (``reports/`` by default).
 """
 
 import sys
-import time
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-import fem_reference
 import sspheat
-from fem_reference import ErrorQuadrature, tensor_mesh
 from sspheat import problems
 
-from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count, failure_lines,
-                      finished,
-                      fitted_rate, fmt, markdown_table, palette, parse_grids, parse_names,
-                      prepare_out, run_cases, run_header, save_figure, staged_output, study_parser,
-                      write_csv, write_text)
+from . import _measure
+from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count,
+                      failure_lines, finished, fitted_rate, fmt, markdown_table, palette,
+                      parse_grids, parse_names, prepare_out, run_cases, run_header, save_figure,
+                      staged_output, study_parser, write_csv, write_text)
 
-METHODS = {
-    "ssph-rsgf": ("ssph", "rsgf"),
-    "ssph-rgf": ("ssph", "rgf"),
-    "fem-P1": ("fem", "P1"),
-    "fem-P2": ("fem", "P2"),
-    "fem-Q1": ("fem", "Q1"),
-    "fem-Q2": ("fem", "Q2"),
-}
+METHODS = ("ssph-rsgf", "ssph-rgf", "fem-tensor-P1", "fem-tensor-P2", "fem-tensor-Q1",
+           "fem-tensor-Q2")
+"""The methods of :data:`studies._measure.METHODS` this study runs, in the order of its
+tables: SSPH and FEM on the tensor mesh whose vertices are the SSPH nodes. Their (kind,
+kernel or element) pairs, the ``method`` and ``variant`` of convergence.csv, are distinct."""
 DEFAULT_PROBLEMS = ("example1", "example2", "example3", "exp_xy", "sin_sinh", "disc_jump",
                     "disc_kink")
 DEFAULT_GRIDS = PAPER_GRIDS + [(33, 73), (65, 145), (129, 289)]
 QUICK_GRIDS = PAPER_GRIDS + [(33, 73)]
 MAX_CASES = 500
 """The most cases (problem, method, grid) one run takes; the default study has 252."""
-ERROR_INTORDER = 6
-"""Quadrature degree of the continuous error integrals, the same for every method."""
 ROUND_OFF = {"l2_nodal_percent": 1e-9, "l2_continuous": 1e-12, "h1_seminorm": 1e-10}
 """Round-off level of each error: no rate is fitted to errors below it on every grid, and
 the regression thresholds (studies.thresholds) never go below it."""
 ERRORS = tuple(ROUND_OFF)
 MARKERS = "os^vDxP*"
 """Plot markers of the methods, reused in turn if there are more methods than markers."""
-COLUMNS = ["problem", "method", "variant", "nx", "ny", "nodes", "dofs", "spacing",
-           "support_factor", "l2_nodal_percent", "l2_continuous", "h1_seminorm", "max_error",
-           "setup_seconds", "solve_seconds", "total_seconds", "solver", "iterations",
-           "grown_nodes", "failure"]
+COLUMNS = (["problem", "method", "variant", "nx", "ny", "nodes", "spacing", "support_factor"]
+           + list(_measure.ROW_COLUMNS) + ["failure"])
+"""The columns of convergence.csv: the case, then the measuring step's columns. ``method``
+and ``variant`` are the registry entry's kind (ssph, fem) and kernel or element."""
 
 
 @dataclass(frozen=True)
@@ -63,56 +55,21 @@ class Case:
     def columns(self):
         """The CSV columns that say which case a row is: known before it runs, or fails."""
         problem = problems.get_problem(self.problem)
-        kind, variant = METHODS[self.method]
-        return dict(problem=self.problem, method=kind, variant=variant, nx=self.nx, ny=self.ny,
-                    nodes=self.nx * self.ny,
+        entry = _measure.METHODS[self.method]
+        return dict(problem=self.problem, method=entry.kind, variant=entry.variant, nx=self.nx,
+                    ny=self.ny, nodes=self.nx * self.ny,
                     spacing=min(problem.a / (self.nx - 1), problem.b / (self.ny - 1)),
-                    support_factor=SUPPORT_FACTOR if kind == "ssph" else np.nan)
-
-
-def run_ssph(problem, kernel, nx, ny):
-    nodes = sspheat.uniform_grid(nx, ny, problem.a, problem.b)
-    start = time.perf_counter()
-    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=kernel,
-                                support_factor=SUPPORT_FACTOR)
-    total = time.perf_counter() - start
-    exact = problem.exact(*nodes.points.T)
-    # the SSPH approximant Q1 and its derivative estimates at the quadrature points of the
-    # triangle mesh on the same nodes; points near edges and corners need grown supports
-    quad = ErrorQuadrature(tensor_mesh(nx, ny, problem.a, problem.b, "tri"), ERROR_INTORDER)
-    ops = sol.operators(quad.points, ("value", "dx", "dy"), stencil_policy="grow")
-    values = ops["value"] @ sol.temperature
-    gradients = np.column_stack([ops["dx"] @ sol.temperature, ops["dy"] @ sol.temperature])
-    return dict(
-        dofs=len(nodes),
-        l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
-        l2_continuous=quad.l2_error(values, problem),
-        h1_seminorm=quad.h1_seminorm_error(gradients, problem),
-        max_error=sspheat.max_error(sol.temperature, exact),
-        setup_seconds=sol.timings["operators"] + sol.timings["assembly"],
-        solve_seconds=sol.timings["solve"], total_seconds=total,
-        solver=sol.solve_info.solver, iterations=sol.solve_info.iterations,
-        grown_nodes=sol.grown.size)
-
-
-def run_fem(problem, element, nx, ny):
-    res = fem_reference.solve_poisson(problem, nx, ny, element=element, intorder=ERROR_INTORDER)
-    t = res.timings
-    return dict(
-        dofs=res.dofs,
-        l2_nodal_percent=res.l2_nodal_percent, l2_continuous=res.l2_error,
-        h1_seminorm=res.h1_seminorm_error, max_error=res.max_nodal_error,
-        setup_seconds=t["mesh"] + t["basis"] + t["assembly"], solve_seconds=t["solve"],
-        total_seconds=t["mesh"] + t["basis"] + t["assembly"] + t["solve"],
-        solver=res.solver, iterations=res.iterations, grown_nodes=0)
+                    support_factor=getattr(entry, "support_factor", np.nan))
 
 
 def run_case(case):
-    """The measured columns of one row of convergence.csv (``case.columns()`` are the rest)."""
+    """The measured columns of one row of convergence.csv (``case.columns()`` are the rest):
+    each method measured on its own mesh, SSPH on the triangle mesh of its nodes."""
     problem = problems.get_problem(case.problem)
-    kind, variant = METHODS[case.method]
-    run = run_ssph if kind == "ssph" else run_fem
-    return run(problem, variant, case.nx, case.ny)
+    nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
+    result = _measure.solve(case.method, problem, nodes)
+    return _measure.measure(problem, nodes, result,
+                            _measure.quadrature_of(result, nodes, problem.domain))
 
 
 def asymptotic_rate(group, error):
@@ -159,8 +116,8 @@ def label(method, variant):
 
 def methods_in(frame):
     """The (method, variant) pairs that have rows in ``frame``, in the order of METHODS."""
-    return [(m, v) for m, v in METHODS.values()
-            if ((frame.method == m) & (frame.variant == v)).any()]
+    pairs = [(_measure.METHODS[m].kind, _measure.METHODS[m].variant) for m in METHODS]
+    return [(m, v) for m, v in pairs if ((frame.method == m) & (frame.variant == v)).any()]
 
 
 def plot_problem(frame, problem, path):
@@ -235,8 +192,8 @@ def report(frame, rates, out, grids):
         "",
         "- **Eq. (15)** is the paper's nodal L2 error in percent, over all nodes (FEM: vertices).",
         "- **continuous L2** and **H1 seminorm** are absolute errors integrated by a degree-"
-        f"{ERROR_INTORDER} rule on the triangle mesh (FEM: its own mesh) of each method's own "
-        "field: FEM its interpolant, SSPH its kernel estimate Q1 and its derivative estimates "
+        f"{_measure.ERROR_INTORDER} rule on the triangle mesh (FEM: its own mesh) of each "
+        "method's own field: FEM its interpolant, SSPH its kernel estimate Q1 and its derivative estimates "
         "Q2, Q3 (the supports of quadrature points near edges are grown until sound).",
         "- Fitted rates are least-squares slopes of log error against log Δ over every grid but "
         "the coarsest, from the cases that finished (at least 2, of distinct Δ); pairwise rates "

@@ -5,7 +5,7 @@
 
 Every problem of ``sspheat.problems.DOMAIN_PROBLEMS`` on scattered nodes of its domain,
 uniform and graded (:func:`graded_spacing`), refined in the spacing, solved by every method
-of ``studies._measure.METHODS`` on the same nodes and measured by one step
+of ``studies._measure.NODE_SET_METHODS`` on the same nodes and measured by one step
 (``studies._measure.measure``). Also compares the two spacing rules of ``sspheat.NodeSet``
 on the same nodes. Writes ``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
 and ``figures/geometry_*.png`` into ``--out`` (``reports/`` by default).
@@ -645,8 +645,8 @@ def main(argv=None):
     rules_h = max(spacings) if small else RULES_SPACING
 
     with staged_output(parser, out) as stage:
-        frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs,
-                          levels)
+        frame = run_study(problem_names, kinds, spacings, list(_measure.NODE_SET_METHODS),
+                          args.jobs, levels)
         rules = run_rules(problem_names, rules_h, args.jobs)
         rates = rate_table(frame)
         write_csv(stage / "geometry.csv", frame)   # data first: plots cannot lose them

@@ -10,6 +10,7 @@ is listed in the report as not finished, and its method is not tried at larger
 sizes. Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``.
 """
 
+import math
 import multiprocessing
 import os
 import resource
@@ -17,37 +18,42 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 import sspheat
 
+from . import _measure
 from ._common import (attempt, finished, fitted_rate, fmt, markdown_table, prepare_out, run_header,
                       save_figure, staged_output, study_parser, write_csv, write_text)
 
 PROBLEM = "exp_xy"
-"""Smooth and not separable, so nodal errors are a fair yardstick for both methods."""
+"""Smooth and not separable, so nodal errors are a fair yardstick for both methods: the
+continuous errors (quadrature at every size) are left to the convergence study."""
 TARGET_NODES = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 2e6, 4e6)
+MIN_NODES = 1e2
+"""The smallest size --min-nodes and --max-nodes take."""
 MAX_REPEATS = 20
 """Most runs per case: medians of more gain nothing, and the study's time grows with them."""
-METHODS = (
-    ("ssph", "rsgf", "direct"), ("ssph", "rsgf", "amg"), ("ssph", "rgf", "auto"),
-    ("fem", "P1", "direct"), ("fem", "P1", "amg"), ("fem", "P2", "auto"),
-)
-COLUMNS = ["method", "variant", "solver", "nx", "ny", "nodes", "dofs", "repeats",
-           "setup_seconds", "solve_seconds", "total_seconds", "step_nodes", "step_search",
-           "step_weights", "step_matrices", "step_assembly", "step_mesh", "step_basis",
-           "first_run_seconds", "search_structure", "solver_used", "iterations", "peak_rss_mb",
-           "l2_nodal_percent", "max_error", "failure"]
+METHODS = ("ssph-rsgf-direct", "ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-direct",
+           "fem-tensor-P1-amg", "fem-tensor-P2")
+"""The methods of :data:`studies._measure.METHODS` this study times: SSPH and FEM on the
+tensor mesh of the same nodes, with the direct and the AMG solver or ``auto``."""
+COLUMNS = (["method", "variant", "solver_setting", "nx", "ny", "nodes", "repeats"]
+           + list(_measure.ROW_COLUMNS) + ["step_nodes", *_measure.STEP_COLUMNS,
+                                           "end_to_end_seconds", "first_run_seconds",
+                                           "search_structure", "peak_rss_mb", "failure"])
+"""The columns of performance.csv: the case (``method`` and ``variant`` as in convergence.csv,
+the solver it asks for), the measuring step's columns (``solver`` is the solver used), the
+steps, end to end (SSPH: from the coordinates, building the NodeSet included), memory."""
 
 
 @dataclass(frozen=True)
 class Case:
     method: str
-    variant: str
-    solver: str
+    """Its name in :data:`studies._measure.METHODS`."""
     nx: int
     ny: int
     repeats: int
@@ -58,7 +64,9 @@ class Case:
 
     def columns(self):
         """The CSV columns that say which case a row is."""
-        return dict(asdict(self), nodes=self.nodes)
+        entry = _measure.METHODS[self.method]
+        return dict(method=entry.kind, variant=entry.variant, solver_setting=entry.solver,
+                    nx=self.nx, ny=self.ny, nodes=self.nodes, repeats=self.repeats)
 
 
 def grid_for(nodes):
@@ -67,59 +75,38 @@ def grid_for(nodes):
     return nx, 2 * nx - 1
 
 
-def _ssph_once(problem, case):
+def _once(problem, case):
+    """One run from the coordinates: the NodeSet (timed for SSPH, which needs its neighbour
+    search; FEM builds its mesh from nx and ny), the solve, the errors at the nodes."""
     start = time.perf_counter()
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
-    built = time.perf_counter()
-    sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=case.variant,
-                                solver=case.solver)
-    done = time.perf_counter()
-    t = sol.timings
-    steps = dict(step_nodes=built - start, step_search=t["search"], step_weights=t["weights"],
-                 step_matrices=t["matrices"], step_assembly=t["assembly"])
-    exact = problem.exact(*nodes.points.T)
-    return dict(
-        dofs=len(nodes), setup_seconds=built - start + t["operators"] + t["assembly"],
-        solve_seconds=t["solve"], total_seconds=done - start, solver_used=sol.solve_info.solver,
-        search_structure=type(nodes.search).__name__,
-        iterations=sol.solve_info.iterations,
-        l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
-        max_error=sspheat.max_error(sol.temperature, exact), **steps)
-
-
-def _fem_once(problem, case):
-    # imported here, so that SSPH cases' peak memory does not include scikit-fem
-    import fem_reference
-
-    res = fem_reference.solve_poisson(problem, case.nx, case.ny, element=case.variant,
-                                      solver=case.solver, errors=False)
-    t = res.timings
-    exact = problem.exact(*res.points.T)
-    setup = t["mesh"] + t["basis"] + t["assembly"]
-    return dict(
-        dofs=res.dofs, setup_seconds=setup, solve_seconds=t["solve"],
-        total_seconds=setup + t["solve"], solver_used=res.solver, iterations=res.iterations,
-        l2_nodal_percent=sspheat.l2_error_percent(res.nodal_temperature, exact),
-        max_error=sspheat.max_error(res.nodal_temperature, exact),
-        step_mesh=t["mesh"], step_basis=t["basis"], step_assembly=t["assembly"])
+    built = time.perf_counter() - start
+    result = _measure.solve(case.method, problem, nodes)
+    row = dict(_measure.measure(problem, nodes, result, None), **result.steps)
+    if _measure.METHODS[case.method].kind == "ssph":
+        row.update(step_nodes=built, end_to_end_seconds=built + row["total_seconds"],
+                   search_structure=type(nodes.search).__name__)
+    else:
+        row["end_to_end_seconds"] = row["total_seconds"]
+    return row
 
 
 def run_case(case):
     """All repeats of one case in this (fresh) process; medians and the peak RSS."""
     problem = sspheat.problems.get_problem(PROBLEM)
-    once = _ssph_once if case.method == "ssph" else _fem_once
-    runs = [once(problem, case) for _ in range(case.repeats)]
+    runs = [_once(problem, case) for _ in range(case.repeats)]
     row = case.columns()
     for key in runs[0]:
         values = [r[key] for r in runs]
         row[key] = values[0] if isinstance(values[0], str) else float(np.median(values))
-    row["first_run_seconds"] = runs[0]["total_seconds"]
+    row["first_run_seconds"] = runs[0]["end_to_end_seconds"]
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return row
 
 
 def run_study(sizes, methods, repeats, progress=True, worker=run_case):
-    """Every method at every size, each case in a fresh process.
+    """Every method (names in :data:`studies._measure.METHODS`) at every size, each case in a
+    fresh process.
 
     A case that raises is recorded with its ``failure``, and so is a case whose process dies
     (most likely killed for running out of memory), whose method is then not tried at larger
@@ -127,15 +114,14 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case):
     """
     from tqdm import tqdm
 
-    cases = [Case(m, v, s, *grid_for(n), repeats) for n in sizes for m, v, s in methods]
+    cases = [Case(m, *grid_for(n), repeats) for n in sizes for m in methods]
     context = multiprocessing.get_context("spawn")
     rows, failed = [], {}
     for case in tqdm(cases, desc="performance", disable=None if progress else True,
                      leave=False):
-        method = (case.method, case.variant, case.solver)
-        if method in failed:
+        if case.method in failed:
             rows.append(dict(case.columns(),
-                             failure=f"not run: failed at {failed[method]:,} nodes"))
+                             failure=f"not run: failed at {failed[case.method]:,} nodes"))
             continue
         # one fresh process per case: peak memory is per case, and no case warms another's
         # caches; a pool of its own, so that a killed process does not end the study
@@ -143,20 +129,24 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case):
             try:
                 rows.append(dict(case.columns(), **pool.submit(attempt, worker, case).result()))
             except BrokenProcessPool:
-                failed[method] = case.nodes
+                failed[case.method] = case.nodes
                 rows.append(dict(case.columns(), failure="its process died (most likely "
                                                           "killed for running out of memory)"))
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
 
 
+GROUP = ["method", "variant", "solver_setting"]
+"""The columns that name a method of this study in its rows."""
+
+
 def growth_exponents(frame, low=1e4, high=1e6):
     rows = []
-    for (method, variant, solver), g in frame.groupby(["method", "variant", "solver"], sort=False):
+    for (method, variant, solver), g in frame.groupby(GROUP, sort=False):
         g = g[(g.nodes >= 0.9 * low) & (g.nodes <= 1.1 * high)]
         if len(g) >= 2:
-            rows.append(dict(method=method, variant=variant, solver=solver,
+            rows.append(dict(method=method, variant=variant, solver_setting=solver,
                              setup=fitted_rate(g.nodes, g.setup_seconds),
-                             total=fitted_rate(g.nodes, g.total_seconds),
+                             total=fitted_rate(g.nodes, g.end_to_end_seconds),
                              nodes=f"{int(g.nodes.min())}–{int(g.nodes.max())}"))
     return pd.DataFrame(rows)
 
@@ -171,14 +161,14 @@ def plot(frame, out):
     import matplotlib.pyplot as plt
 
     fig, (ax_n, ax_e) = plt.subplots(1, 2, figsize=(12, 4.8))
-    for (method, variant, solver), g in frame.groupby(["method", "variant", "solver"], sort=False):
+    for (method, variant, solver), g in frame.groupby(GROUP, sort=False):
         g = g.sort_values("nodes")
         style = dict(marker="o" if method == "ssph" else "s",
                      linestyle="-" if method == "ssph" else "--", label=name(method, variant, solver))
-        ax_n.loglog(g.nodes, g.total_seconds, **style)
-        ax_e.loglog(g.total_seconds, g.l2_nodal_percent, **style)
+        ax_n.loglog(g.nodes, g.end_to_end_seconds, **style)
+        ax_e.loglog(g.end_to_end_seconds, g.l2_nodal_percent, **style)
     n = np.array([frame.nodes.min(), frame.nodes.max()])
-    ax_n.loglog(n, frame.total_seconds.min() * n / n[0], color="0.6", lw=0.8, linestyle=":",
+    ax_n.loglog(n, frame.end_to_end_seconds.min() * n / n[0], color="0.6", lw=0.8, linestyle=":",
                 label="slope 1 (linear in N)")
     ax_n.set_xlabel("nodes N")
     ax_n.set_ylabel("wall time, nodes to temperatures (s, median)")
@@ -199,16 +189,17 @@ def ratios(frame):
     top = frame[frame.nodes == fem_sizes.max()]
     fem = top[(top.method == "fem") & (top.variant == "P1")]
     fem_setup = fem.setup_seconds.min()
-    fem_best = fem.loc[fem.total_seconds.idxmin()]
+    fem_best = fem.loc[fem.end_to_end_seconds.idxmin()]
     rows = []
     for r in top[top.method == "ssph"].itertuples():
         operators = r.step_nodes + r.step_search + r.step_weights + r.step_matrices
-        rows.append([name(r.method, r.variant, r.solver), f"{operators:.2f}",
-                     f"{operators / fem_setup:.2f}", f"{r.total_seconds:.2f}",
-                     f"{r.total_seconds / fem_best.total_seconds:.2f}", f"{r.peak_rss_mb:.0f}"])
+        rows.append([name(r.method, r.variant, r.solver_setting), f"{operators:.2f}",
+                     f"{operators / fem_setup:.2f}", f"{r.end_to_end_seconds:.2f}",
+                     f"{r.end_to_end_seconds / fem_best.end_to_end_seconds:.2f}",
+                     f"{r.peak_rss_mb:.0f}"])
     lines += [f"## SSPH against FEM P1 at {int(top.nodes.iloc[0]):,} nodes", "",
               f"FEM P1 mesh + basis + assembly: {fem_setup:.2f} s; best FEM P1 end to end: "
-              f"{fem_best.total_seconds:.2f} s ({fem_best.solver} solver), peak "
+              f"{fem_best.end_to_end_seconds:.2f} s ({fem_best.solver_setting} solver), peak "
               f"{fem_best.peak_rss_mb:.0f} MB. Targets: operators at most 0.5 of FEM setup, "
               "end to end at most 0.5 of best FEM, peak memory at most 1,500 MB.", ""]
     lines += markdown_table(["SSPH", "operators (s): nodes + search + weights + matrices",
@@ -222,8 +213,8 @@ def solver_agreement(frame):
     for every method run with both, at every size."""
     rows = []
     for (method, variant), g in frame.groupby(["method", "variant"], sort=False):
-        direct = g[g.solver == "direct"].set_index("nodes").l2_nodal_percent
-        amg = g[g.solver == "amg"].set_index("nodes").l2_nodal_percent
+        direct = g[g.solver_setting == "direct"].set_index("nodes").l2_nodal_percent
+        amg = g[g.solver_setting == "amg"].set_index("nodes").l2_nodal_percent
         both = direct.index.intersection(amg.index)
         if len(both):
             change = (amg[both] - direct[both]).abs() / direct[both]
@@ -247,15 +238,18 @@ def report(frame, out):
     search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
                        for kind, count in ssph.search_structure.value_counts().items())
     top = frame[frame.nodes == frame.nodes.max()]
-    first = "; ".join(f"{name(r.method, r.variant, r.solver)} {r.first_run_seconds:.2f} s "
-                      f"(median {r.total_seconds:.2f} s)" for r in top.itertuples())
+    first = "; ".join(f"{name(r.method, r.variant, r.solver_setting)} {r.first_run_seconds:.2f} "
+                      f"s (median {r.end_to_end_seconds:.2f} s)" for r in top.itertuples())
     lines = run_header("Performance: SSPH against scikit-fem on the same nodes", "performance")
     lines += [
         f"Problem {PROBLEM} (T = e^(xy)) on nx × (2nx − 1) grids of [0, 1] × [0, 2]. Each case "
         "runs in a fresh process; times are medians over the repeats; peak RSS is the "
         "process's maximum resident memory (it includes about 150 MB of imported libraries). "
+        "Setup and solve are those of every study's result contract (studies._measure): SSPH "
+        "setup is search + weights + matrices + assembly, FEM setup mesh + basis + assembly. "
         "SSPH end to end starts from the coordinates (building the NodeSet, its neighbour "
-        "search structure and spacing included); FEM from its mesh. SSPH steps: nodes "
+        "search structure and spacing included: the nodes step); FEM from its mesh. The "
+        "error is measured at the nodes by the common measuring step. SSPH steps: nodes "
         "(NodeSet), search (supports), weights (kernel and compiled SSPH weights), matrices "
         "(sparse operator), assembly (condensed system), solve; SSPH operator construction "
         "is nodes + search + weights + matrices, against FEM's mesh + basis + assembly. "
@@ -281,16 +275,17 @@ def report(frame, out):
                   "Least-squares slope of log time against log N between 10^4 and 10^6 nodes "
                   "(1 is linear).", ""]
         lines += markdown_table(["method", "nodes", "setup exponent", "end-to-end exponent"],
-                                [[name(r.method, r.variant, r.solver), r.nodes, f"{r.setup:.2f}",
+                                [[name(r.method, r.variant, r.solver_setting), r.nodes, f"{r.setup:.2f}",
                                   f"{r.total:.2f}"] for r in exps.itertuples()]) + [""]
     if len(failures):
         lines += ["## Cases that did not finish", ""]
         lines += markdown_table(["method", "nodes", "what happened"],
-                                [[name(r.method, r.variant, r.solver), f"{int(r.nodes):,}",
+                                [[name(r.method, r.variant, r.solver_setting),
+                                  f"{int(r.nodes):,}",
                                   r.failure] for r in failures.itertuples()]) + [""]
     lines += ["## All runs", "", "![performance](figures/performance.png)", ""]
     rows = []
-    for r in frame.sort_values(["method", "variant", "solver", "nodes"]).itertuples():
+    for r in frame.sort_values([*GROUP, "nodes"]).itertuples():
         if r.method == "ssph":
             steps = (f"nodes {r.step_nodes:.3g}, search {r.step_search:.3g}, weights "
                      f"{r.step_weights:.3g}, matrices {r.step_matrices:.3g}, assembly "
@@ -298,12 +293,13 @@ def report(frame, out):
         else:
             steps = (f"mesh {r.step_mesh:.3g}, basis {r.step_basis:.3g}, assembly "
                      f"{r.step_assembly:.3g}")
-        rows.append([name(r.method, r.variant, r.solver), f"{int(r.nodes):,}", f"{int(r.dofs):,}",
-                     steps, f"{r.solve_seconds:.3g}", f"{r.total_seconds:.3g}",
-                     f"{r.solver_used} ({int(r.iterations)})", f"{r.peak_rss_mb:.0f}",
+        rows.append([name(r.method, r.variant, r.solver_setting), f"{int(r.nodes):,}",
+                     f"{int(r.dofs):,}", steps, f"{r.solve_seconds:.3g}",
+                     f"{r.end_to_end_seconds:.3g}", f"{r.solver} ({int(r.iterations)})",
+                     f"{r.peak_rss_mb:.0f}",
                      fmt(r.l2_nodal_percent)])
     lines += markdown_table(["method", "nodes", "DOFs", "setup steps (s)", "solve (s)",
-                             "total (s)", "solver (iterations)", "peak RSS (MB)",
+                             "end to end (s)", "solver (iterations)", "peak RSS (MB)",
                              "Eq. (15) error (%)"], rows) + [""]
     write_text(out / "performance.md", "\n".join(lines))
 
@@ -315,8 +311,13 @@ def main(argv=None):
     parser.add_argument("--min-nodes", type=float, default=1e3, help="smallest size (default 1e3)")
     parser.add_argument("--repeats", type=int, default=3, help="runs per case (default 3)")
     args = parser.parse_args(argv)
-    if not 1e2 <= args.min_nodes <= args.max_nodes:
-        parser.error("--min-nodes must be at least 100 and at most --max-nodes")
+    for option, value in (("--min-nodes", args.min_nodes), ("--max-nodes", args.max_nodes)):
+        if not (math.isfinite(value) and value >= MIN_NODES):   # NaN fails too
+            parser.error(f"{option} must be a finite number of nodes, at least {MIN_NODES:g}; got "
+                         f"{value:g}")
+    if args.min_nodes > args.max_nodes:
+        parser.error(f"--min-nodes {args.min_nodes:g} is more than --max-nodes "
+                     f"{args.max_nodes:g}; give a smallest size at most the largest")
     if not 1 <= args.repeats <= MAX_REPEATS:
         parser.error(f"--repeats must be from 1 to {MAX_REPEATS}, got {args.repeats}")
     if args.max_nodes > TARGET_NODES[-1] * 1.05:

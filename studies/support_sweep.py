@@ -19,12 +19,15 @@ import pandas as pd
 import sspheat
 from sspheat import problems
 
+from . import _measure
 from ._common import (PAPER_GRIDS, SUPPORT_FACTOR, check_case_count, fmt, format_grids,
                       markdown_table, palette, parse_grids, parse_names, prepare_out, run_cases,
                       run_header, save_figure, staged_output, study_parser, write_csv, write_text)
 
 EXAMPLES = ("example1", "example2", "example3")
-KERNELS = ("rsgf", "rgf")
+SWEPT_METHODS = ("ssph-rsgf", "ssph-rgf")
+"""The methods of :data:`studies._measure.METHODS` whose support factor is swept."""
+KERNELS = tuple(_measure.METHODS[m].kernel for m in SWEPT_METHODS)
 D_MIN, D_MAX, D_STEP = 1.5, 4.0, 0.1
 D_STEP_MIN = 0.01
 """The finest step in d: 251 values, 4,518 cases and 502 timings on the default grids."""
@@ -32,9 +35,11 @@ MAX_CASES = 6000
 """The most cases (solves and timings) one sweep takes; the default sweep has 520."""
 TIMING_GRID = (129, 289)
 TIMING_REPEATS = 5
-COLUMNS = ["problem", "kernel", "nx", "ny", "nodes", "support_factor", "status",
-           "l2_nodal_percent", "basis_seconds", "first_bad_node", "sufficient_support_factor",
-           "failure"]
+COLUMNS = (["problem", "kernel", "nx", "ny", "nodes", "support_factor", "status"]
+           + list(_measure.ROW_COLUMNS) + ["first_bad_node", "sufficient_support_factor",
+                                           "failure"])
+"""The columns of support_sweep.csv: the case, its status, the measuring step's columns (at
+the nodes only: Eq. (15) is what the paper's Figs. 4-6 show), and where a d was too small."""
 TIMING_COLUMNS = ["kernel", "nx", "ny", "nodes", "support_factor", "status", "basis_seconds",
                   "nonzeros_per_row", "failure"]
 OK, TOO_FEW, FAILED = "ok", "too few neighbours", "failed"
@@ -46,10 +51,14 @@ COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
 @dataclass(frozen=True)
 class Case:
     problem: str
-    kernel: str
+    method: str
     nx: int
     ny: int
     support_factor: float
+
+    @property
+    def kernel(self):
+        return _measure.METHODS[self.method].kernel
 
     def columns(self):
         """The CSV columns that say which case a row is: known before it runs, or fails."""
@@ -62,15 +71,11 @@ def run_case(case):
     problem = problems.get_problem(case.problem)
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
     try:
-        sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
-                                    kernel=case.kernel, support_factor=case.support_factor)
+        result = _measure.solve(case.method, problem, nodes, support_factor=case.support_factor)
     except sspheat.StencilError as error:
-        return dict(status=TOO_FEW, l2_nodal_percent=np.nan, basis_seconds=np.nan,
-                    first_bad_node=error.index,
+        return dict(status=TOO_FEW, first_bad_node=error.index,
                     sufficient_support_factor=error.sufficient_support_factor)
-    exact = problem.exact(*nodes.points.T)
-    return dict(status=OK, l2_nodal_percent=sspheat.l2_error_percent(sol.temperature, exact),
-                basis_seconds=sol.timings["operators"], first_bad_node=-1,
+    return dict(status=OK, **_measure.measure(problem, nodes, result, None), first_bad_node=-1,
                 sufficient_support_factor=np.nan)
 
 
@@ -240,15 +245,16 @@ def rows_of(cases, results, columns):
     frame = pd.DataFrame([dict(c.columns(), **r) for c, r in zip(cases, results)],
                          columns=columns)
     frame.loc[frame.failure.notna(), "status"] = FAILED
-    # node numbers stay whole numbers beside the empty cells of failed cases
-    return frame.astype({c: "Int64" for c in ("first_bad_node",) if c in columns})
+    # counts and node numbers stay whole numbers beside the empty cells of failed cases
+    return frame.astype({c: "Int64" for c in ("first_bad_node", "dofs", "iterations",
+                                              "grown_nodes") if c in columns})
 
 
 def sweep_cases(examples, grids, factors, timing_grid=TIMING_GRID):
     """(sweep cases, timing cases) of a run."""
-    cases = [Case(p, k, nx, ny, d) for p in examples for nx, ny in grids for k in KERNELS
+    cases = [Case(p, m, nx, ny, d) for p in examples for nx, ny in grids for m in SWEPT_METHODS
              for d in factors]
-    return cases, [Case("", k, *timing_grid, d) for k in KERNELS for d in factors]
+    return cases, [Case("", m, *timing_grid, d) for m in SWEPT_METHODS for d in factors]
 
 
 def run_study(examples, grids, factors, timing_grid=TIMING_GRID, jobs=1):

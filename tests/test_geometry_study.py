@@ -51,7 +51,7 @@ def test_a_constant_offset_has_the_known_errors(disc):
     assert row["h1_seminorm"] == 0.0
 
 
-@pytest.mark.parametrize("method", list(_measure.METHODS))
+@pytest.mark.parametrize("method", list(_measure.NODE_SET_METHODS))
 def test_every_method_returns_one_shape(disc, method):
     problem, nodes, quad = disc
     result = _measure.solve(method, problem, nodes)
@@ -131,7 +131,7 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     frame = pd.read_csv(tmp_path / "geometry.csv")
     assert list(frame.columns) == geometry.COLUMNS
     # uniform and graded at 2 spacings, and the mesh refined twice (SMALL_MESH_LEVELS)
-    assert len(frame) == 3 * 2 * len(_measure.METHODS) and frame.failure.isna().all()
+    assert len(frame) == 3 * 2 * len(_measure.NODE_SET_METHODS) and frame.failure.isna().all()
     assert sorted(frame.level.dropna().unique()) == list(geometry.SMALL_MESH_LEVELS)
     rules = pd.read_csv(tmp_path / "geometry_spacing_rules.csv")
     assert set(rules.spacing_rule) == {"nearest", "neighbours"}

@@ -20,6 +20,7 @@ def run(*args):
     (["--grids", "2x10"], "at least 3 nodes"),
     (["--problems", "example9"], "unknown problem 'example9'"),
     (["--methods", "fem-P3"], "unknown method 'fem-P3'"),
+    (["--methods", "fem-P1"], "unknown method 'fem-P1'"),   # FEM on the nodes' Delaunay mesh
     (["--jobs", "0"], "--jobs must be at least 1"),
     (["--quick", "--grids", "5x10"], "not both"),
     (["--out", "/proc/forbidden"], "cannot write to --out"),
@@ -44,7 +45,7 @@ def test_claims_needs_the_studies_first(tmp_path):
 def test_small_end_to_end_run_writes_all_reports(tmp_path):
     out = str(tmp_path)
     result = run("studies.convergence", "--grids", "5x10,9x18,17x37", "--problems",
-                 "example3,sin_sinh,exp_xy,disc_kink", "--methods", "ssph-rsgf,ssph-rgf,fem-P1",
+                 "example3,sin_sinh,exp_xy,disc_kink", "--methods", "ssph-rsgf,ssph-rgf,fem-tensor-P1",
                  "--out", out)
     assert result.returncode == 0, result.stderr
     frame = pd.read_csv(tmp_path / "convergence.csv")
@@ -67,7 +68,7 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
 
 
 def test_results_do_not_depend_on_jobs():
-    args = (["example3", "exp_xy"], ["ssph-rsgf", "fem-P2"], [(5, 10), (9, 18)])
+    args = (["example3", "exp_xy"], ["ssph-rsgf", "fem-tensor-P2"], [(5, 10), (9, 18)])
     serial = convergence.run_study(*args, jobs=1)
     parallel = convergence.run_study(*args, jobs=2)
     cols = ["problem", "method", "variant", "nx", "l2_nodal_percent", "l2_continuous", "h1_seminorm"]
@@ -97,10 +98,10 @@ def _dies_above_2000_nodes(case):
 
 
 def test_performance_records_a_case_whose_process_died_and_goes_on(tmp_path):
-    frame = performance.run_study([1e3, 3e3, 1e4], [("ssph", "rsgf", "direct")], repeats=1,
+    frame = performance.run_study([1e3, 3e3, 1e4], ["ssph-rsgf-direct"], repeats=1,
                                   progress=False, worker=_dies_above_2000_nodes)
     assert list(frame.nodes) == [1035, 3003, 10011]
-    assert pd.isna(frame.failure[0]) and frame.total_seconds[0] > 0
+    assert pd.isna(frame.failure[0]) and frame.end_to_end_seconds[0] > frame.total_seconds[0] > 0
     assert "process died" in frame.failure[1]
     assert frame.failure[2] == "not run: failed at 3,003 nodes"
     performance.report(frame, tmp_path)
@@ -109,9 +110,16 @@ def test_performance_records_a_case_whose_process_died_and_goes_on(tmp_path):
     assert "| SSPH RSGF (direct) | 10,011 | not run: failed at 3,003 nodes |" in report
 
 
-def test_performance_rejects_bad_sizes():
-    result = run("studies.performance", "--max-nodes", "10")
-    assert result.returncode == 2 and "--min-nodes must be" in result.stderr
+@pytest.mark.parametrize("args, message", [
+    (["--max-nodes", "10"], "--max-nodes must be a finite number of nodes, at least 100; got 10"),
+    (["--max-nodes", "nan"], "--max-nodes must be a finite number of nodes, at least 100; got nan"),
+    (["--min-nodes", "nan"], "--min-nodes must be a finite number of nodes, at least 100; got nan"),
+    (["--min-nodes", "inf"], "--min-nodes must be a finite number of nodes, at least 100; got inf"),
+    (["--min-nodes", "5e3", "--max-nodes", "2e3"], "--min-nodes 5000 is more than --max-nodes 2000"),
+])
+def test_performance_rejects_bad_sizes_naming_the_option(args, message):
+    result = run("studies.performance", *args)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
 
 
 def test_reports_are_written_with_ordinary_permissions(tmp_path):

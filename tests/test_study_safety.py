@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 import sspheat
-from studies import _common, claims, convergence, performance, support_sweep, thresholds
+from studies import _common, _measure, claims, convergence, performance, support_sweep, thresholds
 from studies._common import REPO, fitted_rate, parse_grids, staged_output, study_parser
 
 
@@ -30,7 +30,7 @@ MANY_GRIDS = ",".join(f"{n}x{2 * n}" for n in range(5, 17))
     (convergence.main, ["--grids", "5x10,5X10"], "grid 5x10 is given twice in --grids"),
     (convergence.main, ["--problems", "example3,example3"],
      "problem 'example3' is given twice in --problems"),
-    (convergence.main, ["--methods", "ssph-rsgf,fem-P1,ssph-rsgf"],
+    (convergence.main, ["--methods", "ssph-rsgf,fem-tensor-P1,ssph-rsgf"],
      "method 'ssph-rsgf' is given twice in --methods"),
     (convergence.main, ["--grids", ""], "--grids is empty"),
     (convergence.main, ["--problems", " "], "--problems is empty"),
@@ -143,15 +143,17 @@ def test_a_grid_ssph_cannot_solve_is_a_failure_row(tmp_path):
 
 
 def test_any_solver_error_is_a_failure_row_and_the_study_goes_on(monkeypatch):
-    solve = convergence.run_fem
+    import fem_reference
 
-    def fails_on_9x18(problem, element, nx, ny):
+    solve = fem_reference.solve_poisson
+
+    def fails_on_9x18(problem, nx, ny, **kwargs):
         if nx == 9:
             raise RuntimeError("the solve cannot be trusted\n(residual 2e-6)")
-        return solve(problem, element, nx, ny)
+        return solve(problem, nx, ny, **kwargs)
 
-    monkeypatch.setattr(convergence, "run_fem", fails_on_9x18)
-    frame = convergence.run_study(["example3"], ["fem-P1"], [(5, 10), (9, 18), (17, 37)])
+    monkeypatch.setattr(fem_reference, "solve_poisson", fails_on_9x18)
+    frame = convergence.run_study(["example3"], ["fem-tensor-P1"], [(5, 10), (9, 18), (17, 37)])
     assert list(frame.failure.isna()) == [True, False, True]
     assert frame.failure[1] == "RuntimeError: the solve cannot be trusted (residual 2e-6)"
     failures = thresholds.check(frame, convergence.all_rates(frame), pd.DataFrame(
@@ -265,7 +267,7 @@ def test_a_plotting_failure_does_not_lose_the_computed_run(tmp_path, monkeypatch
     monkeypatch.setattr(convergence, "plot_problem", broken)
     with pytest.raises(RuntimeError, match="no display"):
         convergence.main(["--grids", "5x10,9x18", "--problems", "example3", "--methods",
-                          "fem-P1", "--out", str(tmp_path)])
+                          "fem-tensor-P1", "--out", str(tmp_path)])
     assert {p.read_text() for p in [*tmp_path.glob("convergence*"),
                                     *tmp_path.glob("figures/*")]} == {"old run"}
     kept, = tmp_path.glob("unpublished-*")
@@ -277,18 +279,21 @@ def test_a_plotting_failure_does_not_lose_the_computed_run(tmp_path, monkeypatch
 # ---- palettes that do not run out, grids matched on (nx, ny) ----------------------------
 
 def test_convergence_plot_has_a_marker_for_a_seventh_method(tmp_path, monkeypatch):
-    methods = dict(convergence.METHODS, **{"fem-P3": ("fem", "P3")})
+    monkeypatch.setitem(_measure.METHODS, "fem-tensor-P3", _measure.FEM("fem-tensor-P3", "P3"))
+    methods = convergence.METHODS + ("fem-tensor-P3",)
     monkeypatch.setattr(convergence, "METHODS", methods)
-    runs = pd.concat([synthetic_runs([0.2, 0.1]).assign(method=m, variant=v)
-                      for m, v in methods.values()], ignore_index=True)
+    runs = pd.concat([synthetic_runs([0.2, 0.1]).assign(method=_measure.METHODS[m].kind,
+                                                         variant=_measure.METHODS[m].variant)
+                      for m in methods], ignore_index=True)
     runs["total_seconds"] = 1.0
+    assert len(convergence.methods_in(runs)) == 7
     convergence.plot_problem(runs, "p", tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 10_000
 
 
 def sweep_rows(grids, factors=(1.5, 2.0, 2.5)):
     rows = [dict(problem="example3", kernel=k, nx=nx, ny=ny, nodes=nx * ny, support_factor=d,
-                 status="ok", l2_nodal_percent=1e-3 * nx * d, basis_seconds=1e-3,
+                 status="ok", l2_nodal_percent=1e-3 * nx * d, setup_seconds=1e-3,
                  first_bad_node=-1, sufficient_support_factor=np.nan, failure=np.nan)
             for nx, ny in grids for k in support_sweep.KERNELS for d in factors]
     return pd.DataFrame(rows, columns=support_sweep.COLUMNS)
@@ -296,14 +301,16 @@ def sweep_rows(grids, factors=(1.5, 2.0, 2.5)):
 
 def test_sweep_plot_has_a_colour_for_every_grid(tmp_path):
     frame = sweep_rows([(n, 2 * n) for n in range(5, 16)])   # 11 grids, 10 colours
-    timing = frame[frame.nx == 5].assign(nonzeros_per_row=9.0)[support_sweep.TIMING_COLUMNS]
+    timing = frame[frame.nx == 5].assign(nonzeros_per_row=9.0, basis_seconds=1e-3)[
+        support_sweep.TIMING_COLUMNS]
     support_sweep.plot_example(frame, timing, "example3", tmp_path / "s.png")
     assert (tmp_path / "s.png").stat().st_size > 10_000
 
 
 def test_sweep_report_tells_grids_of_one_nx_apart(tmp_path):
     frame = sweep_rows([(5, 10), (5, 20)])
-    timing = frame[frame.ny == 10].assign(nonzeros_per_row=9.0)[support_sweep.TIMING_COLUMNS]
+    timing = frame[frame.ny == 10].assign(nonzeros_per_row=9.0, basis_seconds=1e-3)[
+        support_sweep.TIMING_COLUMNS]
     support_sweep.report(frame, timing, tmp_path)
     text = (tmp_path / "support_sweep.md").read_text()
     assert "| d | 5×10 RSGF | 5×10 RGF | 5×20 RSGF | 5×20 RGF |" in text
