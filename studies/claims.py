@@ -36,6 +36,13 @@ CSV_COLUMNS = {
                              ("support_factor", "basis_seconds")),
 }
 """The columns claims reads from each CSV; each also needs its ``failure`` column."""
+CASE_COLUMNS = {
+    "convergence": ("problem", "method", "variant", "nx", "ny"),
+    "support_sweep": ("problem", "kernel", "nx", "ny", "support_factor"),
+    "support_sweep_timing": ("kernel", "nx", "ny", "support_factor"),
+}
+"""The columns that name a case in each CSV: a case appears once (a repeated one would be
+counted twice in a claim's tally)."""
 SWEEP_STATUSES = ("ok", "too few neighbours", "failed")
 
 
@@ -43,7 +50,8 @@ def load(out):
     """The three CSVs as data frames; ValueError naming the file and what is wrong with it.
 
     Each must be readable, hold the columns of CSV_COLUMNS and at least one row; whole-number
-    and number columns must hold numbers (numbers may be empty only for failed runs). Failed
+    and number columns must hold numbers (numbers may be empty only for failed runs), and no
+    case may appear twice (:data:`CASE_COLUMNS`). Failed
     runs stay in the convergence frame: no claim rests on them, and rates leave them out.
     """
     frames = {}
@@ -54,6 +62,7 @@ def load(out):
                                     f"--out {out} first")
         rerun = f"rerun python -m studies.{study} --out {out}"
         frames[name] = checked_table(path, read_table(path, rerun), text, whole, numbers, rerun)
+        refuse_repeated_cases(path, frames[name], CASE_COLUMNS[name], rerun)
         unknown = set(frames[name].get("status", SWEEP_STATUSES)) - set(SWEEP_STATUSES)
         if unknown:
             raise ValueError(f"{path}: unknown status {sorted(unknown)[0]!r} (expected one of "
@@ -99,6 +108,19 @@ def checked_table(path, frame, text, whole, numbers, rerun):
                              f"{rerun}")
         frame[column] = values
     return frame
+
+
+def refuse_repeated_cases(path, frame, columns, rerun):
+    """ValueError naming the first row that repeats an earlier row's case (``columns``)."""
+    columns = list(columns)
+    repeats = frame.index[frame.duplicated(columns)]
+    if len(repeats):
+        again = repeats[0]
+        same = (frame[columns] == frame.loc[again, columns]).all(axis=1)
+        case = ", ".join(f"{c} {frame.at[again, c]}" for c in columns)
+        raise ValueError(f"{path}: row {again + 2} repeats the case of row "
+                         f"{frame.index[same][0] + 2} ({case}); each case must appear once, "
+                         f"{rerun}")
 
 
 def ssph(frame):

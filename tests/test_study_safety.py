@@ -352,6 +352,13 @@ VALID = {
     ("support_sweep", VALID["support_sweep"].replace(",failure", ",other"),
      "support_sweep.csv lacks the column(s) failure"),
     ("support_sweep_timing", "\x00\x01\x02\xff\xfe", "support_sweep_timing.csv"),
+    ("convergence", VALID["convergence"] + VALID["convergence"].splitlines()[1] + "\n",
+     "row 3 repeats the case of row 2 (problem example3, method ssph, variant rsgf, nx 5, ny 10)"),
+    ("support_sweep", VALID["support_sweep"] + VALID["support_sweep"].splitlines()[1] + "\n",
+     "row 3 repeats the case of row 2"),
+    ("support_sweep_timing", VALID["support_sweep_timing"]
+     + VALID["support_sweep_timing"].splitlines()[1].replace("0.001", "0.002") + "\n",
+     "row 3 repeats the case of row 2 (kernel rsgf, nx 9, ny 18, support_factor 2.0)"),
 ])
 def test_claims_rejects_a_bad_csv_in_one_line(tmp_path, capsys, name, content, message):
     for file, text in VALID.items():
