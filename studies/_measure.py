@@ -130,10 +130,11 @@ class SSPHField:
 class FEMField:
     """A finite element function (a scikit-fem basis and its DOF vector) at any points
     of its mesh, triangles or quadrilaterals: the containing cell, the reference
-    coordinates, then the basis there. The cell finder is built at the first call."""
+    coordinates, then the basis there. The cell finder is built at the first call; the basis
+    at the last points asked for is kept, so a value and a gradient there cost one search."""
 
     def __init__(self, basis, dofs):
-        self.basis, self.dofs, self._finder = basis, np.asarray(dofs), None
+        self.basis, self.dofs, self._finder, self._last = basis, np.asarray(dofs), None, None
 
     def _cells(self, x, y):
         if self._finder is None:
@@ -151,7 +152,13 @@ class FEMField:
         return np.where(found < 0, -1, self._cell_of[found])
 
     def _basis_at(self, xy):
-        x = np.ascontiguousarray(np.asarray(xy, float).T)
+        xy = np.asarray(xy, float)
+        if self._last is None or not np.array_equal(self._last[0], xy):
+            self._last = xy.copy(), *self._search(xy)
+        return self._last[1:]
+
+    def _search(self, xy):
+        x = np.ascontiguousarray(xy.T)
         cells = self._cells(x[0], x[1])
         if np.any(cells < 0):
             i = int(np.flatnonzero(cells < 0)[0])
