@@ -382,3 +382,52 @@ def test_claim_4_is_not_checked_without_a_rate_from_distinct_finished_grids():
     runs.loc[2:, "failure"] = "SolveError: residual too large"
     verdict, text = claims.claim_quadratic(runs)
     assert verdict == claims.NOT_CHECKED and "fitted rate — over the grids" in text[0]
+
+
+# ---- the registry's methods on the rectangle's grids -------------------------------------
+
+@pytest.mark.parametrize("method", [m for m in _measure.METHODS
+                                    if m not in _measure.NODE_SET_METHODS])   # geometry's: there
+def test_every_grid_method_returns_one_shape_and_is_measured_on_its_own_mesh(method):
+    problem = sspheat.problems.exp_xy()
+    nodes = sspheat.uniform_grid(5, 9, problem.a, problem.b)
+    result = _measure.solve(method, problem, nodes)
+    assert result.method == method and result.temperature.shape == (len(nodes),)
+    quad = _measure.quadrature_of(result, nodes, problem.domain)
+    assert quad.points.shape == (len(result.evaluate(quad.points)), 2)
+    assert set(result.timings) == set(_measure.TIMING_COLUMNS)
+    assert set(result.steps) <= set(_measure.STEP_COLUMNS) and result.steps
+    row = _measure.measure(problem, nodes, result, quad)
+    # measured on this 5x9 grid: 0.0012 (FEM Q2) to 0.080 (FEM P1)
+    assert sorted(row) == sorted(_measure.ROW_COLUMNS) and 1e-3 < row["l2_continuous"] < 0.1
+
+
+def test_the_tensor_mesh_needs_the_grid_and_settings_must_exist():
+    problem = sspheat.problems.exp_xy()
+    jittered = sspheat.perturbed_grid(5, 9, problem.a, problem.b, fraction=0.2)
+    with pytest.raises(ValueError, match="fem-tensor-Q1 solves on the tensor mesh of a "
+                                         "rectangle: give the nodes of sspheat.uniform_grid"):
+        _measure.solve("fem-tensor-Q1", problem, jittered)
+    nodes = sspheat.uniform_grid(5, 9, problem.a, problem.b)
+    with pytest.raises(ValueError, match="method 'ssph-rsgf' has no setting 'kernal'"):
+        _measure.solve("ssph-rsgf", problem, nodes, kernal="rgf")
+    assert _measure.solve("ssph-rsgf", problem, nodes, support_factor=2.5).temperature.shape == (
+        45,)
+
+
+def test_grid_nodes_are_measured_on_the_tensor_triangulation():
+    problem = sspheat.problems.exp_xy()
+    nodes = sspheat.uniform_grid(5, 9, problem.a, problem.b)
+    from fem_reference import tensor_mesh
+
+    mesh = _measure.triangulation(nodes, problem.domain)
+    assert (mesh.t == tensor_mesh(5, 9, problem.a, problem.b, "tri").t).all()
+    assert _measure.grid_shape(sspheat.perturbed_grid(5, 9, 1.0, 2.0), problem.domain) is None
+
+
+def test_the_methods_of_each_study_have_distinct_csv_names():
+    for methods in (convergence.METHODS, performance.METHODS):
+        names = [(e.kind, e.variant, e.solver) for e in map(_measure.METHODS.get, methods)]
+        assert len(set(names)) == len(names)
+    assert len({_measure.METHODS[m].variant for m in convergence.METHODS}) == len(
+        convergence.METHODS)
