@@ -5,10 +5,11 @@
 
 Every problem of :data:`STUDY_PROBLEMS` (Example 1 and ``sspheat.problems.DOMAIN_PROBLEMS``)
 on scattered nodes of its domain, uniform and graded (:func:`graded_spacing`), each from
-several seeds, refined in the spacing, solved by every method of ``studies._measure.METHODS``
+several seeds, refined in the spacing, solved by every method of ``studies._measure.NODE_SET_METHODS``
 on the same nodes and measured by one step (``studies._measure.measure``); tables and rates
 are of the mean over the seeds, and the spread over the seeds is reported beside them. Also
-compares the two spacing rules of ``sspheat.NodeSet`` on the same nodes. Writes ``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
+compares the two spacing rules of ``sspheat.NodeSet`` on the same nodes. Writes
+``geometry.csv``, ``geometry_spacing_rules.csv``, ``geometry.md``
 and ``figures/geometry_*.png`` into ``--out`` (``reports/`` by default).
 """
 
@@ -845,7 +846,7 @@ def main(argv=None):
     rules_h = max(spacings) if small else RULES_SPACING
 
     with staged_output(parser, out) as stage:
-        frame = run_study(problem_names, kinds, spacings, list(_measure.METHODS), args.jobs,
+        frame = run_study(problem_names, kinds, spacings, list(_measure.NODE_SET_METHODS), args.jobs,
                           levels, seeds)
         mean = mean_over_seeds(frame)
         rules = run_rules(problem_names, rules_h, args.jobs)
