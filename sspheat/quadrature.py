@@ -72,6 +72,8 @@ class ErrorQuadrature:
                             f"(skfem.MeshTri, skfem.MeshQuad), got {type(mesh).__name__}")
         self.intorder = check_intorder(intorder, mesh.elem.refdom)
         """Degree of the quadrature rule."""
+        self.mesh = mesh
+        """The mesh whose cells carry the rule."""
         element = ElementQuad0() if isinstance(mesh, MeshQuad1) else ElementTriP0()
         basis = Basis(mesh, element, intorder=self.intorder)
         global_points = basis.mapping.F(basis.quadrature[0])   # (2, cells, qp)

@@ -170,6 +170,21 @@ class FEMField:
         return [self.basis.elem.gbasis(self.basis.mapping, local, k, tind=cells)[0]
                 for k in range(self.basis.Nbfun)], coefficients
 
+    def at_quadrature(self, quadrature):
+        """Values and gradients at the points of a quadrature on this field's own mesh.
+
+        The same numbers as ``self(quadrature.points)`` and ``self.gradient(...)``, from
+        scikit-fem's interpolation cell by cell, without locating the points (which cost
+        3-5 s a case at 129x289).
+        """
+        from skfem import Basis
+
+        if quadrature.mesh is not self.basis.mesh:
+            raise ValueError("the quadrature is not on this field's mesh; evaluate at its points")
+        field = Basis(self.basis.mesh, self.basis.elem,
+                      intorder=quadrature.intorder).interpolate(self.dofs)
+        return field.value.ravel(), np.column_stack([g.ravel() for g in field.grad])
+
     def __call__(self, xy):
         fields, c = self._basis_at(xy)
         return sum(c[k] * np.asarray(f)[:, 0] for k, f in enumerate(fields))
@@ -402,11 +417,23 @@ def measure(problem, nodes, result, quadrature):
                max_error=sspheat.max_error(temperature, exact),
                l2_continuous=np.nan, h1_seminorm=np.nan)
     if quadrature is not None:
-        points = quadrature.points
-        row["l2_continuous"] = quadrature.l2_error(result.evaluate(points), problem)
-        if problem.gradient is not None:   # else no H1 error (Example 1 is not in H1)
-            row["h1_seminorm"] = quadrature.h1_seminorm_error(result.gradient(points), problem)
+        values, gradients = _fields_at(result, quadrature, problem.gradient is not None)
+        row["l2_continuous"] = quadrature.l2_error(values, problem)
+        if gradients is not None:   # else no H1 error (Example 1 is not in H1)
+            row["h1_seminorm"] = quadrature.h1_seminorm_error(gradients, problem)
     row.update({k: result.timings[k] for k in TIMING_COLUMNS})
     row.update({k: result.info[k] for k in INFO_COLUMNS})
     row["measure_seconds"] = time.perf_counter() - start
     return row
+
+
+def _fields_at(result, quadrature, with_gradient):
+    """A result's values (and gradients) at a quadrature's points; a FEM field on its own
+    mesh is interpolated there cell by cell instead of locating the points."""
+    field = result.evaluate
+    if isinstance(field, FEMField) and quadrature.mesh is field.basis.mesh:
+        values, gradients = field.at_quadrature(quadrature)
+        return values, gradients if with_gradient else None
+    points = quadrature.points
+    return field(points), result.gradient(points) if with_gradient else None
+

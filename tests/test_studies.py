@@ -4,10 +4,13 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
-from studies import convergence, performance
+import sspheat
+from sspheat import problems
+from studies import _measure, convergence, performance
 from studies._common import REPO
 
 
@@ -132,3 +135,17 @@ def test_reports_are_written_with_ordinary_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert stat.S_IMODE((tmp_path / "r.md").stat().st_mode) == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("method", ["fem-tensor-P2", "fem-tensor-Q1"])
+def test_fem_fields_on_their_own_mesh_are_interpolated_as_if_located(method):
+    p, nodes = problems.exp_xy(), sspheat.uniform_grid(9, 17, 1.0, 2.0)
+    result = _measure.solve(method, p, nodes)
+    quadrature = _measure.quadrature_of(result, nodes, p.domain)
+    values, gradients = result.evaluate.at_quadrature(quadrature)
+    np.testing.assert_allclose(values, result.evaluate(quadrature.points), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(gradients, result.gradient(quadrature.points), rtol=1e-10,
+                               atol=1e-11)
+    with pytest.raises(ValueError, match="not on this field's mesh"):
+        result.evaluate.at_quadrature(_measure.quadrature_on(
+            sspheat.uniform_grid(5, 9, 1.0, 2.0), p.domain))
