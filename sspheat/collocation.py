@@ -35,7 +35,7 @@ from .basis import (SSPHSettings, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
-from .nodes import NodeSet
+from .nodes import MIN_SEPARATION, NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
 BOUNDARY_ROWS = ("nodal", "ssph")
@@ -58,12 +58,6 @@ so the check needs d >= :data:`EMPTY_REGION_MIN_SUPPORT`."""
 EMPTY_REGION_MIN_SUPPORT = 2.0
 """Smallest support_factor at which :data:`EMPTY_REGION_GAP` is checked: smaller supports
 hold so few neighbours that legitimate interior nodes leave gaps as large as a hole's rim."""
-MIN_SEPARATION = 0.05
-"""Smallest accepted nearest-node distance in units of a node's spacing Delta ('neighbours'
-rule). Measured on a 9x18 grid of [0, 1] x [0, 2] with one node added next to another,
-Example 3 (0.0066 % without it): Eq. (15) errors of 0.0076, 0.011 and 0.015 % at 0.34, 0.12
-and 0.07 Delta, and 0.08, 0.8 and 813 % at 1e-2, 1e-3 and 1e-6 Delta, where the condition
-number stayed below the solver's limit: the error grows like Delta / separation."""
 MIN_OWN_WEIGHT = 0.45
 """Smallest own-node weight of an SSPH boundary (value) row without a warning. Measured on
 uniform 17x33 and 33x65 grids of [0, 1] x [0, 2] with SSPH boundary rows, exp_xy, spacing rule

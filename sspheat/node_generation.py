@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 from ._buckets import sort_into_cells
 from ._validation import integer_at_least
 from .domains import Domain, Spacing, corner_normals, mesh_boundary
-from .nodes import NodeSet
+from .nodes import MIN_SEPARATION, NodeSet
 
 MIN_DISTANCE = 0.85
 """beta of the guarantee ``|x - y| >= beta min(s(x), s(y))`` of :func:`scattered_nodes`."""
@@ -112,7 +112,11 @@ def scattered_nodes(domain, spacing, seed=0):
         ``domain`` not a Domain, ``spacing`` neither number nor callable, ``seed`` not an int.
     ValueError
         A spacing that is not positive and finite, larger than the domain, or
-        so small that more than :data:`MAX_NODES` nodes would be needed.
+        so small that more than :data:`MAX_NODES` nodes would be needed; or one
+        that puts two boundary nodes closer than ``sspheat.nodes.MIN_SEPARATION``
+        of it (edges much shorter than the spacing, with corners or tag changes
+        at both ends; parts of the domain thinner than that), which no solve
+        would accept.
 
     Examples
     --------
@@ -145,6 +149,7 @@ def scattered_nodes(domain, spacing, seed=0):
                          f"{MAX_NODES:.3g}; use a larger spacing")
     boundary = domain.boundary_nodes(spacing)
     boundary_spacing = spacing(boundary.points)
+    _check_boundary_separation(boundary.points, boundary_spacing)
     interior = _interior_nodes(domain, spacing, boundary.points, boundary_spacing, probes,
                                probe_spacing, rng)
     n_b, n_i = len(boundary.points), len(interior)
@@ -176,6 +181,35 @@ def _uniform_points(domain, count, rng):
     draws = int(np.ceil(2 * count * (xmax - xmin) * (ymax - ymin) / domain.area)) + 64
     box = np.column_stack([rng.uniform(xmin, xmax, draws), rng.uniform(ymin, ymax, draws)])
     return box[domain.contains(box)][:count]
+
+
+def _check_boundary_separation(points, spacing):
+    """Refuse boundary nodes closer than MIN_SEPARATION of their spacing.
+
+    The boundary nodes are fixed before the interior is filled: corners and tag
+    changes are always nodes, and the two sides of a thin part are discretised
+    apart. Interior nodes keep MIN_DISTANCE of the spacing from them, so only
+    boundary pairs can come this close; a solve refuses such a node set, and
+    filling the interior around thousands of such nodes is slow.
+    """
+    if len(points) < 2:
+        return
+    distance, nearest = cKDTree(points).query(points, k=2)
+    ratio = distance[:, 1] / np.minimum(spacing, spacing[nearest[:, 1]])
+    i = int(np.argmin(ratio))
+    if ratio[i] >= MIN_SEPARATION:
+        return
+    j = int(nearest[i, 1])
+    close = int(np.count_nonzero(ratio < MIN_SEPARATION))
+    raise ValueError(f"boundary nodes at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) and "
+                     f"({points[j, 0]:.6g}, {points[j, 1]:.6g}) are {distance[i, 1]:.3g} apart, "
+                     f"{ratio[i]:.2g} of the spacing {min(spacing[i], spacing[j]):.3g} (below "
+                     f"MIN_SEPARATION = {MIN_SEPARATION:g}; {close} node(s) in all), which no "
+                     "solve accepts: the boundary has edges much shorter than the spacing with "
+                     "a corner or a tag change at both ends, or a part thinner than the spacing. "
+                     f"Use a spacing at most {distance[i, 1] / MIN_SEPARATION:.3g} there, give "
+                     "runs of short edges one tag (domains.polygon(..., tags=...)), or simplify "
+                     "the outline")
 
 
 def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing, rng):

@@ -25,6 +25,12 @@ from scipy.spatial import cKDTree
 from ._validation import as_points, integer_at_least, one_of, positive_number, refuse_masked
 from .neighbours import BucketGrid, KDTree, neighbour_search
 
+MIN_SEPARATION = 0.05
+"""Smallest accepted nearest-node distance in units of a node's spacing Delta ('neighbours'
+rule). Measured on a 9x18 grid of [0, 1] x [0, 2] with one node added next to another,
+Example 3 (0.0066 % without it): Eq. (15) errors of 0.0076, 0.011 and 0.015 % at 0.34, 0.12
+and 0.07 Delta, and 0.08, 0.8 and 813 % at 1e-2, 1e-3 and 1e-6 Delta, where the condition
+number stayed below the solver's limit: the error grows like Delta / separation."""
 SPACING_RULES = ("nearest", "neighbours")
 """How a NodeSet measures each particle's spacing Delta (see :class:`NodeSet`)."""
 NEIGHBOUR_RANK = 8

@@ -304,3 +304,17 @@ def test_a_tag_change_on_a_straight_edge_stays_a_node():
     points, tags, _ = square.boundary_nodes(0.3)
     assert [0.5, 0.0] in points.tolist()
     assert tags[points.tolist().index([0.5, 0.0])] == "cold"
+
+
+@pytest.mark.parametrize("make_domain", [
+    # 3,000 edges of their own tags (the default): every vertex stays a node, 2e-3 apart
+    lambda: domains.polygon(np.column_stack([np.cos(t := np.linspace(0, 2 * np.pi, 3000,
+                                                                     endpoint=False)),
+                                             np.sin(t)])),
+    # a square hole of side 1e-3 (0.02 of the spacing)
+    lambda: domains.polygon([(0, 0), (1, 0), (1, 1), (0, 1)],
+                            holes=[[(0.5, 0.5), (0.501, 0.5), (0.501, 0.501), (0.5, 0.501)]]),
+])
+def test_boundary_nodes_the_solve_would_refuse_are_refused_before_the_fill(make_domain):
+    with pytest.raises(ValueError, match="below MIN_SEPARATION.*Use a spacing at most"):
+        sspheat.scattered_nodes(make_domain(), 0.05)
