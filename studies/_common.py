@@ -30,6 +30,9 @@ SUPPORT_FACTOR = DEFAULT_SUPPORT_FACTOR
 """The paper's scaling factor d = 2 (support radius 2Δ, h = Δ), which it finds optimal."""
 MAX_GRID_NODES = 4_000_000
 """The largest grid a study accepts: the largest size of the performance study."""
+MAX_RUN_NODES = 30_000_000
+"""Most nodes the cases of one run may hold together (each solve or timed build counts its
+nodes): about 3 times the default support sweep's timings, an hour or so on 2 cores."""
 LOCK_NAME = ".study.lock"
 """The lock file in ``--out``, held by the study run that writes there."""
 STAGING_PREFIX = ".staging-"
@@ -143,10 +146,16 @@ def parse_names(text, known, what, option=None):
     return names
 
 
-def check_case_count(parser, count, limit, made_by):
-    """Exit 2 if a run would hold more than ``limit`` cases: every study is bounded."""
+def check_case_count(parser, count, limit, made_by, nodes=0):
+    """Exit 2 if a run would hold more than ``limit`` cases, or its cases more than
+    :data:`MAX_RUN_NODES` nodes together: every study is bounded in its work, not only in
+    the number of its cases."""
     if count > limit:
         parser.error(f"{made_by} make {count:,} cases; one run takes at most {limit:,}")
+    if nodes > MAX_RUN_NODES:
+        parser.error(f"{made_by} make {nodes:,.0f} nodes over all cases; one run solves at most "
+                     f"{MAX_RUN_NODES:,} (the default convergence run solves about 2.1 million "
+                     "and the support sweep times about 9.7 million): use fewer or smaller grids")
 
 
 def prepare_out(parser, out):

@@ -316,7 +316,8 @@ def main(argv=None):
     except ValueError as exc:
         parser.error(str(exc))
     check_case_count(parser, len(problem_names) * len(method_names) * len(grids), MAX_CASES,
-                     "--problems, --methods and --grids")
+                     "--problems, --methods and --grids",
+                     len(problem_names) * len(method_names) * sum(nx * ny for nx, ny in grids))
     out = prepare_out(parser, args.out)
 
     with staged_output(parser, out) as stage:

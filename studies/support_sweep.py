@@ -292,7 +292,10 @@ def main(argv=None):
     factors = support_factors(step=args.step)
     cases, timing_cases = sweep_cases(examples, grids, factors, timing_grid[0])
     check_case_count(parser, len(cases) + len(timing_cases), MAX_CASES,
-                     f"--problems, --grids and --step {args.step} ({len(factors)} values of d)")
+                     f"--problems, --grids, --timing-grid and --step {args.step} "
+                     f"({len(factors)} values of d)",
+                     sum(c.nx * c.ny for c in cases)
+                     + TIMING_REPEATS * sum(c.nx * c.ny for c in timing_cases))
     out = prepare_out(parser, args.out)
 
     with staged_output(parser, out) as stage:

@@ -51,6 +51,9 @@ MANY_GRIDS = ",".join(f"{n}x{2 * n}" for n in range(5, 17))
     (support_sweep.main, ["--step", "0.01", "--problems", ",".join(sspheat.problems.GRID_PROBLEMS)],
      "make 11,044 cases; one run takes at most 6,000"),
     (support_sweep.main, ["--jobs", "999"], "--jobs 999 is more than the"),
+    # few cases, but hours of work: bounded by their nodes, not only their number
+    (support_sweep.main, ["--timing-grid", "1000x2000"], "one run solves at most 30,000,000"),
+    (convergence.main, ["--grids", "1000x2000,1001x2000"], "one run solves at most 30,000,000"),
     (support_sweep.main, ["--out", " "], "--out is empty"),
     (claims.main, ["--out", ""], "--out is empty"),
     (performance.main, ["--out", ""], "--out is empty"),
