@@ -183,7 +183,7 @@ class FEMField:
             raise ValueError("the quadrature is not on this field's mesh; evaluate at its points")
         field = Basis(self.basis.mesh, self.basis.elem,
                       intorder=quadrature.intorder).interpolate(self.dofs)
-        return field.value.ravel(), np.column_stack([g.ravel() for g in field.grad])
+        return np.asarray(field).ravel(), np.column_stack([g.ravel() for g in field.grad])
 
     def __call__(self, xy):
         fields, c = self._basis_at(xy)
