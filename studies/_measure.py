@@ -27,6 +27,7 @@ True
 """
 
 import dataclasses
+import inspect
 import time
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -37,6 +38,9 @@ import sspheat
 from sspheat._validation import evaluate_field
 
 from ._common import SUPPORT_FACTOR
+
+DEFAULT_FLUX_ROWS = inspect.signature(sspheat.solve_poisson).parameters["flux_rows"].default
+"""The library's default rows at Neumann and Robin nodes (see :func:`sspheat.solve_poisson`)."""
 
 # fem_reference (scikit-fem) is imported where it is used: the performance study measures
 # the peak memory of SSPH cases, which must not include it
@@ -205,13 +209,17 @@ def grid_shape(nodes, domain):
 class SSPH:
     """SSPH collocation (:func:`sspheat.solve_poisson`) with these settings, on any nodes.
 
-    ``name`` is its key in :data:`METHODS`; the other fields are passed to the solve.
+    ``name`` is its key in :data:`METHODS`; the other fields are passed to the solve, with
+    the problem's boundary conditions (``problem.boundary``). ``flux_rows`` (one of
+    ``sspheat.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
+    Dirichlet-only problem every entry that differs in it alone gives the same numbers.
     """
 
     name: str
     kernel: str
     support_factor: float = SUPPORT_FACTOR
     boundary_rows: str = "nodal"
+    flux_rows: str = DEFAULT_FLUX_ROWS
     solver: str = "auto"
     kind: ClassVar[str] = "ssph"
     any_nodes: ClassVar[bool] = True
@@ -222,12 +230,14 @@ class SSPH:
 
     @property
     def label(self):
-        return f"SSPH {self.kernel.upper()}"
+        rows = "" if self.flux_rows == DEFAULT_FLUX_ROWS else f", {self.flux_rows} flux rows"
+        return f"SSPH {self.kernel.upper()}{rows}"
 
     def __call__(self, problem, nodes):
-        sol = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet, kernel=self.kernel,
-                                    support_factor=self.support_factor,
-                                    boundary_rows=self.boundary_rows, solver=self.solver)
+        sol = sspheat.solve_poisson(nodes, problem.source, dict(problem.boundary),
+                                    kernel=self.kernel, support_factor=self.support_factor,
+                                    boundary_rows=self.boundary_rows, flux_rows=self.flux_rows,
+                                    solver=self.solver)
         t = sol.timings
         ssph_field = SSPHField(sol)
         info = sol.solve_info
@@ -295,11 +305,15 @@ class FEM:
         return shape
 
 
+FLUX_ROW_ABLATION = tuple(r for r in sspheat.boundary_rows.FLUX_ROWS if r != DEFAULT_FLUX_ROWS)
+"""The flux rows of the ablation entries ``ssph-rsgf-<rows>``, beside the default rows of
+``ssph-rsgf`` (the boundary-conditions study compares them)."""
 METHODS = {entry.name: entry for entry in (
     SSPH("ssph-rsgf", "rsgf"),
     SSPH("ssph-rgf", "rgf"),
     SSPH("ssph-rsgf-direct", "rsgf", solver="direct"),
     SSPH("ssph-rsgf-amg", "rsgf", solver="amg"),
+    *(SSPH(f"ssph-rsgf-{rows}", "rsgf", flux_rows=rows) for rows in FLUX_ROW_ABLATION),
     FEM("fem-P1", "P1"),
     FEM("fem-P2", "P2"),
     FEM("fem-tensor-P1", "P1", "tensor"),
@@ -310,14 +324,19 @@ METHODS = {entry.name: entry for entry in (
     FEM("fem-tensor-P1-amg", "P1", "tensor", "amg"),
 )}
 """Every method a study can run: name -> its entry, called as ``entry(problem, nodes)``.
-SSPH at the paper's d = 2 with nodal Dirichlet rows unless the entry says otherwise; linear
+SSPH at the paper's d = 2 with nodal Dirichlet rows and the library's flux rows
+(:data:`DEFAULT_FLUX_ROWS`) unless the entry says otherwise; linear
 solvers ``"auto"`` unless named (see :func:`sspheat.solve_poisson`,
 :func:`fem_reference.solve_poisson`)."""
 NODE_SET_METHODS = tuple(name for name, entry in METHODS.items()
-                         if entry.any_nodes and entry.solver == "auto")
+                         if entry.any_nodes and entry.solver == "auto"
+                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS)
 """The methods that run on any node set (not only on a uniform grid of a rectangle), each
-with the automatic choice of its linear solver: what a study of node sets runs (the entries
-that name a solver are the performance study's)."""
+with the automatic choice of its linear solver and the default flux rows: what a study of
+node sets runs (the entries that name a solver are the performance study's, those that name
+flux rows the boundary-conditions study's ablation)."""
+FLUX_ROW_METHODS = ("ssph-rsgf", *(f"ssph-rsgf-{rows}" for rows in FLUX_ROW_ABLATION))
+"""The SSPH entries that differ only in their flux rows, the default's first."""
 
 
 def solve(method, problem, nodes, **settings):
