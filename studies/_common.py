@@ -143,6 +143,69 @@ def parse_names(text, known, what, option=None):
     return names
 
 
+MMS_HELP = ("or mms:EXPR, the manufactured solution T = EXPR (no commas) on the rectangle "
+            "[0, 1] x [0, 2], Dirichlet on every edge")
+"""What ``--problems`` of a grid study says of manufactured problems."""
+
+
+def parse_problems(text, known, option="--problems"):
+    """Comma-separated problem names, each once: one of ``known``, or ``mms:EXPR`` (a
+    manufactured solution, see ``sspheat.problems.get_problem``; a formula has no commas).
+
+    A formula is checked here, before any work: a bad one is a ValueError with the
+    manufactured-solution parser's message. Formulas are returned as the problem names
+    (``mms:`` and the formula stripped of surrounding blanks).
+
+    >>> parse_problems("example3, mms: x*y + 1", ["example3"])
+    ['example3', 'mms:x*y + 1']
+    >>> parse_problems("mms:x.real", ["example3"])
+    Traceback (most recent call last):
+    ...
+    ValueError: problem 'mms:x.real' in --problems: the expression may not use attribute access ('x.real'); use only numbers, x, y, + - * / **, the constants pi, e and the functions sin, cos, tan, exp, log, sqrt, sinh, cosh, tanh, asin, acos, atan
+    """
+    from sspheat import problems
+
+    names = []
+    for item in _items(text, option):
+        if item.startswith(problems.MMS_PREFIX):
+            try:
+                item = problems.get_problem(item).name
+            except ValueError as exc:
+                raise ValueError(f"problem {item!r} in {option}: {exc}") from None
+        elif item not in known:
+            raise ValueError(f"unknown problem {item!r}; choose from {', '.join(known)}, or "
+                             f"{problems.MMS_PREFIX}EXPR for a manufactured solution T = EXPR")
+        names.append(item)
+    _refuse_repeats(names, [f"problem {n!r}" for n in names], option)
+    return names
+
+
+@functools.lru_cache(maxsize=32)
+def cached_problem(name):
+    """``sspheat.problems.get_problem(name)``, made once per process: deriving a manufactured
+    problem (``mms:EXPR``) with sympy takes about a second, and a study asks for it per case."""
+    from sspheat import problems
+
+    return problems.get_problem(name)
+
+
+def file_stem(name):
+    """A file name part for a problem name: the name itself if it is a plain identifier, else
+    its letters and digits with a short hash of the whole (a formula may hold ``/`` or ``*``).
+
+    >>> file_stem("example3")
+    'example3'
+    >>> file_stem("mms:exp(x*y)/2")
+    'mms_exp_x_y_2_77bf8bf8'
+    """
+    if re.fullmatch(r"\w+", name, re.ASCII):
+        return name
+    import hashlib
+
+    readable = "_".join(re.findall(r"[A-Za-z0-9]+", name))[:40]
+    return f"{readable}_{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+
+
 def check_case_count(parser, count, limit, made_by):
     """Exit 2 if a run would hold more than ``limit`` cases: every study is bounded."""
     if count > limit:

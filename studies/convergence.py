@@ -4,6 +4,7 @@
     python -m studies.convergence --quick    # a small set, well under a minute
 
 Writes ``convergence.csv``, ``convergence.md`` and ``figures/convergence_<problem>.png``
+(a manufactured problem's file name: ``studies._common.file_stem``)
 into ``--out`` (``reports/`` by default).
 """
 
@@ -17,10 +18,11 @@ import sspheat
 from sspheat import problems
 
 from . import _measure
-from ._common import (DEFAULT_OUT, PAPER_GRIDS, REPO, SUPPORT_FACTOR, check_case_count,
-                      failure_lines, finished, fitted_rate, fmt, markdown_table, palette,
-                      parse_grids, parse_names, prepare_out, run_cases, run_header, save_figure,
-                      staged_output, study_parser, write_csv, write_text)
+from ._common import (DEFAULT_OUT, MMS_HELP, PAPER_GRIDS, REPO, SUPPORT_FACTOR, cached_problem,
+                      check_case_count, failure_lines, file_stem, finished, fitted_rate, fmt,
+                      markdown_table, palette, parse_grids, parse_names, parse_problems,
+                      prepare_out, run_cases, run_header, save_figure, staged_output,
+                      study_parser, write_csv, write_text)
 
 METHODS = ("ssph-rsgf", "ssph-rgf", "fem-tensor-P1", "fem-tensor-P2", "fem-tensor-Q1",
            "fem-tensor-Q2")
@@ -54,7 +56,7 @@ class Case:
 
     def columns(self):
         """The CSV columns that say which case a row is: known before it runs, or fails."""
-        problem = problems.get_problem(self.problem)
+        problem = cached_problem(self.problem)
         entry = _measure.METHODS[self.method]
         return dict(problem=self.problem, method=entry.kind, variant=entry.variant, nx=self.nx,
                     ny=self.ny, nodes=self.nx * self.ny,
@@ -65,7 +67,7 @@ class Case:
 def run_case(case):
     """The measured columns of one row of convergence.csv (``case.columns()`` are the rest):
     each method measured on its own mesh, SSPH on the triangle mesh of its nodes."""
-    problem = problems.get_problem(case.problem)
+    problem = cached_problem(case.problem)
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
     result = _measure.solve(case.method, problem, nodes)
     return _measure.measure(problem, nodes, result,
@@ -213,7 +215,7 @@ def report(frame, rates, out, grids):
         if finished(sub).empty:
             lines += ["No case of this problem finished.", ""]
         else:
-            lines += [f"![{problem}](figures/convergence_{problem}.png)", ""]
+            lines += [f"![{problem}](figures/convergence_{file_stem(problem)}.png)", ""]
         for error, title in (("l2_nodal_percent", "Eq. (15) nodal L2 error (%)"),
                              ("l2_continuous", "continuous L2 error"),
                              ("h1_seminorm", "H1-seminorm error")):
@@ -301,7 +303,8 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help=f"grids "
                         f"{', '.join(f'{a}x{b}' for a, b in QUICK_GRIDS)} only")
     parser.add_argument("--problems", default=",".join(DEFAULT_PROBLEMS),
-                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}")
+                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}, "
+                             f"{MMS_HELP}")
     parser.add_argument("--methods", default=",".join(METHODS),
                         help=f"comma-separated, each once, from: {', '.join(METHODS)}; "
                              f"problems x methods x grids must make at most {MAX_CASES} cases")
@@ -311,7 +314,7 @@ def main(argv=None):
     try:
         grids = (parse_grids(args.grids) if args.grids is not None
                  else QUICK_GRIDS if args.quick else DEFAULT_GRIDS)
-        problem_names = parse_names(args.problems, list(problems.GRID_PROBLEMS), "problem")
+        problem_names = parse_problems(args.problems, list(problems.GRID_PROBLEMS))
         method_names = parse_names(args.methods, list(METHODS), "method")
     except ValueError as exc:
         parser.error(str(exc))
@@ -327,7 +330,7 @@ def main(argv=None):
         plotted = finished(frame).problem.unique()
         for problem in plotted:
             plot_problem(frame[frame.problem == problem], problem,
-                         stage / "figures" / f"convergence_{problem}.png")
+                         stage / "figures" / f"convergence_{file_stem(problem)}.png")
     if out.resolve() == DEFAULT_OUT.resolve() and args.grids is None and not args.quick:
         update_readme(frame, rates)   # the committed reports' headline
     print(f"wrote {out / 'convergence.md'}, {out / 'convergence.csv'} and {len(plotted)} figures")

@@ -25,9 +25,10 @@ from fem_reference import node_mesh
 from sspheat import problems
 
 from . import _measure
-from ._common import (check_case_count, describe_failure, failure_lines, finished, fitted_rate, fmt,
-                      markdown_table, palette, parse_names, prepare_out, run_cases, run_header,
-                      save_figure, staged_output, study_parser, write_csv, write_text, _items)
+from ._common import (MMS_HELP, cached_problem, check_case_count, describe_failure, failure_lines,
+                      file_stem, finished, fitted_rate, fmt, markdown_table, palette, parse_names,
+                      parse_problems, prepare_out, run_cases, run_header, save_figure,
+                      staged_output, study_parser, write_csv, write_text, _items)
 
 STUDY_PROBLEMS = (*problems.DOMAIN_PROBLEMS, "example1")
 """The problems on other domains, and Example 1 of the paper (its boundary data jump at its
@@ -67,7 +68,17 @@ GRADING_FOCUS = {
 }
 """The point (or points: then toward the nearest) each problem's graded nodes are refined
 toward. Example 1's are the corners (0, b) and (a, b) of its default a = 1, b = 2, where
-T = T0 on the top edge meets T = 0 on the sides."""
+T = T0 on the top edge meets T = 0 on the sides. Other problems (``mms:EXPR``) are graded
+toward the lower left corner of their domain's bounding box (:func:`grading_focus`)."""
+
+
+def grading_focus(problem):
+    """The focus of a problem's graded nodes: its :data:`GRADING_FOCUS`, else the lower left
+    corner of its domain's bounding box ((0, 0) for a manufactured problem's rectangle)."""
+    if problem.name in GRADING_FOCUS:
+        return GRADING_FOCUS[problem.name]
+    x0, y0, _, _ = problem.domain.bounding_box
+    return (x0, y0)
 GRADING_EXPONENT = 0.5
 """Exponent a of :func:`graded_spacing`. Measured on l_shape_corner (SSPH RSGF, Eq. (15),
 h = 0.1 to 0.035, the distance floored at h^(1/(1-a)) instead of h): a = 1/3 gave a rate of
@@ -160,10 +171,10 @@ def make_nodes(problem_name, kind, size, seed=SEED):
     spacing ``size`` or graded toward the problem's :data:`GRADING_FOCUS` with base spacing
     ``size``; or the vertices of its :data:`MESHES` mesh refined ``size`` times (``seed``
     unused)."""
-    problem = problems.get_problem(problem_name)
+    problem = cached_problem(problem_name)
     if kind == "mesh":
         return problem, sspheat.mesh_nodes(MESHES[problem_name](size))
-    spacing = size if kind == "uniform" else graded_spacing(size, GRADING_FOCUS[problem_name])
+    spacing = size if kind == "uniform" else graded_spacing(size, grading_focus(problem))
     return problem, sspheat.scattered_nodes(problem.domain, spacing, seed=seed)
 
 
@@ -267,7 +278,7 @@ def rule_nodes(problem_name, kind, h):
     if kind == "uniform":
         return make_nodes(problem_name, kind, h)
     _, nx, ny, jitter = JITTERED
-    return (problems.get_problem(problem_name),
+    return (cached_problem(problem_name),
             sspheat.perturbed_grid(nx, ny, 1.0, 2.0, fraction=jitter, seed=SEED))
 
 
@@ -550,7 +561,7 @@ def problem_lines(frame, rates, problem):
     methods = list(dict.fromkeys(sub.method))
     lines = [f"## {problem}", ""]
     if not finished(sub).empty:
-        lines += [f"![{problem}](figures/geometry_convergence_{problem}.png)", ""]
+        lines += [f"![{problem}](figures/geometry_convergence_{file_stem(problem)}.png)", ""]
     for error, title in ERRORS.items():
         rows = []
         for (kind, h), group in sub.groupby(["node_kind", "spacing"], sort=False):
@@ -794,7 +805,7 @@ def parse_seeds(text, option="--seeds"):
 def check_spacings(spacings, problem_names):
     """ValueError if a spacing does not fit a chosen domain, before any work is done."""
     for name in problem_names:
-        domain = problems.get_problem(name).domain
+        domain = cached_problem(name).domain
         for h in spacings:
             try:
                 domain.check_spacing(np.array([h]))
@@ -814,7 +825,8 @@ def main(argv=None):
                         help=f"spacings {', '.join(map(str, QUICK_SPACINGS))} and mesh "
                              f"refinements {', '.join(map(str, SMALL_MESH_LEVELS))} only")
     parser.add_argument("--problems", default=",".join(STUDY_PROBLEMS),
-                        help=f"comma-separated, each once, from: {', '.join(STUDY_PROBLEMS)}")
+                        help=f"comma-separated, each once, from: {', '.join(STUDY_PROBLEMS)}, "
+                             f"{MMS_HELP} (its graded nodes refined toward the corner (0, 0))")
     parser.add_argument("--spacings", help="comma-separated base spacings h of the scattered "
                         f"nodes, each once (default {','.join(map(str, DEFAULT_SPACINGS))}); "
                         f"meshes are then refined {', '.join(map(str, SMALL_MESH_LEVELS))} times")
@@ -828,7 +840,7 @@ def main(argv=None):
     if args.spacings is not None and args.quick:
         parser.error("give --spacings or --quick, not both")
     try:
-        problem_names = parse_names(args.problems, list(STUDY_PROBLEMS), "problem")
+        problem_names = parse_problems(args.problems, list(STUDY_PROBLEMS))
         kinds = parse_names(args.node_kinds, list(NODE_KINDS), "node kind", "--node-kinds")
         spacings = (parse_spacings(args.spacings) if args.spacings is not None
                     else list(QUICK_SPACINGS if args.quick else DEFAULT_SPACINGS))
@@ -864,7 +876,8 @@ def main(argv=None):
         plotted = finished(mean).problem.unique()
         for problem in plotted:
             plot_convergence(mean, problem,
-                             stage / "figures" / f"geometry_convergence_{problem}.png", frame)
+                             stage / "figures" / f"geometry_convergence_{file_stem(problem)}.png",
+                             frame)
     print(f"wrote {out / 'geometry.md'}, {out / 'geometry.csv'}, "
           f"{out / 'geometry_spacing_rules.csv'} and {len(plotted) + 2} figures")
     failed = frame.failure.notna().sum()

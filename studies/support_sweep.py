@@ -20,9 +20,10 @@ import sspheat
 from sspheat import problems
 
 from . import _measure
-from ._common import (PAPER_GRIDS, SUPPORT_FACTOR, check_case_count, fmt, format_grids,
-                      markdown_table, palette, parse_grids, parse_names, prepare_out, run_cases,
-                      run_header, save_figure, staged_output, study_parser, write_csv, write_text)
+from ._common import (MMS_HELP, PAPER_GRIDS, SUPPORT_FACTOR, cached_problem, check_case_count,
+                      file_stem, fmt, format_grids, markdown_table, palette, parse_grids,
+                      parse_problems, prepare_out, run_cases, run_header, save_figure,
+                      staged_output, study_parser, write_csv, write_text)
 
 EXAMPLES = ("example1", "example2", "example3")
 SWEPT_METHODS = ("ssph-rsgf", "ssph-rgf")
@@ -68,7 +69,7 @@ class Case:
 
 def run_case(case):
     """The measured columns of one row of support_sweep.csv."""
-    problem = problems.get_problem(case.problem)
+    problem = cached_problem(case.problem)
     nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
     try:
         result = _measure.solve(case.method, problem, nodes, support_factor=case.support_factor)
@@ -224,7 +225,7 @@ def report(frame, timing, out):
         grids = sub[["nx", "ny"]].drop_duplicates().itertuples(index=False)
         cols = [(nx, ny, k) for nx, ny in grids for k in KERNELS
                 if ((sub.kernel == k) & (sub.nx == nx) & (sub.ny == ny)).any()]
-        lines += [f"## {example}", "", f"![{example}](figures/support_sweep_{example}.png)", "",
+        lines += [f"## {example}", "", f"![{example}](figures/support_sweep_{file_stem(example)}.png)", "",
                   "Eq. (15) L2 error (%); *few* = too few neighbours", ""]
         rows = []
         for d in sorted(sub.support_factor.unique()):
@@ -272,7 +273,8 @@ def main(argv=None):
     parser.add_argument("--grids", default=format_grids(PAPER_GRIDS),
                         help="comma-separated NXxNY grids, each once")
     parser.add_argument("--problems", default=",".join(EXAMPLES),
-                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}")
+                        help=f"comma-separated, each once, from: {', '.join(problems.GRID_PROBLEMS)}, "
+                             f"{MMS_HELP}")
     parser.add_argument("--timing-grid", default=format_grids([TIMING_GRID]),
                         help="one NXxNY grid on which the basis cost is timed")
     parser.add_argument("--step", type=float, default=D_STEP,
@@ -285,7 +287,7 @@ def main(argv=None):
         timing_grid = parse_grids(args.timing_grid, "--timing-grid")
         if len(timing_grid) != 1:
             raise ValueError("--timing-grid takes one grid")
-        examples = parse_names(args.problems, list(problems.GRID_PROBLEMS), "problem")
+        examples = parse_problems(args.problems, list(problems.GRID_PROBLEMS))
         check_step(args.step)
     except ValueError as exc:
         parser.error(str(exc))
@@ -302,7 +304,7 @@ def main(argv=None):
         report(frame, timing, stage)
         for example in frame.problem.unique():
             plot_example(frame[frame.problem == example], timing, example,
-                         stage / "figures" / f"support_sweep_{example}.png")
+                         stage / "figures" / f"support_sweep_{file_stem(example)}.png")
     print(f"wrote {out / 'support_sweep.md'} and {out / 'support_sweep.csv'}")
     failed = (frame.status == FAILED).sum() + (timing.status == FAILED).sum()
     if failed:
