@@ -205,6 +205,27 @@ def grid_shape(nodes, domain):
     return (nx, ny) if grid else None
 
 
+def boundary_data(problem, nodes):
+    """What the SSPH solve of ``problem`` on ``nodes`` is given: ``problem.boundary``, the
+    condition of each tag, where the nodes carry the problem's tags; else, for a problem
+    whose conditions are all Dirichlet, its Dirichlet callable (the vertices of a mesh,
+    ``sspheat.mesh_nodes``, are all tagged ``"boundary"``, not by the domain's pieces).
+
+    Raises ValueError for nodes without the problem's tags and conditions other than
+    Dirichlet: which tag is insulated, say, cannot be told.
+    """
+    tags = set(nodes.tags[nodes.boundary])
+    if tags <= set(problem.boundary):
+        return dict(problem.boundary)
+    if problem.dirichlet is not None and all(c.kind == "dirichlet"
+                                             for c in problem.boundary.values()):
+        return problem.dirichlet
+    raise ValueError(f"the nodes' boundary tags {sorted(map(str, tags))} are not those of "
+                     f"problem {problem.name!r} ({', '.join(problem.boundary)}), and its "
+                     "conditions are not all Dirichlet: make the nodes from its domain "
+                     "(sspheat.scattered_nodes) so that they carry its tags")
+
+
 @dataclass(frozen=True)
 class SSPH:
     """SSPH collocation (:func:`sspheat.solve_poisson`) with these settings, on any nodes.
@@ -234,7 +255,7 @@ class SSPH:
         return f"SSPH {self.kernel.upper()}{rows}"
 
     def __call__(self, problem, nodes):
-        sol = sspheat.solve_poisson(nodes, problem.source, dict(problem.boundary),
+        sol = sspheat.solve_poisson(nodes, problem.source, boundary_data(problem, nodes),
                                     kernel=self.kernel, support_factor=self.support_factor,
                                     boundary_rows=self.boundary_rows, flux_rows=self.flux_rows,
                                     solver=self.solver)

@@ -54,12 +54,17 @@ SETUPS = {
     ("annulus", "flux"): {"outer": D, "inner": Q},
     ("annulus", "convection"): {"inner": D, "outer": C},
     ("annulus", "mixed"): {"inner": Q, "outer": C},
+    ("square", "dirichlet"): {"bottom": D, "right": D, "top": D, "left": D},
+    ("disc", "dirichlet"): {"circle": D},
+    ("annulus", "dirichlet"): {"inner": D, "outer": D},
 }
 """The manufactured problems' conditions, ``(domain, kind) -> {tag: condition kind}``:
 Dirichlet; Neumann (dT/dn = g, the insulated edge with data); a heat flux
 (``HeatFlux(q, k)``, q = k dT/dn); convection (``Convection(h, T_inf, k)``, T_inf = T +
 (k / h) dT/dn). The disc has one boundary tag: alone a Neumann or flux condition there leaves
-the temperature level free (a singular problem), so the disc has convection only."""
+the temperature level free (a singular problem), so the disc has convection only. The
+all-Dirichlet setups are the reference: what the same formula gives on the same nodes without
+flux conditions (not judged by the goals)."""
 BENCHMARKS = {"insulated_pipe": ("annulus", "convection"), "convective_plate": ("plate", "mixed")}
 """The exact benchmarks, each with its domain and kind of conditions (its own conditions:
 inner wall T_in, outer convecting; base held, one edge convecting, two insulated)."""
@@ -79,7 +84,7 @@ QUICK_SPACINGS = (0.1, 0.0707)
 SEEDS = 3
 QUICK_SEEDS = 2
 MAX_CASES = 300
-"""The most node sets (setup, spacing, seed) one run takes; the default has 132."""
+"""The most node sets (setup, spacing, seed) one run takes; the default has 168."""
 MAX_CASE_NODES = 50_000
 """Most nodes per node set (six methods on each stay within a minute)."""
 MAP_SPACING = 0.05
@@ -100,12 +105,16 @@ INTEGER_COLUMNS = ("seed", "nodes", "boundary_nodes", "flux_nodes", "dofs", "ite
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 
 
-def _wrapped(kind, condition, exact):
-    """The heat-flux or convection form of a manufactured Neumann condition (same data)."""
-    if kind == Q:
+MANUFACTURED_KIND = {D: D, N: N, Q: N, C: ("robin", FILM / CONDUCTIVITY)}
+"""The kind ``sspheat.problems.manufactured`` derives each condition from."""
+
+
+def _heat_form(kind, condition):
+    """The heat-flux or convection form of a manufactured Neumann or Robin condition."""
+    if kind == Q:   # k dT/dn = q
         return HeatFlux(lambda x, y: CONDUCTIVITY * condition.data(x, y), CONDUCTIVITY)
-    return Convection(FILM, lambda x, y: exact(x, y) + CONDUCTIVITY / FILM * condition.data(x, y),
-                      CONDUCTIVITY)
+    # dT/dn + alpha T = g with alpha = h / k is -k dT/dn = h (T - T_inf) with T_inf = g / alpha
+    return Convection(FILM, lambda x, y: condition.data(x, y) / condition.alpha, CONDUCTIVITY)
 
 
 @functools.lru_cache(maxsize=64)
@@ -117,8 +126,8 @@ def setup_problem(problem, domain, conditions):
         return problems.get_problem(problem)
     kinds = SETUPS[domain, conditions]
     p = problems.get_problem(problem, domain=DOMAINS[domain](),
-                             boundary={t: (D if k == D else N) for t, k in kinds.items()})
-    boundary = {t: (c if kinds[t] in (D, N) else _wrapped(kinds[t], c, p.exact))
+                             boundary={t: MANUFACTURED_KIND[k] for t, k in kinds.items()})
+    boundary = {t: (c if kinds[t] in (D, N) else _heat_form(kinds[t], c))
                 for t, c in p.boundary.items()}
     return replace(p, boundary=boundary)
 
@@ -270,10 +279,29 @@ def is_smooth(setup):
     return setup[0] in SMOOTH_BENCHMARKS or setup[0] not in BENCHMARKS
 
 
+def goal_rows(mean, rates, setups, methods):
+    """The goal table's rows of ``setups`` and the number of (setup, method) pairs meeting
+    both goals."""
+    rows, met_count = [], 0
+    for s in setups:
+        for m in methods:
+            rate, ratios, down = rate_of(rates, s, m), p1_ratios(mean, s, m), monotone(mean, s, m)
+            rate_met = down and np.isfinite(rate) and rate >= RATE_GOAL
+            error_met = ratios.size > 0 and ratios.max() <= 1.0
+            met_count += rate_met and error_met
+            rows.append([setup_label(s), m,
+                         f"{rate_text(rate)} ({rate_text(rate_of(rates, s, m, 'l2_continuous'))})",
+                         "yes" if down else "no", verdict(rate_met),
+                         f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—",
+                         verdict(error_met)])
+    return rows, met_count
+
+
 def goal_lines(mean, rates, setups):
     """Issue 10's goals, judged per setup and SSPH method from the measured numbers."""
     methods = [m for m in SSPH_METHODS if m in set(mean.method)]
-    judged = [s for s in setups if is_smooth(s)]
+    judged = [s for s in setups if is_smooth(s) and s[2] != "dirichlet"]
+    reference = [s for s in setups if s[2] == "dirichlet"]
     lines = ["## Goals of issue 10, as measured", "",
              f"*SSPH converges monotonically at rate ≥ {RATE_GOAL} on smooth problems with "
              "insulated, flux or convective edges, and its Eq. (15) error is at most FEM P1's "
@@ -285,23 +313,18 @@ def goal_lines(mean, rates, setups):
              "the ratio of the Eq. (15) errors over the spacings.", ""]
     if not methods or "fem-P1" not in set(mean.method):
         return lines + ["Not judged: the run has no SSPH or no FEM P1 method.", ""]
-    rows, met_count = [], 0
-    for s in judged:
-        for m in methods:
-            rate, ratios = rate_of(rates, s, m), p1_ratios(mean, s, m)
-            rate_met = monotone(mean, s, m) and np.isfinite(rate) and rate >= RATE_GOAL
-            error_met = ratios.size > 0 and ratios.max() <= 1.0
-            met_count += rate_met and error_met
-            rows.append([setup_label(s), m,
-                         f"{rate_text(rate)} ({rate_text(rate_of(rates, s, m, 'l2_continuous'))})",
-                         "yes" if monotone(mean, s, m) else "no", verdict(rate_met),
-                         f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—",
-                         verdict(error_met)])
-    lines += markdown_table(["setup", "method", "rate", "monotone", "rate goal", "SSPH / P1",
-                             "error goal"], rows) + [""]
+    header = ["setup", "method", "rate", "monotone", "rate goal", "SSPH / P1", "error goal"]
+    rows, met_count = goal_rows(mean, rates, judged, methods)
+    lines += markdown_table(header, rows) + [""]
     lines += [f"Both goals met in {met_count} of {len(rows)} (setup, method) pairs. A rate is "
               "fitted only from finished spacings of distinct node counts; a dash is a rate "
               "that could not be fitted, and a goal without a rate is not met.", ""]
+    if reference:
+        rows, _ = goal_rows(mean, rates, reference, methods)
+        lines += ["**Reference, not judged: the same formula with Dirichlet conditions on every "
+                  "edge, on the same nodes.** Where SSPH / P1 is above 1 here too, the gap to "
+                  "FEM P1 is not the flux rows' doing.", ""]
+        lines += markdown_table(header, rows) + [""]
     return lines
 
 
@@ -311,6 +334,7 @@ def ablation_lines(mean, rates, setups):
     if len(methods) < 2:
         return []
     names = [_measure.METHODS[m].flux_rows for m in methods]
+    setups = [s for s in setups if s[2] != "dirichlet"]   # no flux rows: the three agree
     lines = ["## Ablation of the SSPH flux rows", "",
              "SSPH RSGF on the same nodes with each treatment of the Neumann and Robin nodes "
              "(``flux_rows`` of ``sspheat.solve_poisson``): *constrained* (the default: the "
