@@ -12,8 +12,8 @@ Examples
 ((153,), 'direct')
 """
 
-from sspheat.export import export_point_cloud
-from sspheat.quadrature import ErrorQuadrature
+from sspheat.verification.export import export_point_cloud
+from sspheat.verification.quadrature import ErrorQuadrature
 
 from .export import export_fem
 from .mesh import node_mesh, tensor_mesh

@@ -15,7 +15,7 @@ interpolated at the DOFs of the Dirichlet facets, then condensed out, as for
 the all-Dirichlet problems (which give the same numbers as before).
 
 Facet tags: :func:`tag_facets` gives every boundary facet of a mesh the tag of
-the domain's piece (polygon edge or circle, :mod:`sspheat._boundary_pieces`)
+the domain's piece (polygon edge or circle, :mod:`sspheat.geometry._boundary_pieces`)
 on which both its vertices lie (to 1e-9 of the domain's size) and which is
 nearest to its midpoint; a facet with no such piece (not on the domain's
 boundary, or spanning a change of tag) is an error. The tensor meshes of
@@ -52,7 +52,7 @@ import numpy as np
 from skfem import BilinearForm, FacetBasis, LinearForm, asm
 
 import sspheat
-from sspheat._boundary_pieces import ON_PIECE_TOLERANCE, BoundaryPieces
+from sspheat.geometry._boundary_pieces import ON_PIECE_TOLERANCE, BoundaryPieces
 from sspheat._validation import evaluate_field
 
 

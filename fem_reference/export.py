@@ -2,14 +2,14 @@
 
 FEM solutions are written on their mesh with the vertex values (for P2/Q2,
 the values at the vertices; the midside DOFs are not written), with the
-helpers and point data of :mod:`sspheat.export`.
+helpers and point data of :mod:`sspheat.verification.export`.
 """
 
 import meshio
 
 from sspheat._validation import evaluate_field
-from sspheat.export import check_path, point_data, points_3d, write_mesh
-from sspheat.quadrature import check_problem
+from sspheat.verification.export import check_path, point_data, points_3d, write_mesh
+from sspheat.verification.quadrature import check_problem
 
 from .solver import FEMResult
 

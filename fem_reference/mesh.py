@@ -8,7 +8,7 @@ import numpy as np
 from skfem import MeshQuad, MeshTri
 
 from sspheat._validation import integer_at_least, one_of, positive_number
-from sspheat.quadrature import AREA_TOLERANCE
+from sspheat.verification.quadrature import AREA_TOLERANCE
 
 
 def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):

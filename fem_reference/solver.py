@@ -13,7 +13,7 @@ recorded in :attr:`FEMResult.residual`, and that CG converged) and the
 solution (finite).
 
 The solver names and the size at which ``solver="auto"`` switches to AMG are
-those of :mod:`sspheat.solvers`. The FEM crossover was measured on its own and
+those of :mod:`sspheat.equations.solvers`. The FEM crossover was measured on its own and
 agrees: SuperLU and AMG both took 0.06 s for P1 at 20,000 DOFs, and 0.50 s and
 0.34 s at 100,000 (the performance report: direct faster at 10^4 DOFs, AMG at
 3x10^4).
@@ -38,8 +38,8 @@ from skfem.models.poisson import laplace
 import sspheat
 from sspheat._validation import (evaluate_field, integer_at_least, one_of, relative_tolerance,
                                  warn_caller)
-from sspheat.quadrature import ErrorQuadrature, check_intorder, check_problem
-from sspheat.solvers import AUTO_DIRECT_LIMIT, SOLVERS
+from sspheat.verification.quadrature import ErrorQuadrature, check_intorder, check_problem
+from sspheat.equations.solvers import AUTO_DIRECT_LIMIT, SOLVERS
 
 from .boundary import apply_conditions, tag_mesh
 from .mesh import node_mesh, tensor_mesh

@@ -1,6 +1,6 @@
 """Compiled (numba) SSPH weights: one pass per point, no large temporaries.
 
-The same maths as the batched numpy reference in :mod:`sspheat.basis`:
+The same maths as the batched numpy reference in :mod:`sspheat.approximation.basis`:
 ``C = sum_j w_j P_j P_j^T``, soundness from the positive-weight count and
 the trace estimate of the reciprocal condition number, ``z = C^-1 c`` for
 each requested derivative by Cholesky, weights ``w_j P_j . z``. Tests check

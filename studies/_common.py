@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sspheat.basis import DEFAULT_SUPPORT_FACTOR
+from sspheat.approximation.basis import DEFAULT_SUPPORT_FACTOR
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "reports"

@@ -247,7 +247,7 @@ class SSPH:
 
     ``name`` is its key in :data:`METHODS`; the other fields are passed to the solve, with
     the problem's boundary conditions (``problem.boundary``). ``flux_rows`` (one of
-    ``sspheat.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
+    ``sspheat.equations.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
     Dirichlet-only problem every entry that differs in it alone gives the same numbers.
     """
 
@@ -341,7 +341,8 @@ class FEM:
         return shape
 
 
-FLUX_ROW_ABLATION = tuple(r for r in sspheat.boundary_rows.FLUX_ROWS if r != DEFAULT_FLUX_ROWS)
+FLUX_ROW_ABLATION = tuple(r for r in sspheat.equations.boundary_rows.FLUX_ROWS
+                          if r != DEFAULT_FLUX_ROWS)
 """The flux rows of the ablation entries ``ssph-rsgf-<rows>``, beside the default rows of
 ``ssph-rsgf`` (the boundary-conditions study compares them)."""
 METHODS = {entry.name: entry for entry in (
@@ -412,7 +413,7 @@ def triangulation(nodes, domain):
 def quadrature_on(nodes, domain, intorder=ERROR_INTORDER):
     """The error quadrature on the :func:`triangulation` of the nodes, the mesh of the FEM
     methods on these nodes."""
-    from sspheat.quadrature import ErrorQuadrature
+    from sspheat.verification.quadrature import ErrorQuadrature
 
     return ErrorQuadrature(triangulation(nodes, domain), intorder)
 
@@ -421,7 +422,7 @@ def quadrature_of(result, nodes, domain, intorder=ERROR_INTORDER):
     """The quadrature a result is measured on by itself: its own mesh if it has one (a FEM
     field is piecewise polynomial there, so the rule integrates it cell by cell), else
     :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes)."""
-    from sspheat.quadrature import ErrorQuadrature
+    from sspheat.verification.quadrature import ErrorQuadrature
 
     if result.mesh is None:
         return quadrature_on(nodes, domain, intorder)
@@ -438,7 +439,7 @@ def measure(problem, nodes, result, quadrature):
     nodes : sspheat.NodeSet
         The nodes ``result.temperature`` belongs to.
     result : MethodResult
-    quadrature : sspheat.quadrature.ErrorQuadrature or None
+    quadrature : sspheat.verification.quadrature.ErrorQuadrature or None
         Usually :func:`quadrature_on` the nodes, or :func:`quadrature_of` the result; the
         continuous errors are its integrals of ``result.evaluate`` and ``result.gradient``
         at its points. None measures at the nodes only: the continuous columns are NaN

@@ -24,7 +24,7 @@ import pandas as pd
 
 import sspheat
 from sspheat import domains, problems
-from sspheat.conditions import Convection, HeatFlux
+from sspheat.equations.conditions import Convection, HeatFlux
 
 from . import _measure
 from ._common import (check_case_count, describe_failure, failure_lines, file_stem, finished,

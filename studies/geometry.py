@@ -288,7 +288,7 @@ def rule_case(case):
     problem, base = rule_nodes(problem_name, kind, h)
     exact = problem.exact(*base.points.T)
     rows = []
-    for rule in sspheat.nodes.SPACING_RULES:
+    for rule in sspheat.geometry.nodes.SPACING_RULES:
         nodes = sspheat.NodeSet(base.points, base.boundary, base.tags, base.normals,
                                 spacing_rule=rule)
         # the interior stencils that fail (and are grown), counted apart from any solve

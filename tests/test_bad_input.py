@@ -131,9 +131,10 @@ MASK = np.array([True, False, True])
     lambda: sspheat.l2_error_percent(MASK, np.ones(3)),
     lambda: sspheat.l2_error_percent(np.ones(3), MASK),
     lambda: sspheat.max_error(MASK, np.ones(3)),
-    lambda: sspheat.solvers.solve_linear(sp.eye(3, format="csr"), MASK),
-    lambda: sspheat.solvers.solve_linear(sp.eye(3, format="csr", dtype=bool), np.ones(3)),
-    lambda: sspheat.solvers.solve_checked(sp.eye(3, format="csr"), MASK, "direct", 1e-10, 10),
+    lambda: sspheat.equations.solvers.solve_linear(sp.eye(3, format="csr"), MASK),
+    lambda: sspheat.equations.solvers.solve_linear(sp.eye(3, format="csr", dtype=bool), np.ones(3)),
+    lambda: sspheat.equations.solvers.solve_checked(sp.eye(3, format="csr"), MASK, "direct",
+                                                    1e-10, 10),
 ])
 def test_booleans_are_refused_as_values(call):
     with pytest.raises(TypeError, match="got booleans"):
@@ -173,7 +174,8 @@ def test_spacings_below_the_coordinates_resolution_are_refused():
     # 2^17 units in the last place: just inside the limit, the guarantee of MIN_DISTANCE holds
     offset = 0.05 / (2 ** 17 * np.spacing(1.0))
     nodes = sspheat.scattered_nodes(sspheat.domains.disc(1.0, (offset, 0.0)), 0.05)
-    assert nodes.nearest_distance.min() >= sspheat.node_generation.MIN_DISTANCE * 0.05 * (1 - 1e-6)
+    beta = sspheat.geometry.node_generation.MIN_DISTANCE
+    assert nodes.nearest_distance.min() >= beta * 0.05 * (1 - 1e-6)
 
 
 def test_support_factors_far_above_the_measured_range_are_refused():

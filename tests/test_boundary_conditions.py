@@ -5,7 +5,7 @@ import pytest
 
 import sspheat
 from sspheat import domains
-from sspheat.boundary_rows import FLUX_ROWS
+from sspheat.equations.boundary_rows import FLUX_ROWS
 
 
 def quadratic(x, y):
@@ -85,7 +85,7 @@ def test_quadratic_with_a_robin_edge_everywhere_on_the_disc(flux_rows):
 
 def test_the_corner_rule_is_what_makes_mixed_corners_exact():
     # with the bisector at the Robin corner (1, 1), a quadratic is no longer reproduced
-    from sspheat import boundary_rows
+    from sspheat.equations import boundary_rows
 
     exact = sspheat.solve_poisson(RECTANGLE, six, rectangle_conditions(quadratic,
                                                                        quadratic_gradient))
@@ -101,7 +101,7 @@ def test_the_corner_rule_is_what_makes_mixed_corners_exact():
 
 
 def test_corners_next_to_dirichlet_edges_are_dirichlet():
-    parts = sspheat.boundary_rows.boundary_parts(RECTANGLE,
+    parts = sspheat.equations.boundary_rows.boundary_parts(RECTANGLE,
                                                  rectangle_conditions(quadratic,
                                                                       quadratic_gradient))
     corners = RECTANGLE.points[parts.corners].tolist()

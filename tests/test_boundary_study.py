@@ -91,7 +91,7 @@ def test_a_dirichlet_problem_solves_as_with_its_dirichlet_callable():
 
 def test_the_ablation_entries_are_distinct():
     entries = [_measure.METHODS[m] for m in _measure.FLUX_ROW_METHODS]
-    assert sorted(e.flux_rows for e in entries) == sorted(sspheat.boundary_rows.FLUX_ROWS)
+    assert sorted(e.flux_rows for e in entries) == sorted(sspheat.equations.boundary_rows.FLUX_ROWS)
     assert entries[0].flux_rows == _measure.DEFAULT_FLUX_ROWS
     assert len({e.label for e in entries}) == len(entries)
     assert not set(_measure.FLUX_ROW_METHODS[1:]) & set(_measure.NODE_SET_METHODS)

@@ -202,7 +202,7 @@ def test_auto_solver_switches_to_amg_and_reaches_the_requested_tolerance():
 
 
 def test_amg_that_misses_its_tolerance_raises():
-    from sspheat.solvers import solve_linear
+    from sspheat.equations.solvers import solve_linear
 
     nodes = sspheat.uniform_grid(65, 129, 1.0, 2.0)
     problem = problems.exp_xy()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sspheat
-from sspheat.conditions import conditions_for
+from sspheat.equations.conditions import conditions_for
 
 X, Y = np.array([0.0, 1.0, 2.0]), np.array([1.0, 0.5, 0.0])
 

@@ -7,7 +7,7 @@ import skfem
 
 import sspheat
 from sspheat import domains
-from sspheat.domains import CircleLoop, Domain, PolygonLoop
+from sspheat.geometry.domains import CircleLoop, Domain, PolygonLoop
 
 HOUSE = [[0, 0], [2, 0], [2, 1], [1, 1.5], [0, 1]]
 TRIANGLE_HOLE = [[0.4, 0.3], [0.8, 0.3], [0.6, 0.7]]

@@ -149,7 +149,7 @@ def test_a_quad_mesh_gives_two_triangles_a_quad_and_is_solved_on_them():
     # a non-convex quad is split through its reflex vertex (1 here): both halves keep the
     # quad's orientation and cover its area
     dart = np.array([[0.0, 0.0], [0.4, 0.4], [1.0, 0.0], [0.4, 1.0]])
-    split = sspheat.node_generation.mesh_triangles(dart, [np.array([[0, 1, 2, 3]])])
+    split = sspheat.geometry.node_generation.mesh_triangles(dart, [np.array([[0, 1, 2, 3]])])
     np.testing.assert_array_equal(split, [[0, 1, 3], [1, 2, 3]])
 
 

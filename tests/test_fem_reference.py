@@ -118,7 +118,7 @@ def test_vtu_round_trip_for_fem_and_ssph(tmp_path):
 
 def test_the_quadrature_and_the_point_cloud_export_are_sspheat_s():
     # fem_reference serves them from sspheat, which SSPH uses too: one implementation, no copy
-    from sspheat import export, quadrature
+    from sspheat.verification import export, quadrature
 
     assert fem_reference.ErrorQuadrature is quadrature.ErrorQuadrature
     assert fem_reference.export_point_cloud is export.export_point_cloud
@@ -144,7 +144,7 @@ def test_export_rejects_bad_paths(tmp_path):
 
 def test_export_to_a_path_without_write_permission_says_so(tmp_path, monkeypatch):
     # the tests may run as root, whom file modes do not stop: the system's answers are faked
-    from sspheat import export
+    from sspheat.verification import export
 
     res = fem_reference.solve_poisson(problems.example3(), 5, 9)
     with monkeypatch.context() as patch:

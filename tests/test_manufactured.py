@@ -5,7 +5,8 @@ import pytest
 
 import sspheat
 from sspheat import domains, problems
-from sspheat.manufactured import FUNCTIONS, MAX_DEPTH, check_expression, manufactured, to_sympy
+from sspheat.verification.manufactured import (FUNCTIONS, MAX_DEPTH, check_expression,
+                                               manufactured, to_sympy)
 
 HOSTILE = [
     ("__import__('os')", "double underscores"),

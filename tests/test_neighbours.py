@@ -5,7 +5,7 @@ import pytest
 
 import sspheat
 from sspheat import _parallel
-from sspheat.neighbours import CLUSTERING_LIMIT, BucketGrid, KDTree, neighbour_search
+from sspheat.geometry.neighbours import CLUSTERING_LIMIT, BucketGrid, KDTree, neighbour_search
 
 
 def _clouds():

@@ -8,8 +8,8 @@ from scipy.spatial import Delaunay, cKDTree
 
 import sspheat
 from sspheat import domains
-from sspheat.domains import Spacing
-from sspheat.node_generation import MIN_DISTANCE
+from sspheat.geometry.domains import Spacing
+from sspheat.geometry.node_generation import MIN_DISTANCE
 
 from test_domains import DOMAINS, square_with_hole_mesh, write_gmsh
 

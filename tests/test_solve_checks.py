@@ -8,7 +8,7 @@ import scipy.sparse as sp
 
 import sspheat
 from sspheat import problems
-from sspheat.solvers import MAX_CONDITION, solve_linear
+from sspheat.equations.solvers import MAX_CONDITION, solve_linear
 
 
 def test_singular_collocation_is_refused_not_returned():

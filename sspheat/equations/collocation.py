@@ -4,13 +4,13 @@ Every interior particle gives a PDE row, the SSPH Laplacian estimate equal to
 the source there; every Dirichlet boundary particle gives a Dirichlet row, either
 the nodal value (``T_i = T_bar_i``, the default) or the SSPH value estimate
 (``sum_j K_1j T_j = T_bar_i``); every Neumann or Robin particle gives a row
-``n . grad T + alpha T = g`` (:mod:`sspheat.boundary_rows`).
+``n . grad T + alpha T = g`` (:mod:`sspheat.equations.boundary_rows`).
 
 A solve refuses to return numbers it cannot vouch for: it checks up front that
 the boundary nodes can carry a Dirichlet problem (:func:`check_dirichlet_problem`),
 works in the node set's normalised coordinates (so the units of the points do
 not matter), and checks the linear solve's residual and condition number
-(:mod:`sspheat.solvers`), raising :class:`sspheat.SolveError` when they are
+(:mod:`sspheat.equations.solvers`), raising :class:`sspheat.SolveError` when they are
 out of bounds.
 
 Examples
@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ._validation import as_points, evaluate_field, one_of, warn_caller
-from .basis import (SSPHSettings, _evaluation_points, _operators,
+from .._validation import as_points, evaluate_field, one_of, warn_caller
+from ..approximation.basis import (SSPHSettings, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
-from .nodes import MIN_SEPARATION, NodeSet
+from ..geometry.nodes import MIN_SEPARATION, NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
 BOUNDARY_ROWS = ("nodal", "ssph")
@@ -93,7 +93,7 @@ class Solution:
         boundary rows).
     grown : ndarray of int
         Nodes whose support ``stencil_policy="grow"`` enlarged.
-    solve_info : sspheat.solvers.SolveInfo
+    solve_info : sspheat.equations.solvers.SolveInfo
         The solver, its residual and the condition number of ``matrix``.
     timings : dict
         Seconds spent in ``"operators"`` (stencils and weights), ``"assembly"``
@@ -229,7 +229,7 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
     """
     if nodes.spacing_rule == "nearest":
         return
-    from ._compiled import largest_angular_gaps   # compiled on first use, then cached on disk
+    from .._compiled import largest_angular_gaps   # compiled on first use, then cached on disk
 
     gaps = largest_angular_gaps(laplacian.indptr, laplacian.indices, nodes.search.points,
                                 nodes.search.points[interior])
@@ -305,7 +305,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         (``Dirichlet``, ``Neumann``, ``Robin``, ``Insulated``, ``HeatFlux``,
         ``Convection``), see :func:`sspheat.conditions.conditions_for`.
         Corners between edges of different conditions follow the rule of
-        :mod:`sspheat.boundary_rows`: a corner next to a Dirichlet part is
+        :mod:`sspheat.equations.boundary_rows`: a corner next to a Dirichlet part is
         Dirichlet; a Neumann or Robin corner uses the normal of its own edge.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
@@ -321,7 +321,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
 
         - ``"constrained"`` (default): the SSPH gradient from a Taylor fit
           constrained by the PDE at the node
-          (:func:`sspheat.boundary_rows.constrained_gradient`). Pipe 1.8e-1,
+          (:func:`sspheat.equations.boundary_rows.constrained_gradient`). Pipe 1.8e-1,
           2.9e-2, 5.9e-3, 1.05e-3 (rate 2.54); annulus 1.0e-1, 2.6e-2,
           6.6e-3, 1.5e-3 (2.09); square 5.6e-1, 1.5e-1, 3.7e-2, 8.7e-3
           (2.09); disc 4.8e-1, 1.2e-1, 3.0e-2, 6.9e-3 (2.06). Monotone on
@@ -347,7 +347,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         d = 3 (plain: 1.64 % at spacing 0.025 on the square; constrained:
         annulus 4.4e-4 but the square's rate 1.71).
     solver : {"auto", "direct", "amg"}
-        See :func:`sspheat.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
+        See :func:`sspheat.equations.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
     dirichlet : callable, optional
         The former name of ``boundary``, still accepted as a keyword (with a
         DeprecationWarning).
@@ -371,9 +371,9 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         nodes without normals.
     StencilError
         If a node has no sound SSPH stencil.
-    sspheat.solvers.SolveError
+    sspheat.equations.solvers.SolveError
         If the linear solve cannot be vouched for: non-finite values, a
-        residual or a condition number above the limits of :mod:`sspheat.solvers`.
+        residual or a condition number above the limits of :mod:`sspheat.equations.solvers`.
 
     Examples
     --------

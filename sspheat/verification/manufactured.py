@@ -15,20 +15,20 @@ expression from that tree itself. Constant powers are folded in floating
 point, so that ``9**9**9`` cannot make sympy compute a huge integer.
 
 Normals: ``dT/dn`` uses the outward normal of the domain's own geometry at the
-point where the datum is asked (see :mod:`sspheat._boundary_pieces`): the
+point where the datum is asked (see :mod:`sspheat.geometry._boundary_pieces`): the
 edge's normal on a polygon edge, the radial direction on a circle (also at
 points just off it, such as the quadrature points on a mesh's chords), the
 normal of the tag's own edge at a corner between two tags (the normal the
 SSPH flux rows use there), the bisector at a corner within one tag. Points
 farther from the boundary than
-:data:`sspheat._boundary_pieces.OFF_BOUNDARY_LIMIT` of the domain's size are
+:data:`sspheat.geometry._boundary_pieces.OFF_BOUNDARY_LIMIT` of the domain's size are
 refused.
 
 Examples
 --------
 >>> import numpy as np
 >>> from sspheat import domains
->>> from sspheat.manufactured import manufactured
+>>> from sspheat.verification.manufactured import manufactured
 >>> p = manufactured("exp(x*y)*sin(y)", domain=domains.annulus(0.5, 1.0),
 ...                  boundary={"inner": "dirichlet", "outer": ("robin", 2.0)})
 >>> p.name, sorted(p.boundary), p.boundary["outer"].alpha
@@ -47,7 +47,7 @@ import numbers
 
 import numpy as np
 
-from ._validation import positive_number
+from .._validation import positive_number
 
 FUNCTIONS = ("sin", "cos", "tan", "exp", "log", "sqrt", "sinh", "cosh", "tanh", "asin", "acos",
              "atan")
@@ -368,9 +368,9 @@ def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
     """
     import sympy
 
-    from . import domains as domain_module
-    from ._boundary_pieces import BoundaryPieces
-    from .conditions import Dirichlet, Neumann, Robin
+    from ..geometry import domains as domain_module
+    from ..geometry._boundary_pieces import BoundaryPieces
+    from ..equations.conditions import Dirichlet, Neumann, Robin
     from .problems import Problem
 
     T = to_sympy(expression)

@@ -35,7 +35,8 @@ from .operators import SSPHOperators, _evaluation_points, _operators, ssph_opera
 from .settings import DEFAULT_SUPPORT_FACTOR, SSPHSettings, settings_from
 from .taylor import NAMED_DERIVATIVES, _resolve_derivatives, _taylor_terms, taylor_exponents
 
-# every name sspheat.basis had before it became a package, which the modules of the SSPH
+# every name sspheat.approximation.basis had before it became a package, which the modules of
+# the SSPH
 # equations (collocation, boundary rows) import; the underscored ones are for them only
 __all__ = ["CUTOFF", "DEFAULT_SUPPORT_FACTOR", "GROWTH_FACTOR", "MAX_GROWTH", "MAX_GROWTH_STEPS",
            "NAMED_DERIVATIVES", "SSPHOperators", "SSPHSettings", "StencilError", "settings_from",

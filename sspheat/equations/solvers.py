@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
+from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
 
 SOLVERS = ("direct", "amg", "auto")

@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .._validation import as_points, node_indices
+from ..._validation import as_points, node_indices
 from ..kernels import CUTOFF
-from ..nodes import NodeSet
+from ...geometry.nodes import NodeSet
 from .assembly import _csr_matrices
 from .engines import _weights
 from .growth import _sound_entries

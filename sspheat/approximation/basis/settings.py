@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass, fields
 
-from .._validation import integer_at_least, one_of, positive_number, warn_caller
+from ..._validation import integer_at_least, one_of, positive_number, warn_caller
 from ..kernels import get_kernel
 from .engines import ENGINES
 

@@ -39,10 +39,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .basis import StencilError, _operators, _resolve_derivatives
+from ..approximation.basis import StencilError, _operators, _resolve_derivatives
 from .conditions import conditions_for
-from ._validation import evaluate_field
-from .nodes import NodeSet
+from .._validation import evaluate_field
+from ..geometry.nodes import NodeSet
 
 FLUX_ROWS = ("ghost", "constrained", "plain")
 """How Neumann and Robin nodes are treated (see :func:`sspheat.solve_poisson`)."""
@@ -275,7 +275,7 @@ def constrained_gradient(nodes, flux, normals, settings):
     source_weight : ndarray, shape (F,)
         ``mu``: the weight of the (normalised) source at each flux node.
     """
-    from .basis import GROWTH_FACTOR, MAX_GROWTH_STEPS
+    from ..approximation.basis import GROWTH_FACTOR, MAX_GROWTH_STEPS
 
     radius = settings.support_factor * nodes.spacing[flux] / nodes.scale
     rows, mu = [None] * flux.size, np.zeros(flux.size)
@@ -300,8 +300,8 @@ def constrained_gradient(nodes, flux, normals, settings):
 
 def _constrained_fits(nodes, flux, normals, radius, settings):
     """Per flux node: whether its constrained fit is sound, and (its row, mu)."""
-    from .basis import CUTOFF, _taylor_terms, taylor_exponents
-    from .stencils import find_stencils
+    from ..approximation.basis import CUTOFF, _taylor_terms, taylor_exponents
+    from ..approximation.stencils import find_stencils
 
     exponents = taylor_exponents(settings.order)
     terms = len(exponents)

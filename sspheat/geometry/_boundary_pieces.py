@@ -14,7 +14,7 @@ of a mesh. At a polygon corner, where two pieces are equally near, it is the
 normalised mean of their normals: the bisector, as in
 :meth:`sspheat.domains.Domain.boundary_nodes`; asked for one tag, only that
 tag's pieces count, so a corner between two tags gets each tag's own edge
-normal (the rule of the SSPH flux rows, :mod:`sspheat.boundary_rows`).
+normal (the rule of the SSPH flux rows, :mod:`sspheat.equations.boundary_rows`).
 
 Examples
 --------

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validation import as_points, integer_at_least, one_of, positive_number, refuse_masked
+from .._validation import as_points, integer_at_least, one_of, positive_number, refuse_masked
 from .neighbours import BucketGrid, KDTree, neighbour_search
 
 MIN_SEPARATION = 0.05
@@ -106,9 +106,9 @@ class NodeSet:
         ``(points - origin) / scale``: origin is the lower-left corner of the
         bounding box, scale the power of two at or above its larger side (so
         that scaling by it is exact in floating point).
-    search : sspheat.neighbours.BucketGrid or sspheat.neighbours.KDTree
+    search : sspheat.geometry.neighbours.BucketGrid or sspheat.geometry.neighbours.KDTree
         Neighbour search over the normalised points, built once for the
-        spacing and the stencils (see :func:`sspheat.neighbours.neighbour_search`).
+        spacing and the stencils (see :func:`sspheat.geometry.neighbours.neighbour_search`).
 
     Raises
     ------

@@ -67,7 +67,7 @@ from typing import NamedTuple
 import numpy as np
 import shapely
 
-from ._validation import as_points, check_finite, positive_number, real_array
+from .._validation import as_points, check_finite, positive_number, real_array
 from .nodes import EXTENT_RANGE
 
 CORNER_ANGLE = np.pi / 12
@@ -499,7 +499,7 @@ class Domain:
     --------
     A square plate with a square hole, built from its loops:
 
-    >>> from sspheat.domains import Domain, PolygonLoop
+    >>> from sspheat.geometry.domains import Domain, PolygonLoop
     >>> plate = Domain(PolygonLoop([[0, 0], [3, 0], [3, 3], [0, 3]], "outside"),
     ...                [PolygonLoop([[1, 1], [2, 1], [2, 2], [1, 2]], "inside")])
     >>> plate.area, plate.contains([[1.5, 1.5], [0.5, 1.5]]).tolist()

@@ -9,7 +9,7 @@ only; ``G`` is kept for the record and for users who need ``W`` itself.
 
 Examples
 --------
->>> from sspheat.kernels import get_kernel
+>>> from sspheat.approximation.kernels import get_kernel
 >>> k = get_kernel("rsgf")
 >>> k.name, round(float(k.normalisation), 6)
 ('rsgf', 0.331311)
@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import quad
 
-from ._validation import check_finite, real_array
+from .._validation import check_finite, real_array
 
 CUTOFF = 2.0
 """Normalised support radius ``q = r / h`` beyond which every kernel is zero."""

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validation import as_points, field_values
+from .._validation import as_points, field_values
 
 FORMATS = (".vtu", ".xdmf")
 

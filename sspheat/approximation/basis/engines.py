@@ -26,7 +26,7 @@ def _numpy_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
 
 
 def _compiled_weights(xy, points, neighbours, w, h, exponents, rhs, min_rcond):
-    from .._compiled import ssph_weights   # compiled on first use, then cached on disk
+    from ..._compiled import ssph_weights   # compiled on first use, then cached on disk
 
     return ssph_weights(xy, points, neighbours, w, h, np.asarray(exponents, dtype=np.int64),
                         rhs, min_rcond)

@@ -24,7 +24,7 @@ condition) into one condition per tag, checking that every tag is covered.
 Examples
 --------
 >>> import numpy as np
->>> from sspheat.conditions import Convection, HeatFlux, conditions_for
+>>> from sspheat.equations.conditions import Convection, HeatFlux, conditions_for
 >>> c = Convection(h=2.0, T_inf=300.0, conductivity=4.0)
 >>> c.kind, c.alpha, c.data(np.array([0.0]), np.array([0.0])).tolist()
 ('robin', 0.5, [150.0])
@@ -42,7 +42,7 @@ from typing import Callable, Union
 
 import numpy as np
 
-from ._validation import evaluate_field, positive_number
+from .._validation import evaluate_field, positive_number
 
 Value = Union[float, Callable]
 
@@ -227,7 +227,7 @@ def conditions_for(boundary, tags):
 
     Examples
     --------
-    >>> from sspheat.conditions import Dirichlet, Insulated, conditions_for
+    >>> from sspheat.equations.conditions import Dirichlet, Insulated, conditions_for
     >>> conditions_for({"left": Dirichlet(1.0), "right": Insulated()}, ["left", "right"])
     {'left': Dirichlet(value=1.0), 'right': Insulated()}
     >>> conditions_for({"left": Insulated()}, ["left"])  # doctest: +ELLIPSIS

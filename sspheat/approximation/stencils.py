@@ -38,7 +38,7 @@ def find_stencils(search, points, radius):
 
     Parameters
     ----------
-    search : sspheat.neighbours.BucketGrid or sspheat.neighbours.KDTree
+    search : sspheat.geometry.neighbours.BucketGrid or sspheat.geometry.neighbours.KDTree
         The neighbour search of the particles (``NodeSet.search``).
     points : ndarray, shape (n, 2)
     radius : ndarray, shape (n,)

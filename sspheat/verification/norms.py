@@ -13,7 +13,7 @@ Examples
 
 import numpy as np
 
-from ._validation import check_finite, real_array, refuse_booleans
+from .._validation import check_finite, real_array, refuse_booleans
 
 
 def _pair(numerical, exact):

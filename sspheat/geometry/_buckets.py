@@ -1,4 +1,4 @@
-"""Compiled (numba) kernels of the bucket grid of :mod:`sspheat.neighbours`.
+"""Compiled (numba) kernels of the bucket grid of :mod:`sspheat.geometry.neighbours`.
 
 Particles are sorted by square cell of side ``cell``: the particles of cell
 ``b = cy * ncx + cx`` are ``order[start[b]:start[b + 1]]``. Queries scan the
@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._parallel import in_blocks
+from .._parallel import in_blocks
 
 BLOCK = 4096
 """Query points per parallel task."""

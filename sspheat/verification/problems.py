@@ -27,8 +27,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ._validation import integer_at_least, positive_number, real_array
-from .conditions import Convection, Dirichlet, Insulated, conditions_for
+from .._validation import integer_at_least, positive_number, real_array
+from ..equations.conditions import Convection, Dirichlet, Insulated, conditions_for
 from .manufactured import manufactured
 
 
@@ -81,7 +81,8 @@ class Problem:
     boundary: object = field(default=None, hash=False)
 
     def __post_init__(self):
-        from . import domains   # domains import node generation, which imports problems' peers
+        # domains import node generation, which imports problems' peers
+        from ..geometry import domains
 
         positive_number(self.a, "a")
         positive_number(self.b, "b")
@@ -359,7 +360,7 @@ def l_shape_corner():
     its gradient grows like r^(-1/3) there, so T is in H1 but not H2, and
     uniform nodes converge at about r^(4/3) in the L2 norm of FEM.
     """
-    from . import domains
+    from ..geometry import domains
 
     exact, gradient = _power_sine(2.0 / 3.0)
     return Problem("l_shape_corner", _zero, exact, None, gradient, smooth=False,
@@ -368,7 +369,7 @@ def l_shape_corner():
 
 def annulus_smooth(r_inner=0.5, r_outer=1.0):
     """A smooth, non-radial problem on an annulus: T = e^x cos y + x^2 y, p = 2y."""
-    from . import domains
+    from ..geometry import domains
 
     return Problem("annulus_smooth", lambda x, y: 2.0 * y,
                    lambda x, y: np.exp(x) * np.cos(y) + x**2 * y, None,
@@ -378,7 +379,7 @@ def annulus_smooth(r_inner=0.5, r_outer=1.0):
 
 def disc_exp_xy(radius=1.0):
     """The smooth, non-separable T = e^(xy) of :func:`exp_xy`, on a disc centred at the origin."""
-    from . import domains
+    from ..geometry import domains
 
     p = exp_xy()
     return Problem("disc_exp_xy", p.source, p.exact, None, p.gradient,
@@ -388,7 +389,7 @@ def disc_exp_xy(radius=1.0):
 def plate_hole_smooth():
     """A smooth, non-separable problem on the unit square with a hole of radius 0.25 at its
     centre: T = sin(2x) cosh(y) + x y, p = -3 sin(2x) cosh(y)."""
-    from . import domains
+    from ..geometry import domains
 
     return Problem("plate_hole_smooth", lambda x, y: -3.0 * np.sin(2 * x) * np.cosh(y),
                    lambda x, y: np.sin(2 * x) * np.cosh(y) + x * y, None,
@@ -418,7 +419,7 @@ def insulated_pipe(r_inner=0.5, r_outer=1.0, T_in=1.0, T_inf=0.0, h=2.0, conduct
     >>> float(np.round(p.exact(np.array([1.0]), np.array([0.0]))[0], 6))
     0.41906
     """
-    from . import domains
+    from ..geometry import domains
 
     ring = domains.annulus(r_inner, r_outer)
     T_in, T_inf = _finite_number(T_in, "T_in"), _finite_number(T_inf, "T_inf")
@@ -571,7 +572,7 @@ def convective_plate(a=1.0, b=2.0, h=2.0, conductivity=1.0, T_base=1.0, T_inf=0.
     >>> bool(0 < T[1] < T[0] < 1)     # cooler at the convecting edge than on the symmetry line
     True
     """
-    from . import domains
+    from ..geometry import domains
 
     a, b = positive_number(a, "a"), positive_number(b, "b")
     right = Convection(positive_number(h, "h"), _finite_number(T_inf, "T_inf"), conductivity)

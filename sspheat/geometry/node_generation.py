@@ -27,7 +27,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ._buckets import sort_into_cells
-from ._validation import integer_at_least
+from .._validation import integer_at_least
 from .domains import Domain, Spacing, corner_normals, mesh_boundary
 from .nodes import MIN_SEPARATION, NodeSet
 
@@ -113,7 +113,7 @@ def scattered_nodes(domain, spacing, seed=0):
     ValueError
         A spacing that is not positive and finite, larger than the domain, or
         so small that more than :data:`MAX_NODES` nodes would be needed; or one
-        that puts two boundary nodes closer than ``sspheat.nodes.MIN_SEPARATION``
+        that puts two boundary nodes closer than ``sspheat.geometry.nodes.MIN_SEPARATION``
         of it (edges much shorter than the spacing, with corners or tag changes
         at both ends; parts of the domain thinner than that), which no solve
         would accept.

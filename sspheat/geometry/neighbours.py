@@ -17,7 +17,7 @@ Both return the same neighbours; only their order within a row may differ.
 Examples
 --------
 >>> import numpy as np
->>> from sspheat.neighbours import neighbour_search
+>>> from sspheat.geometry.neighbours import neighbour_search
 >>> points = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0], [4.0, 0.0]])
 >>> search = neighbour_search(points)
 >>> distance, index = search.nearest_other()

@@ -24,7 +24,7 @@ import numpy as np
 from skfem import Basis, ElementQuad0, ElementTriP0, MeshQuad1, MeshTri1
 from skfem.quadrature import get_quadrature
 
-from ._validation import (check_finite, evaluate_field, field_values, integer_at_least,
+from .._validation import (check_finite, evaluate_field, field_values, integer_at_least,
                           real_array)
 from .problems import Problem
 

@@ -1,0 +1,1 @@
+"""How a field is approximated from the particles: kernels, stencils and the SSPH weights and operators."""

@@ -1,0 +1,1 @@
+"""Where the particles are: domains, node sets and their generation, neighbour search."""
