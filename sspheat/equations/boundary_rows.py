@@ -49,6 +49,32 @@ FLUX_ROWS = ("ghost", "constrained", "plain")
 CORNER_ANGLE = np.radians(30.0)
 """A boundary node whose normal is this far from perpendicular to the chords to both its
 nearest boundary nodes is a corner (interior angle below 180 - 2 * 30 = 120 degrees)."""
+SIDE_NEIGHBOURS = 8
+"""Nearest nodes whose directions from a flux node tell the inner side of its boundary."""
+MAX_OUTWARD_SIDE = 0.15
+"""Largest component along a flux node's normal of the mean unit offset to its
+:data:`SIDE_NEIGHBOURS` nearest nodes. Measured with the generated normals (the largest over
+a node set's boundary nodes; seeds 0 and 1, spacings 0.1-0.0125): -0.08 to -0.33 on
+scattered nodes of the rectangle, disc, annulus (also 0.9-1), L-shape, plate with a hole
+and a triangle, +0.037 on a 10-pointed star (a node next to a sharp re-entrant vertex),
+-0.43 to -0.65 on uniform grids (3x3 to 65x65), -0.30 on a perturbed grid (45 %), -0.04 to
+-0.54 on mesh vertices (scikit-fem square, disc, L-shape), 0 where all the neighbours lie
+on the boundary line (uniform_grid(5, 100)); flipped normals give about -1 times these."""
+SMOOTH_CHORD_ANGLE = np.radians(150.0)
+"""The chords from a flux node to its two nearest boundary nodes make at least this angle
+where the boundary is smooth there (measured: at least 168.7 degrees on the generated
+circles from spacing 0.1 of the radius, 180 on straight edges; corners 20-90, and nodes next
+to acute vertices whose two nearest boundary nodes lie on the same side)."""
+MAX_NORMAL_TILT = np.radians(15.0)
+"""Largest angle between a flux node's normal and the perpendicular of the boundary there
+(from its two nearest boundary nodes, where their chords make :data:`SMOOTH_CHORD_ANGLE` or
+more). Measured on the generated normals of the node sets of :data:`MAX_OUTWARD_SIDE`:
+below 0.01 degrees; radial normals on unevenly spaced circle nodes give about a quarter of
+the difference of the two chords' angles at the centre (0.7 degrees at spacings 0.1 R and
+0.05 R); normals rotated by 34 degrees gave a 0.39 % error instead of 1e-12 %."""
+EDGE_LIMIT_STEP = 1e-3
+"""The data of a flux corner within one tag are taken along its edge, at this fraction and
+twice it of the chord to the next node of that edge (see :func:`_edge_limit`)."""
 GHOST_DISTANCE = 0.5
 """A ghost node sits this many spacings Delta outside its boundary node, along the normal."""
 GHOST_MIN_DISTANCE = 0.5
@@ -128,8 +154,10 @@ def boundary_parts(nodes, boundary):
     kind = np.array([conditions[t].kind for t in tags.tolist()])
     flux = kind != "dirichlet"
     normals = nodes.normals[edge].copy()
-    corners, edge_normals, dirichlet_neighbour = _corners(nodes.points[edge], tags, normals,
-                                                          kind == "dirichlet")
+    # the nodes' own normals first: the corner rule builds on them
+    check_normal_directions(nodes, edge[flux & ~np.isnan(normals).any(axis=1)])
+    corners, edge_normals, dirichlet_neighbour, along = _corners(nodes.points[edge], tags,
+                                                                 normals, kind == "dirichlet")
     normals[corners] = edge_normals
     # a flux corner next to a Dirichlet part takes that part's condition
     owner = tags.astype(object)
@@ -143,16 +171,29 @@ def boundary_parts(nodes, boundary):
         at = np.flatnonzero(owner == tag)
         values[at] = conditions[tag].data(*nodes.points[edge[at]].T)
         alpha[at] = conditions[tag].alpha
+    # a corner within one tag: the sum of its edges' conditions, each as the limit along it
+    within = (along[:, 0] >= 0) & flux[corners]
+    if within.any():
+        at, ends = corners[within], along[within]
+        values[at], spread = _within_tag_corner(conditions, tags[at], nodes.points[edge[at]],
+                                                nodes.points[edge[ends]], normals[at])
+        alpha[at] /= spread
     return BoundaryParts(edge[~flux], values[~flux], edge[flux], normals[flux], alpha[flux],
                          values[flux], edge[corners])
 
 
 def _corners(points, tags, normals, is_dirichlet):
-    """Corners among the boundary nodes: their positions in ``points``, their edge normals,
-    and for each the position of a Dirichlet node next to it (-1 if none)."""
+    """Corners among the boundary nodes and the normals of their rows.
+
+    Returns the corners' positions in ``points``; their row normals (the
+    own edge's normal at a corner between tags, the normalised sum of both
+    edges' normals at a corner within one tag); for each the position of a
+    Dirichlet node next to it (-1 if none); and, shape (C, 2), the positions of
+    the two nodes along its edges for a corner within one tag (-1 for the others).
+    """
     none = np.zeros(0, dtype=int)
     if len(points) < 3 or np.isnan(normals).any(axis=1).all():
-        return none, np.zeros((0, 2)), none
+        return none, np.zeros((0, 2)), none, np.zeros((0, 2), dtype=int)
     _, near = cKDTree(points).query(points, k=3)
     near = near[:, 1:]
     chords = points[near] - points[:, None, :]
@@ -161,17 +202,54 @@ def _corners(points, tags, normals, is_dirichlet):
         off = np.abs(np.einsum("nkd,nd->nk", chords, normals)).min(axis=1)
     corners = np.flatnonzero(off > np.sin(CORNER_ANGLE))
     same = tags[near[corners]] == tags[corners][:, None]
+    # the perpendiculars of both chords, on the side of the node's (bisector) normal
+    perpendicular = np.stack([chords[corners, :, 1], -chords[corners, :, 0]], axis=-1)
+    perpendicular *= np.sign(np.einsum("nkd,nd->nk", perpendicular,
+                                       normals[corners]))[..., None]
     pick = np.where(same[:, 0] | ~same[:, 1], 0, 1)
-    chord = chords[corners, pick]
-    edge_normals = np.column_stack([chord[:, 1], -chord[:, 0]])
-    edge_normals *= np.sign(np.einsum("nd,nd->n", edge_normals, normals[corners]))[:, None]
+    edge_normals = perpendicular[np.arange(corners.size), pick]
     # where no neighbour shares the tag, the chord is along the other edge: keep the bisector
     lone = ~same.any(axis=1)
     edge_normals[lone] = normals[corners[lone]]
+    within = same.all(axis=1)
+    both = perpendicular[within].sum(axis=1)
+    edge_normals[within] = both / np.linalg.norm(both, axis=1, keepdims=True)
     next_dirichlet = is_dirichlet[near[corners]]
     dirichlet_neighbour = np.where(next_dirichlet.any(axis=1),
                                    near[corners, np.argmax(next_dirichlet, axis=1)], -1)
-    return corners, edge_normals, dirichlet_neighbour
+    along = np.where(within[:, None], near[corners], -1)
+    return corners, edge_normals, dirichlet_neighbour, along
+
+
+def _within_tag_corner(conditions, tags, corner_points, ends, normals):
+    """The data of corners within one tag, and ``spread`` by which to divide their alpha.
+
+    The normal derivative is not defined at a vertex, and each edge's data hold on that
+    edge only (a manufactured solution's normal derivative jumps there; a user's callable
+    may differ between the edges). With ``n_1 . grad T + alpha T = g_1`` and the same on
+    the other edge, their sum divided by ``|n_1 + n_2|`` is the row along the corner's
+    normal ``n = (n_1 + n_2) / |n_1 + n_2|`` (``normals``): ``n . grad T + (alpha /
+    spread) T = (g_1 + g_2) / |n_1 + n_2|``, ``spread = |n_1 + n_2| / 2``. Each ``g_k``
+    is the limit along the edge toward ``ends[:, k]``, ``2 g(c + s) - g(c + 2 s)``, ``s``
+    a :data:`EDGE_LIMIT_STEP` of the chord (exact to O(s^2)). One edge's normal alone
+    (as at corners between tags) gave a row whose own weight nearly vanishes at a
+    re-entrant corner, where neighbours lie on both sides of that normal: condition
+    numbers 100 times larger and erratic errors on the L-shape.
+    """
+    # |n_k . n| = cos(half the angle between the edges' normals), and a chord along an
+    # edge makes the complementary angle with n
+    chord = ends[:, 0] - corner_points
+    along = np.einsum("nd,nd->n", chord, normals) / np.linalg.norm(chord, axis=1)
+    spread = np.sqrt(np.maximum(1.0 - along ** 2, 0.0))
+    total = np.zeros(len(tags))
+    for k in range(2):
+        step = EDGE_LIMIT_STEP * (ends[:, k] - corner_points)
+        for tag in sorted(set(tags.tolist())):
+            at = np.flatnonzero(tags == tag)
+            near, far = (conditions[tag].data(*(corner_points[at] + j * step[at]).T)
+                         for j in (1, 2))
+            total[at] += 2.0 * near - far
+    return total / (2.0 * spread), spread
 
 
 def _check_normals(nodes, flux, normals):
@@ -183,6 +261,72 @@ def _check_normals(nodes, flux, normals):
                          f"no normal ({missing.size} such node(s)): build the nodes with outward "
                          "normals, NodeSet(points, boundary, tags, normals), or with "
                          "sspheat.scattered_nodes / mesh_nodes, which fill them in")
+
+
+def check_normal_directions(nodes, flux):
+    """Raise unless the normals of the flux nodes point outward and across the boundary.
+
+    Two checks of ``nodes.normals`` at the nodes ``flux``, in the node set's
+    normalised coordinates:
+
+    - across: where the chords to the two nearest boundary nodes make an
+      angle of at least :data:`SMOOTH_CHORD_ANGLE` (not a corner), the normal
+      must be within :data:`MAX_NORMAL_TILT` of perpendicular to their
+      difference (the boundary's direction there);
+    - outward: the mean of the unit offsets to the :data:`SIDE_NEIGHBOURS`
+      nearest nodes must not have a component along the normal above
+      :data:`MAX_OUTWARD_SIDE` (the neighbours lie on the inner side).
+
+    Inward normals gave a 57 % error silently, normals rotated by 34 degrees
+    0.39 % instead of 1e-12 %, and tangents a singular matrix.
+
+    Examples
+    --------
+    >>> import sspheat
+    >>> g = sspheat.uniform_grid(5, 5)
+    >>> flipped = sspheat.NodeSet(g.points, g.boundary, tags=g.tags, normals=-g.normals)
+    >>> check_normal_directions(flipped, [1])   # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: the normal of boundary node 1 at (0.25, 0), (-0, 1), points into the domain: ...
+    """
+    flux = np.asarray(flux, dtype=int)
+    if flux.size == 0:
+        return
+    unit, normals = nodes.search.points, nodes.normals[flux]
+    edge = np.flatnonzero(nodes.boundary)
+    _, ends = cKDTree(unit[edge]).query(unit[flux], k=3)
+    chords = unit[edge[ends[:, 1:]]] - unit[flux][:, None, :]
+    chords /= np.linalg.norm(chords, axis=-1, keepdims=True)
+    smooth = np.einsum("nd,nd->n", chords[:, 0], chords[:, 1]) <= np.cos(SMOOTH_CHORD_ANGLE)
+    along = chords[:, 0] - chords[:, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tilt = np.degrees(np.arcsin(np.minimum(np.abs(np.einsum("nd,nd->n", along, normals))
+                                               / np.linalg.norm(along, axis=1), 1.0)))
+    _refuse(nodes, flux, smooth & (tilt > np.degrees(MAX_NORMAL_TILT)), tilt,
+            "is {:.0f} degrees from perpendicular to the boundary through its nearest "
+            f"boundary nodes (at most {np.degrees(MAX_NORMAL_TILT):g} allowed away from "
+            "corners): give outward unit normals, perpendicular to the boundary")
+    k = min(SIDE_NEIGHBOURS + 1, len(nodes))
+    _, near = cKDTree(unit).query(unit[flux], k=k)
+    offsets = unit[near[:, 1:]] - unit[flux][:, None, :]
+    offsets /= np.linalg.norm(offsets, axis=-1, keepdims=True)
+    side = np.einsum("nd,nd->n", offsets.mean(axis=1), normals)
+    _refuse(nodes, flux, side > MAX_OUTWARD_SIDE, side, "points into the domain: the mean "
+            "direction to its nearest nodes has a component of {:.2f} along it (at most "
+            f"{MAX_OUTWARD_SIDE:g} with outward normals); flip the normals")
+
+
+def _refuse(nodes, flux, bad, measure, what):
+    """Raise naming the first flux node where ``bad`` holds (``what`` formats ``measure``)."""
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        i = int(flux[k])
+        raise ValueError(f"the normal of boundary node {i} at ({nodes.points[i, 0]:.6g}, "
+                         f"{nodes.points[i, 1]:.6g}), ({nodes.normals[i, 0]:.3g}, "
+                         f"{nodes.normals[i, 1]:.3g}), {what.format(measure[k])} "
+                         f"({int(bad.sum())} flux node(s) in all); Neumann and Robin rows "
+                         "use these normals")
 
 
 def ghost_particles(nodes, flux):
