@@ -92,3 +92,92 @@ def test_generated_normals_pass_the_checks(domain):
     for spacing in (0.1, 0.025):
         nodes = sspheat.scattered_nodes(domain, spacing, seed=0)
         boundary_rows.check_normal_directions(nodes, np.flatnonzero(nodes.boundary))
+
+
+SQUARE = domains.polygon([(0, 0), (1, 0), (1, 1), (0, 1)], tags=list("brtl"))
+
+
+def _all_robin(alpha, spacing=0.05):
+    nodes = sspheat.scattered_nodes(SQUARE, spacing, seed=0)
+    return nodes, problems.manufactured("exp(x*y)", domain=SQUARE,
+                                        boundary={t: ("robin", alpha) for t in "brtl"})
+
+
+def test_weak_robin_coupling_without_dirichlet_warns():
+    # all-Robin, alpha L = 0.05: between the measured 1.4 % (0.1) and 13.8 % (0.01), no word before
+    nodes, p = _all_robin(0.05)
+    with pytest.warns(UserWarning, match=r"alpha L .* is 0.05"):
+        sspheat.solve_poisson(nodes, p.source, p.boundary)
+
+
+def test_well_coupled_robin_problem_does_not_warn():
+    import warnings
+    nodes, p = _all_robin(1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _error(nodes, p) < 0.2   # measured 0.144 %
+
+
+@pytest.mark.parametrize("alpha", [1e-3 / 2, 1e-8])   # 69 % and silent; W3: 9.5e11 condition
+def test_too_weak_robin_coupling_without_dirichlet_is_refused(alpha):
+    nodes, p = _all_robin(alpha)
+    with pytest.raises(ValueError, match="cannot be vouched for"):
+        sspheat.solve_poisson(nodes, p.source, p.boundary)
+
+
+def test_weak_robin_next_to_a_dirichlet_part_is_solved_quietly():
+    import warnings
+    nodes = sspheat.scattered_nodes(SQUARE, 0.05, seed=0)
+    p = problems.manufactured("exp(x*y)", domain=SQUARE,
+                              boundary={"b": "dirichlet", "r": ("robin", 1e-6),
+                                        "t": ("robin", 1e-6), "l": ("robin", 1e-6)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _error(nodes, p) < 0.5
+
+
+@pytest.mark.parametrize("condition", [sspheat.Robin(1e300, 0.0), sspheat.Robin(1e11, 0.0),
+                                       sspheat.Convection(1.0, 0.0, conductivity=1e-300)])
+def test_huge_robin_coefficients_are_refused(condition):
+    # Robin(1e300) gave NaN residuals and a numpy RuntimeWarning
+    g = sspheat.uniform_grid(9, 9)
+    bc = {"left": sspheat.Dirichlet(0.0), "bottom": sspheat.Dirichlet(0.0),
+          "right": sspheat.Dirichlet(0.0), "top": condition}
+    with pytest.raises(ValueError, match=r"Dirichlet\(g / alpha\)"):
+        sspheat.solve_poisson(g, lambda x, y: 0 * x, bc, stencil_policy="grow")
+
+
+def test_unsound_flux_corner_names_a_sufficient_support_factor():
+    g = sspheat.uniform_grid(17, 17)
+    zero = sspheat.Dirichlet(0.0)
+    bc = {"left": zero, "bottom": zero, "top": sspheat.Insulated(), "right": sspheat.HeatFlux(1.0)}
+    with pytest.raises(sspheat.StencilError, match=r"support_factor >= (\S+) would suffice") as e:
+        sspheat.solve_poisson(g, lambda x, y: 0 * x, bc)
+    factor = float(str(e.value).split("support_factor >= ")[1].split()[0])
+    sspheat.solve_poisson(g, lambda x, y: 0 * x, bc, support_factor=factor)   # measured 2.2
+
+
+def test_condition_message_names_no_spacing_rule():
+    import scipy.sparse as sp
+    from sspheat.equations.solvers import SolveError, solve_linear
+    with pytest.raises(SolveError) as e:
+        solve_linear(sp.diags([1.0, 1e-14]).tocsr(), np.array([1.0, 1.0]))
+    assert "spacing" not in str(e.value) and "nearly singular" in str(e.value)
+
+
+def test_diagnosis_names_the_nearest_rule_on_irregular_nodes_only():
+    from sspheat.equations.boundary_rows import boundary_parts
+    from sspheat.equations.collocation import _diagnosis
+    for nodes, named in ((sspheat.NodeSet(sspheat.uniform_grid(9, 9).points,
+                                          sspheat.uniform_grid(9, 9).boundary,
+                                          spacing_rule="nearest"), False),
+                         (sspheat.perturbed_grid(9, 9, fraction=0.3, spacing_rule="nearest"), True)):
+        parts = boundary_parts(nodes, lambda x, y: 0 * x)
+        empty = _interior_rows(nodes)
+        text = _diagnosis(nodes, empty, nodes.interior, nodes.interior[:0], parts, "constrained")
+        assert ("'nearest' spacing rule" in text) == named
+
+
+def _interior_rows(nodes):
+    import scipy.sparse as sp
+    return sp.identity(len(nodes), format="csr")[nodes.interior]

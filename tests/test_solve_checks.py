@@ -65,13 +65,25 @@ def test_bad_rtol_is_refused_before_any_work(rtol, match):
 
 
 def test_loose_amg_tolerance_warns():
+    # 33 x 33 has 961 unknowns, above AMG's coarsest level: AMG is used
     p = problems.example3()
     with pytest.warns(UserWarning, match="may then limit the accuracy"):
-        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet, solver="amg",
-                              rtol=1e-4)
+        sspheat.solve_poisson(sspheat.uniform_grid(33, 33), p.source, p.dirichlet,
+                              solver="amg", rtol=1e-4)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet, solver="amg")
+        sspheat.solve_poisson(sspheat.uniform_grid(33, 33), p.source, p.dirichlet, solver="amg")
+
+
+@pytest.mark.parametrize("solver", ["auto", "amg", "direct"])
+def test_loose_tolerance_does_not_warn_when_the_direct_solver_is_used(solver):
+    # 9 x 9: 49 unknowns, solved directly by every solver setting; rtol is not used
+    p = problems.example3()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet,
+                                    solver=solver, rtol=0.5)
+    assert sol.solve_info.solver == "direct"
 
 
 def _grid_points(n=9):

@@ -432,14 +432,33 @@ def constrained_gradient(nodes, flux, normals, settings):
         if sound.all():
             break
         if settings.stencil_policy == "raise":
-            _raise_unsound(nodes, flux[pending[~sound]], "raise support_factor or pass "
-                           "stencil_policy='grow'")
+            bad = pending[~sound]
+            _raise_unsound(nodes, flux[bad], _sufficient_hint(nodes, flux[bad], normals[bad],
+                                                              radius[bad], settings))
         pending = pending[~sound]
         radius[pending] *= GROWTH_FACTOR
     else:
         _raise_unsound(nodes, flux[pending], "even with its support grown; check for "
                        "collinear or isolated particles near it")
     return sp.vstack(rows, format="csr"), mu
+
+
+def _sufficient_hint(nodes, flux, normals, radius, settings):
+    """What to do about unsound constrained fits: the support_factor that makes all of
+    them sound, found by growing their supports as ``stencil_policy="grow"`` would."""
+    from ..approximation.basis import GROWTH_FACTOR, MAX_GROWTH_STEPS
+
+    pending = np.ones(flux.size, dtype=bool)
+    for step in range(1, MAX_GROWTH_STEPS + 1):
+        sound, _ = _constrained_fits(nodes, flux[pending], normals[pending],
+                                     radius[pending] * GROWTH_FACTOR ** step, settings)
+        pending[np.flatnonzero(pending)[sound]] = False
+        if not pending.any():
+            return (f"support_factor >= {settings.support_factor * GROWTH_FACTOR ** step:.3g} "
+                    "would suffice for all of them, or pass stencil_policy='grow' to grow "
+                    "these supports only")
+    return ("no support up to 10x larger suffices for all of them; check for collinear or "
+            "isolated particles near them")
 
 
 def _constrained_fits(nodes, flux, normals, radius, settings):

@@ -64,6 +64,25 @@ uniform 17x33 and 33x65 grids of [0, 1] x [0, 2] with SSPH boundary rows, exp_xy
 'neighbours': 0.53-0.73 for rsgf, rgf, gaussian and wendland_c2, whose errors fell fourfold
 per refinement, and 0.33 for the constant kernel, whose error grew from 2.0 to 3.8 %; with the
 'nearest' rule the constant kernel's rows give 0.47 and converge (0.18, 0.054, 0.0053 %)."""
+MIN_ALPHA_L = 1e-3
+"""Smallest mean ``alpha L`` (the Robin coefficients over the boundary nodes times the node
+set's extent L) of a problem without a Dirichlet part that is solved. There only the Robin
+terms fix the temperature level, and collocation's error in the heat balance shifts the
+level by about 1 / (alpha L) times the discretisation error. Measured (Eq. (15) error, %, of
+T = e^(xy), scattered nodes of spacing 0.05 / 0.025, every edge Robin): the unit square at
+alpha L = 1, 0.1, 0.01, 0.001, 1e-4: 0.144 / 0.035, 1.38 / 0.34, 13.8 / 3.4, 138 / 34,
+1380 / 338; the unit disc (L = 2) at alpha L = 2 ... 2e-4: 0.116 / 0.030, 1.35 / 0.35,
+13.7 / 3.6, 137 / 36, 1370 / 356 (FEM P1 on the same nodes: 0.048 % at 1e-3). Below this
+the level cannot be vouched for: the solve refuses."""
+WARN_ALPHA_L = 0.1
+"""Mean ``alpha L`` below which a problem without a Dirichlet part warns: its error is then
+about 10 times or more that of the same problem with alpha L = 1 (see :data:`MIN_ALPHA_L`)."""
+MAX_ALPHA_L = 1e10
+"""Largest ``alpha L`` of a Robin condition that is solved: at larger values the condition
+number (about 0.1 alpha L on the unit square, spacing 0.05, every edge Robin, with an
+unchanged error of 0.0118 % from alpha L = 1e3 to 1e12) approaches :data:`MAX_CONDITION
+<sspheat.equations.solvers.MAX_CONDITION>`, and 1e300 overflowed to NaN residuals. Such a
+condition is a Dirichlet one, T = g / alpha."""
 MAXITER = 200
 """Largest number of AMG-preconditioned BiCGStab iterations of a solve."""
 
@@ -190,22 +209,28 @@ def check_dirichlet_problem(nodes):
                          "nodes on the domain's boundary")
 
 
-def _diagnosis(nodes, laplacian, interior, grown):
-    """Which nodes a singular collocation system most likely comes from, in words."""
+def _diagnosis(nodes, laplacian, interior, grown, parts, flux_rows):
+    """The causes of a singular collocation system that apply to this problem, in words."""
     # a Laplacian row whose own node has a non-negative weight barely constrains that node:
     # the usual culprit of a singular collocation matrix
     own = np.asarray(laplacian[np.arange(interior.size), interior]).ravel()
-    parts = []
+    parts_named = []
     for what, index in (("have a non-negative own weight in their Laplacian row",
-                         interior[own >= 0]), ("had their supports grown", grown)):
+                         interior[own >= 0]), ("had their supports grown", grown),
+                        (f"carry Neumann or Robin rows (flux_rows={flux_rows!r})", parts.flux)):
         if index.size:
             i = int(index[0])
-            parts.append(f"{index.size} node(s) {what} (first: node {i} at "
-                         f"({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}))")
-    if nodes.spacing_rule == "nearest":
-        parts.append("the paper's 'nearest' spacing rule is fragile on irregular nodes: try "
-                     "NodeSet(..., spacing_rule='neighbours')")
-    return ("Suspect: " + "; ".join(parts) + ".") if parts else ""
+            parts_named.append(f"{index.size} node(s) {what} (first: node {i} at "
+                               f"({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}))")
+    if parts.flux.size and not parts.dirichlet.size:
+        parts_named.append("no Dirichlet part: only Robin terms with a mean alpha L of "
+                           f"{float(_alpha_extent(nodes, parts.alpha).mean()):.3g} fix the "
+                           "temperature level")
+    irregular = np.ptp(nodes.spacing) > 1e-6 * np.max(nodes.spacing)
+    if nodes.spacing_rule == "nearest" and irregular:
+        parts_named.append("the paper's 'nearest' spacing rule is fragile on irregular nodes: "
+                           "try NodeSet(..., spacing_rule='neighbours')")
+    return ("Suspect: " + "; ".join(parts_named) + ".") if parts_named else ""
 
 
 def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
@@ -270,6 +295,45 @@ def _warn_if_weak(nodes, edge, value_rows):
                     f"{nodes.points[i, 1]:.6g}): {own[weak[0]]:.3g}); such rows barely tie the "
                     "boundary values down and the solution may not converge: use "
                     "boundary_rows='nodal' or a peaked kernel")
+
+
+def _alpha_extent(nodes, alpha):
+    """``alpha L`` with L the node set's extent (the larger side of its bounding box)."""
+    extent = float(np.max(np.ptp(nodes.search.points, axis=0)))
+    with np.errstate(over="ignore"):
+        return alpha * nodes.scale * extent
+
+
+def _check_robin_coupling(nodes, parts):
+    """Refuse Robin coefficients too large to solve, and warn or refuse where only weak
+    Robin terms fix the temperature level (see :data:`MIN_ALPHA_L`, :data:`MAX_ALPHA_L`)."""
+    if parts.flux.size == 0:
+        return
+    coupling = _alpha_extent(nodes, parts.alpha)
+    strong = np.flatnonzero(~(coupling <= MAX_ALPHA_L))
+    if strong.size:
+        i = int(parts.flux[strong[0]])
+        raise ValueError(f"the Robin condition of tag {str(nodes.tags[i])!r} has alpha L = "
+                         f"{coupling[strong[0]]:.3g} (alpha times the node set's extent), above "
+                         f"{MAX_ALPHA_L:g}: the collocation matrix would be near singular or "
+                         "overflow; such a condition fixes the temperature, so give that tag "
+                         "Dirichlet(g / alpha) instead")
+    if parts.dirichlet.size:
+        return
+    mean = float(coupling.mean())
+    effect = (f"with no Dirichlet part, only the Robin terms fix the temperature level, and "
+              f"their mean alpha L (alpha times the node set's extent) is {mean:.3g}; the "
+              "collocation error in the heat balance then shifts the level by about "
+              f"1 / (alpha L) = {1.0 / mean:.3g} times the discretisation error (on the unit "
+              "square at spacing 0.05: 1.4 % at alpha L = 0.1, 138 % at 1e-3)")
+    if not mean >= MIN_ALPHA_L:
+        raise ValueError(f"{effect}: below {MIN_ALPHA_L:g} the result cannot be vouched for; "
+                         "give part of the boundary a Dirichlet condition, or solve the "
+                         "problem with the finite element reference")
+    if mean < WARN_ALPHA_L:
+        warn_caller(f"{effect}: expect errors about {1.0 / mean:.3g} times those of a "
+                    f"well-coupled problem (warned below alpha L = {WARN_ALPHA_L:g}); refine "
+                    "the nodes or fix the temperature on part of the boundary")
 
 
 def _check_separation(nodes):
@@ -401,6 +465,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
     check_dirichlet_problem(nodes)
     _check_separation(nodes)
     parts = boundary_parts(nodes, boundary)
+    _check_robin_coupling(nodes, parts)
     interior, flux, fixed = nodes.interior, parts.flux, parts.dirichlet
     start = time.perf_counter()
     particles, with_ghost = (ghost_particles(nodes, flux) if flux_rows == "ghost" and flux.size
@@ -444,8 +509,8 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
     try:
         solved, info = solve_checked(matrix, rhs, solver, rtol, maxiter)
     except SolveError as error:
-        raise SolveError(f"{error}. {_diagnosis(nodes, L_interior, interior, grown)}",
-                         error.info) from None
+        suspects = _diagnosis(nodes, L_interior, interior, grown, parts, flux_rows)
+        raise SolveError(f"{error}. {suspects}", error.info) from None
     temperature = np.empty(len(nodes))
     temperature[fixed] = parts.t_bar
     temperature[unknowns] = solved[:unknowns.size]

@@ -80,12 +80,10 @@ class SolveInfo:
 
 
 def check_solver_options(solver, rtol, maxiter):
-    """Validate the solver options up front; warn where rtol could limit the accuracy."""
+    """Validate the solver options up front (the rtol warning waits for the solver that
+    is used: see :func:`solve_checked`)."""
     one_of(solver, SOLVERS, "solver")
     rtol = relative_tolerance(rtol, "rtol")
-    if rtol > WARN_RTOL and solver != "direct":
-        warn_caller(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
-                    "the accuracy, not the discretisation")
     return solver, rtol, integer_at_least(maxiter, 1, "maxiter")
 
 
@@ -133,7 +131,8 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
 
     Systems no larger than AMG's coarsest level (:data:`AMG_MAX_COARSE` unknowns) are
     solved directly even with ``solver="amg"``, and ``SolveInfo.solver`` says so: there the
-    hierarchy has one level, and BiCGStab can break down on its exact preconditioner.
+    hierarchy has one level, and BiCGStab can break down on its exact preconditioner. An
+    AMG solve with ``rtol`` above :data:`WARN_RTOL` warns (a direct one does not use it).
     """
     refuse_booleans(A, "A")
     refuse_booleans(rhs, "rhs")
@@ -147,6 +146,9 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
     A = A.tocsr()
     if solver == "direct":
         return _checked(A, rhs, *_direct(A, rhs), MAX_DIRECT_RESIDUAL)
+    if rtol > WARN_RTOL:
+        warn_caller(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
+                    "the accuracy, not the discretisation")
     return _checked(A, rhs, *_amg(A, rhs, rtol, maxiter), 10 * rtol)
 
 
@@ -208,9 +210,7 @@ def _checked(A, rhs, x, kind, iterations, condition, detail, max_residual):
     if not info.condition <= MAX_CONDITION:
         raise SolveError(f"the collocation matrix has a condition number of about "
                          f"{info.condition:.3g} ({info.condition_kind}), above {MAX_CONDITION:g}: "
-                         "its solution cannot be trusted; on irregular nodes use the "
-                         "'neighbours' spacing rule (sspheat.NodeSet), a larger support_factor, "
-                         "or more regular nodes", info)
+                         "the system is nearly singular and its solution cannot be trusted", info)
     return x, info
 
 
