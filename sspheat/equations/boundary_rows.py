@@ -22,6 +22,16 @@ leaves it counterclockwise and the bisector of the two edges' normals (see
   derivative along that edge, and the bisector's normal derivative is a
   different quantity (for a 90 degree corner, ``(g_1 + g_2) / sqrt 2`` minus
   the Robin terms).
+- a flux corner within one tag (both its nearest boundary nodes carry its
+  tag) imposes the sum of the two edges' conditions, each with its edge's
+  normal and its data taken as the limit along that edge (see
+  :func:`_within_tag_corner`). The bisector's datum (a manufactured
+  solution's at a vertex) with one edge's normal gave 6.5 % on the L-shape
+  with a Neumann re-entrant corner (92 % with seed 1); one edge's normal with
+  that edge's datum, 0.016 % but condition numbers 100 times larger and
+  errors of 0.24 % with seed 1 (the neighbours of a re-entrant corner lie on
+  both sides of either edge's normal); the sum, 0.0040 and 0.0056 %
+  (FEM P1 on the same nodes: 0.011 %).
 
 A boundary node is a corner where its normal is more than :data:`CORNER_ANGLE`
 away from perpendicular to both chords to its two nearest boundary nodes (a

@@ -370,7 +370,8 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         ``Convection``), see :func:`sspheat.conditions.conditions_for`.
         Corners between edges of different conditions follow the rule of
         :mod:`sspheat.equations.boundary_rows`: a corner next to a Dirichlet part is
-        Dirichlet; a Neumann or Robin corner uses the normal of its own edge.
+        Dirichlet; a Neumann or Robin corner uses the normal of its own edge, and
+        one within a single tag the sum of both edges' conditions.
     boundary_rows : {"nodal", "ssph"}
         Dirichlet rows as nodal values or as SSPH value estimates.
     flux_rows : {"constrained", "ghost", "plain"}
@@ -432,7 +433,12 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         :func:`check_dirichlet_problem`), a tag without a condition or a
         condition for a tag the nodes do not carry, no condition fixing the
         temperature level (pure Neumann), non-finite data, Neumann or Robin
-        nodes without normals.
+        nodes without normals or with normals that point inward or along the
+        boundary (:func:`sspheat.equations.boundary_rows.check_normal_directions`),
+        a Robin coefficient with ``alpha L`` above :data:`MAX_ALPHA_L`, or a
+        problem without a Dirichlet part whose mean ``alpha L`` is below
+        :data:`MIN_ALPHA_L` (L the node set's extent; it warns below
+        :data:`WARN_ALPHA_L`: the error grows like 1 / (alpha L) there).
     StencilError
         If a node has no sound SSPH stencil.
     sspheat.equations.solvers.SolveError
