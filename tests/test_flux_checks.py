@@ -1,0 +1,183 @@
+"""Flux (Neumann / Robin) boundaries give no silent wrong answers (issue 13, probe B1-B3, W1-W4, W20)."""
+
+import numpy as np
+import pytest
+
+import sspheat
+from sspheat import domains, problems
+from sspheat.equations import boundary_rows
+
+L_TAGS = ["bottom", "left", "reentrant", "right", "top"]
+
+
+def _error(nodes, problem, **options):
+    sol = sspheat.solve_poisson(nodes, problem.source, problem.boundary, **options)
+    return sspheat.l2_error_percent(sol.temperature, problem.exact(*nodes.points.T))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_neumann_at_the_reentrant_corner_is_accurate(seed):
+    # the corner row used one edge's normal with the bisector's datum: 6.5 % (seed 0) and
+    # 92 % (seed 1); summing both edges' conditions gives 0.0040 and 0.0056 % (FEM P1 0.011 %)
+    L = problems.l_shape_corner().domain
+    nodes = sspheat.scattered_nodes(L, 0.05, seed=seed)
+    p = problems.manufactured("exp(x)*cos(y)", domain=L, boundary={"reentrant": "neumann"})
+    assert _error(nodes, p) < 0.02
+
+
+def test_neumann_on_every_edge_but_one_of_the_l_shape():
+    # was 10, 185, 58 % at spacings 0.1, 0.05, 0.025; now 0.16, 0.027, 0.036 %
+    L = problems.l_shape_corner().domain
+    p = problems.manufactured("exp(x)*cos(y)", domain=L,
+                              boundary={t: "neumann" for t in L_TAGS if t != "bottom"})
+    assert _error(sspheat.scattered_nodes(L, 0.05, seed=0), p) < 0.1
+
+
+def test_a_constant_flux_around_a_corner_within_one_tag_is_exact():
+    # T = x - y on the L-shape: dT/dn = 1 on both edges of the re-entrant corner
+    L = problems.l_shape_corner().domain
+    nodes = sspheat.scattered_nodes(L, 0.1, seed=0)
+    exact = lambda x, y: x - y
+    bc = {t: sspheat.Dirichlet(exact) for t in L_TAGS if t != "reentrant"}
+    bc["reentrant"] = sspheat.HeatFlux(2.0, conductivity=2.0)
+    sol = sspheat.solve_poisson(nodes, lambda x, y: 0 * x, bc)
+    np.testing.assert_allclose(sol.temperature, exact(*nodes.points.T), atol=1e-10)
+
+
+def _grid_with(normals):
+    g = sspheat.uniform_grid(17, 17)
+    return sspheat.NodeSet(g.points, g.boundary, tags=g.tags, normals=normals)
+
+
+QUADRATIC = {"left": sspheat.Dirichlet(lambda x, y: x**2 + y**2),
+             "bottom": sspheat.Dirichlet(lambda x, y: x**2 + y**2),
+             "right": sspheat.Dirichlet(lambda x, y: x**2 + y**2),
+             "top": sspheat.Neumann(lambda x, y: 2 * y)}
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda n: -n, "points into the domain"),
+    (lambda n: n[:, ::-1] * [1, -1], "degrees from perpendicular"),   # tangents
+    (lambda n: n @ np.array([[np.cos(0.6), np.sin(0.6)], [-np.sin(0.6), np.cos(0.6)]]),
+     "34 degrees from perpendicular")])
+def test_wrong_normals_on_flux_nodes_are_refused(change, message):
+    # inward normals gave 57 % silently, tangents "Factor is exactly singular"
+    g = sspheat.uniform_grid(17, 17)
+    nodes = _grid_with(change(g.normals))
+    with pytest.raises(ValueError, match=message):
+        sspheat.solve_poisson(nodes, lambda x, y: 4 + 0 * x, QUADRATIC, stencil_policy="grow")
+
+
+def test_wrong_normals_on_dirichlet_nodes_do_not_matter():
+    g = sspheat.uniform_grid(9, 9)
+    flipped = sspheat.NodeSet(g.points, g.boundary, tags=g.tags, normals=-g.normals)
+    sol = sspheat.solve_poisson(flipped, lambda x, y: 4 + 0 * x, lambda x, y: x**2 + y**2)
+    np.testing.assert_allclose(sol.temperature, (g.points ** 2).sum(axis=1), atol=1e-10)
+
+
+def test_rotated_normals_on_a_disc_are_refused():
+    disc = sspheat.scattered_nodes(domains.disc(), 0.1, seed=0)
+    angle = np.radians(34.0)
+    rotation = np.array([[np.cos(angle), np.sin(angle)], [-np.sin(angle), np.cos(angle)]])
+    nodes = sspheat.NodeSet(disc.points, disc.boundary, tags=disc.tags,
+                            normals=disc.normals @ rotation)
+    with pytest.raises(ValueError, match="boundary node .* degrees from perpendicular"):
+        sspheat.solve_poisson(nodes, lambda x, y: 4 + 0 * x,
+                              {t: sspheat.Robin(1.0, 0.0) for t in set(disc.tags[disc.boundary])})
+
+
+@pytest.mark.parametrize("domain", [domains.rectangle(1, 2), domains.disc(), domains.annulus(),
+                                    domains.l_shape(), domains.plate_with_hole()])
+def test_generated_normals_pass_the_checks(domain):
+    for spacing in (0.1, 0.025):
+        nodes = sspheat.scattered_nodes(domain, spacing, seed=0)
+        boundary_rows.check_normal_directions(nodes, np.flatnonzero(nodes.boundary))
+
+
+SQUARE = domains.polygon([(0, 0), (1, 0), (1, 1), (0, 1)], tags=list("brtl"))
+
+
+def _all_robin(alpha, spacing=0.05):
+    nodes = sspheat.scattered_nodes(SQUARE, spacing, seed=0)
+    return nodes, problems.manufactured("exp(x*y)", domain=SQUARE,
+                                        boundary={t: ("robin", alpha) for t in "brtl"})
+
+
+def test_weak_robin_coupling_without_dirichlet_warns():
+    # all-Robin, alpha L = 0.05: between the measured 1.4 % (0.1) and 13.8 % (0.01), no word before
+    nodes, p = _all_robin(0.05)
+    with pytest.warns(UserWarning, match=r"alpha L .* is 0.05"):
+        sspheat.solve_poisson(nodes, p.source, p.boundary)
+
+
+def test_well_coupled_robin_problem_does_not_warn():
+    import warnings
+    nodes, p = _all_robin(1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _error(nodes, p) < 0.2   # measured 0.144 %
+
+
+@pytest.mark.parametrize("alpha", [1e-3 / 2, 1e-8])   # 69 % and silent; W3: 9.5e11 condition
+def test_too_weak_robin_coupling_without_dirichlet_is_refused(alpha):
+    nodes, p = _all_robin(alpha)
+    with pytest.raises(ValueError, match="cannot be vouched for"):
+        sspheat.solve_poisson(nodes, p.source, p.boundary)
+
+
+def test_weak_robin_next_to_a_dirichlet_part_is_solved_quietly():
+    import warnings
+    nodes = sspheat.scattered_nodes(SQUARE, 0.05, seed=0)
+    p = problems.manufactured("exp(x*y)", domain=SQUARE,
+                              boundary={"b": "dirichlet", "r": ("robin", 1e-6),
+                                        "t": ("robin", 1e-6), "l": ("robin", 1e-6)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _error(nodes, p) < 0.5
+
+
+@pytest.mark.parametrize("condition", [sspheat.Robin(1e300, 0.0), sspheat.Robin(1e11, 0.0),
+                                       sspheat.Convection(1.0, 0.0, conductivity=1e-300)])
+def test_huge_robin_coefficients_are_refused(condition):
+    # Robin(1e300) gave NaN residuals and a numpy RuntimeWarning
+    g = sspheat.uniform_grid(9, 9)
+    bc = {"left": sspheat.Dirichlet(0.0), "bottom": sspheat.Dirichlet(0.0),
+          "right": sspheat.Dirichlet(0.0), "top": condition}
+    with pytest.raises(ValueError, match=r"Dirichlet\(g / alpha\)"):
+        sspheat.solve_poisson(g, lambda x, y: 0 * x, bc, stencil_policy="grow")
+
+
+def test_unsound_flux_corner_names_a_sufficient_support_factor():
+    g = sspheat.uniform_grid(17, 17)
+    zero = sspheat.Dirichlet(0.0)
+    bc = {"left": zero, "bottom": zero, "top": sspheat.Insulated(), "right": sspheat.HeatFlux(1.0)}
+    with pytest.raises(sspheat.StencilError, match=r"support_factor >= (\S+) would suffice") as e:
+        sspheat.solve_poisson(g, lambda x, y: 0 * x, bc)
+    factor = float(str(e.value).split("support_factor >= ")[1].split()[0])
+    sspheat.solve_poisson(g, lambda x, y: 0 * x, bc, support_factor=factor)   # measured 2.2
+
+
+def test_condition_message_names_no_spacing_rule():
+    import scipy.sparse as sp
+    from sspheat.equations.solvers import SolveError, solve_linear
+    with pytest.raises(SolveError) as e:
+        solve_linear(sp.diags([1.0, 1e-14]).tocsr(), np.array([1.0, 1.0]))
+    assert "spacing" not in str(e.value) and "nearly singular" in str(e.value)
+
+
+def test_diagnosis_names_the_nearest_rule_on_irregular_nodes_only():
+    from sspheat.equations.boundary_rows import boundary_parts
+    from sspheat.equations.collocation import _diagnosis
+    for nodes, named in ((sspheat.NodeSet(sspheat.uniform_grid(9, 9).points,
+                                          sspheat.uniform_grid(9, 9).boundary,
+                                          spacing_rule="nearest"), False),
+                         (sspheat.perturbed_grid(9, 9, fraction=0.3, spacing_rule="nearest"), True)):
+        parts = boundary_parts(nodes, lambda x, y: 0 * x)
+        empty = _interior_rows(nodes)
+        text = _diagnosis(nodes, empty, nodes.interior, nodes.interior[:0], parts, "constrained")
+        assert ("'nearest' spacing rule" in text) == named
+
+
+def _interior_rows(nodes):
+    import scipy.sparse as sp
+    return sp.identity(len(nodes), format="csr")[nodes.interior]
