@@ -139,3 +139,17 @@ def test_readme_prints_fem_on_scattered_nodes_of_the_annulus(run):
     error, count = numbers(lines["annulus FEM P1 Eq. (15) error (%)"])
     # measured: 1.550e-2 % on 1,034 Poisson-disk nodes (seed 0); 5 % margin each way
     assert count == 1034 and 1.550e-2 / 1.05 <= error <= 1.550e-2 * 1.05
+
+
+
+def test_readme_prints_the_boundary_condition_examples(run):
+    lines, _ = run
+    # measured on 2026-12-13 on 1,034 Poisson-disk nodes of the annulus (seed 0): insulated pipe
+    # 2.928e-2 %; manufactured (Robin outer edge) SSPH 7.580e-2 %, FEM P1 2.812e-2 %; 5 % margin
+    for label, measured in (("insulated pipe Eq. (15) error (%)", 2.928e-2),
+                            ("manufactured Eq. (15) error (%), SSPH", 7.580e-2),
+                            ("manufactured Eq. (15) error (%), FEM P1 on the same nodes",
+                             2.812e-2)):
+        (error,) = numbers(lines[label])
+        assert measured / 1.05 <= error <= measured * 1.05, (label, error)
+
