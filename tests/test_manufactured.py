@@ -1,5 +1,7 @@
 """Manufactured solutions from a formula, and the classic exact benchmarks (issue 10)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -121,6 +123,40 @@ def test_sympy_expression_matches_the_formula():
 def test_expressions_that_are_not_smooth_functions_of_x_and_y_on_the_domain_are_refused(text, why):
     with pytest.raises(ValueError, match=why.replace("(", r"\(").replace(")", r"\)")):
         manufactured(text)
+
+
+POLES = [   # issue 13, B4: each between the sample points of the finiteness check
+    ("tan(10*x)", None, "cos(10*x) vanishes"),
+    ("1/(x-0.3333)", None, "x - 0.3333 vanishes"),
+    ("1/(x**2+y**2)", domains.disc(1.0), "x**2 + y**2 vanishes"),
+    ("1/(x**2+y**2-0.25)", domains.disc(1.0), "x**2 + y**2 - 0.25 vanishes"),
+    ("exp(30*x) + 1/(x-0.3333)", None, "x - 0.3333 vanishes"),   # not the largest value
+    ("sqrt((x-0.5)**2)", None, "x - 0.5 vanishes"),               # Abs: a kink
+    ("x**10**10", None, "exponent is above 100"),
+    ("(x**10)**20", None, "the power x**200"),
+]
+
+
+@pytest.mark.parametrize("text, domain, why", POLES, ids=[p[0] for p in POLES])
+def test_poles_between_samples_and_huge_powers_are_refused(text, domain, why):
+    with pytest.raises(ValueError, match=re.escape(why)):
+        manufactured(text, domain=domain)
+
+
+STEEP = [   # smooth on their domains, some steep or nearly singular just outside them
+    ("exp(10*x)", None), ("exp(x*y)*sin(y)", None), ("1/(1+25*x**2)", None),
+    ("tanh(50*(x-0.5))", None), ("log(x+0.01)", None), ("sqrt(x+0.01)", None),
+    ("atan(100*(x-0.5))", None), ("1/(x+0.001)", None), ("x**100", None),
+    ("sqrt((x+0.5)**2)", None), ("exp(-100*((x-0.5)**2+(y-0.5)**2))", None),
+    ("1/(x**2+y**2+1e-6)", domains.disc(1.0)), ("log(x*x+y*y)", domains.annulus(0.5, 1.0)),
+]
+
+
+@pytest.mark.parametrize("text, domain", STEEP, ids=[s[0] for s in STEEP])
+def test_steep_smooth_formulas_are_accepted(text, domain):
+    p = manufactured(text, domain=domain)
+    x, y = np.array([0.3, 0.7]), np.array([0.6, 0.2])
+    assert np.all(np.isfinite(p.source(x, y)))
 
 
 def test_log_is_fine_on_a_domain_away_from_its_singularity():

@@ -67,6 +67,17 @@ boundary nodes at 1/SAMPLES of the domain's size."""
 FLAT_TOLERANCE = 1e-12
 """A formula whose values on the domain vary by at most this fraction of their largest
 magnitude counts as constant."""
+MAX_EXPONENT = 100
+"""Largest magnitude of a constant power of x and y (``x**100``): ``x**10**10`` is 0 on the
+domain but for a layer at x = 1 that no node set resolves."""
+ZERO_TOLERANCE = 1e-10
+"""A guard (a denominator, the argument of a log, sqrt, Abs, the cosine under a tan) whose
+magnitude, minimised around its smallest sample, falls to this fraction of its largest sample
+vanishes on the domain: the formula has a pole, branch point or kink there."""
+ZOOM_LEVELS = 12
+"""Levels of the search for a guard's minimum, each in a window a quarter of the last one's."""
+ZOOM_POINTS = 9
+"""Points per side of each level's window."""
 KINDS = ("dirichlet", "neumann", "robin")
 
 _ALLOWED = (f"use only numbers, x, y, + - * / **, the constants {', '.join(CONSTANTS)} and the "
@@ -251,7 +262,24 @@ def to_sympy(text):
             raise ValueError(f"the expression divides by zero ({segment!r})")
         return getattr(left, _OPERATORS[type(node.op)])(right)
 
-    return _finite(build(tree), text)
+    return _bounded_powers(_finite(build(tree), text), text)
+
+
+def _bounded_powers(expression, text):
+    """``expression``, unless it raises x or y to a constant power above :data:`MAX_EXPONENT`.
+
+    Checked on sympy's expression, where ``(x**10)**20`` has become ``x**200``.
+    """
+    import sympy
+
+    for power in expression.atoms(sympy.Pow):
+        if (power.exp.is_Number and not power.base.is_number
+                and abs(float(power.exp)) > MAX_EXPONENT):
+            raise ValueError(f"{text!r} has the power {power}, whose exponent is above "
+                             f"{MAX_EXPONENT} in magnitude: such a power is a step or a spike "
+                             "that no node set resolves; use an exponent of at most "
+                             f"{MAX_EXPONENT}")
+    return expression
 
 
 def _finite(expression, text, what="the expression"):
@@ -281,17 +309,78 @@ def _field(expression, symbols):
 
 
 def _sample_points(domain):
-    """Points of the domain and of its boundary at which a formula must be finite."""
+    """Points of the domain and of its boundary at which a formula must be finite.
+
+    Returns
+    -------
+    points : ndarray, shape (K, 2)
+    spacing : float
+        The spacing of the grid of interior points.
+    """
     x0, y0, x1, y1 = domain.bounding_box
     gx, gy = np.meshgrid(np.linspace(x0, x1, SAMPLES), np.linspace(y0, y1, SAMPLES))
     grid = np.column_stack([gx.ravel(), gy.ravel()])
     spacing = min(max(x1 - x0, y1 - y0) / SAMPLES, domain.inradius)
-    return np.vstack([grid[domain.contains(grid)], domain.boundary_nodes(spacing).points])
+    points = np.vstack([grid[domain.contains(grid)], domain.boundary_nodes(spacing).points])
+    return points, max(x1 - x0, y1 - y0) / (SAMPLES - 1)
 
 
-def _check_on_domain(text, fields, domain):
-    """Raise unless every field is finite at the sample points and T is not constant."""
-    points = _sample_points(domain)
+def _guards(expressions):
+    """The subexpressions that must not vanish on the domain for the fields to be smooth there.
+
+    The base of a negative or fractional power (a pole or branch point where it
+    is 0), the argument of a log, Abs or sign (a singularity or a kink), the
+    cosine under a tan (its poles). Samples alone miss a pole between them
+    (``tan(10*x)``); the zeros of these few smooth functions are found instead.
+
+    Examples
+    --------
+    >>> _guards([to_sympy("tan(10*x) + 1/(x**2 + y**2) + x**3")])
+    [x**2 + y**2, cos(10*x)]
+    """
+    import sympy
+
+    guards = set()
+    for expression in expressions:
+        guards.update(p.base for p in expression.atoms(sympy.Pow)
+                      if not p.base.is_number and not (p.exp.is_Integer and p.exp >= 0))
+        guards.update(sympy.cos(t.args[0]) for t in expression.atoms(sympy.tan))
+        guards.update(f.args[0] for f in expression.atoms(sympy.log, sympy.Abs, sympy.sign))
+    return sorted(guards, key=sympy.default_sort_key)
+
+
+def _vanishing_point(guard, values, points, domain, spacing):
+    """A point of the domain at which ``guard`` (a function, ``values`` at ``points``) is 0, or None.
+
+    A change of sign between samples (the domain is connected) finds a simple
+    zero; otherwise the smallest sample is refined in :data:`ZOOM_LEVELS`
+    shrinking windows inside the domain, which finds a double zero such as
+    that of ``x**2 + y**2`` at a point between the samples.
+    """
+    magnitude = np.abs(values)
+    centre, smallest = points[np.argmin(magnitude)], magnitude.min()
+    threshold = ZERO_TOLERANCE * magnitude.max()
+    if (values > 0).any() and (values < 0).any():
+        return centre
+    offsets, width = np.linspace(-1.0, 1.0, ZOOM_POINTS), spacing
+    for _ in range(ZOOM_LEVELS):
+        if smallest <= threshold:
+            return centre
+        wx, wy = np.meshgrid(centre[0] + width * offsets, centre[1] + width * offsets)
+        window = np.column_stack([wx.ravel(), wy.ravel()])
+        window = window[domain.contains(window)]
+        near = np.abs(guard(*window.T))
+        if not np.isfinite(near).all():    # the guard itself is singular there
+            return window[np.argmin(np.isfinite(near))]
+        if near.size and near.min() < smallest:
+            centre, smallest = window[np.argmin(near)], near.min()
+        width /= 4.0
+    return centre if smallest <= threshold else None
+
+
+def _check_on_domain(text, fields, guards, domain):
+    """Raise unless every field is finite on the domain, no guard vanishes and T is not constant."""
+    points, spacing = _sample_points(domain)
     for name, function in fields.items():
         values = function(*points.T)
         bad = np.flatnonzero(~np.isfinite(values))
@@ -300,6 +389,16 @@ def _check_on_domain(text, fields, domain):
             raise ValueError(f"the {name} of {text!r} is not finite at ({x:.6g}, {y:.6g}) in the "
                              f"domain ({bad.size} of {len(points)} sample points): choose a "
                              "formula that is smooth on the whole domain, boundary included")
+    for guard in guards:
+        function = _field(guard, _symbols())
+        where = _vanishing_point(function, function(*points.T), points, domain, spacing)
+        if where is not None:
+            raise ValueError(f"{text!r} is singular or not smooth in the domain: {guard} "
+                             f"vanishes near ({where[0]:.6g}, {where[1]:.6g}), a pole, branch "
+                             "point or kink of the formula or of its derivatives (between the "
+                             "points a solver samples, so its numbers would be wrong without a "
+                             "warning); choose a formula that is smooth on the whole domain, "
+                             "boundary included, or a domain away from that point")
     values = fields["solution"](*points.T)
     largest = float(np.max(np.abs(values)))
     if not np.ptp(values) > FLAT_TOLERANCE * largest:
@@ -360,9 +459,12 @@ def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
     Raises
     ------
     ValueError
-        An expression that is not allowed, is not finite somewhere on the
-        domain (checked on a grid of :data:`SAMPLES` points a side and on
-        boundary nodes), or is constant there; a tag the domain lacks; a
+        An expression that is not allowed, raises x or y to a power above
+        :data:`MAX_EXPONENT`, is not finite somewhere on the domain (checked
+        on a grid of :data:`SAMPLES` points a side and on boundary nodes), has
+        a pole, branch point or kink between those points (a denominator, the
+        argument of a log, sqrt or Abs, or the cosine under a tan that
+        vanishes in the domain: see :func:`_guards`), or is constant there; a tag the domain lacks; a
         condition that is none of the three kinds; no condition that fixes
         the temperature level (all Neumann).
     """
@@ -382,11 +484,14 @@ def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
     kinds = _boundary_kinds(boundary, domain.tags)
     X, Y = _symbols()
     derived = {"solution": T, "x-derivative": sympy.diff(T, X), "y-derivative": sympy.diff(T, Y)}
+    # the second derivative of Abs(u) is a DiracDelta(u): 0 wherever u != 0, which the guards
+    # of Abs check
     derived["Laplacian (the source)"] = (sympy.diff(derived["x-derivative"], X)
-                                         + sympy.diff(derived["y-derivative"], Y))
+                                         + sympy.diff(derived["y-derivative"], Y)
+                                         ).replace(sympy.DiracDelta, lambda *args: sympy.S.Zero)
     fields = {name: _field(_finite(f, expression, f"the {name}"), (X, Y))
               for name, f in derived.items()}
-    _check_on_domain(expression, fields, domain)
+    _check_on_domain(expression, fields, _guards(derived.values()), domain)
     exact, gx, gy = fields["solution"], fields["x-derivative"], fields["y-derivative"]
     pieces = BoundaryPieces(domain)
 
