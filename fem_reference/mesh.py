@@ -11,13 +11,19 @@ from sspheat._validation import integer_at_least, one_of, positive_number
 from sspheat.verification.quadrature import AREA_TOLERANCE
 
 
+MAX_MESH_VERTICES = 10 ** 7
+"""Most vertices of a tensor mesh: its P2 system (about 4 times as many DOFs) is then about
+what this machine class assembles and solves; ``sspheat.uniform_grid`` and the studies cap
+their grids likewise."""
+
+
 def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     """A mesh of [0, a] x [0, b] on the ``nx`` by ``ny`` uniform grid.
 
     Parameters
     ----------
     nx, ny : int
-        Nodes along x and y (at least 2 each).
+        Nodes along x and y (at least 2 each, at most :data:`MAX_MESH_VERTICES` in all).
     cell : {"tri", "quad"}
         Triangles (each grid cell cut along the diagonal from its lower-left
         to its upper-right corner) or quadrilaterals.
@@ -29,6 +35,9 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     ((2, 12), (3, 12))
     """
     nx, ny = integer_at_least(nx, 2, "nx"), integer_at_least(ny, 2, "ny")
+    if nx * ny > MAX_MESH_VERTICES:
+        raise ValueError(f"a {nx} x {ny} mesh has {nx * ny:,} vertices, more than "
+                         f"MAX_MESH_VERTICES = {MAX_MESH_VERTICES:,}; use a coarser mesh")
     a, b = positive_number(a, "a"), positive_number(b, "b")
     one_of(cell, ("tri", "quad"), "cell")
     # the same construction as sspheat.uniform_grid, which needs 3 nodes a side

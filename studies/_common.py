@@ -209,6 +209,24 @@ def file_stem(name):
     return f"{readable}_{hashlib.sha1(name.encode()).hexdigest()[:8]}"
 
 
+def check_spacing_nodes(area, h, limit, where, factor=1.0):
+    """ValueError unless a node set of spacing ``h`` on ``area`` has about ``limit`` nodes at most.
+
+    The estimate is ``factor * area / h**2``, divided in two steps so that a tiny ``h``
+    gives infinitely many nodes rather than a division by an underflowed ``h**2``.
+
+    >>> check_spacing_nodes(1.0, 1e-300, 1000, "--spacings 1e-300 on a square")
+    Traceback (most recent call last):
+    ...
+    ValueError: --spacings 1e-300 on a square makes more than 1e+308 nodes, more than this study's 1,000 per node set; use a larger spacing
+    """
+    estimate = factor * (area / h) / h
+    if estimate > limit:
+        count = f"about {estimate:,.0f}" if np.isfinite(estimate) else "more than 1e+308"
+        raise ValueError(f"{where} makes {count} nodes, more than this study's {limit:,} per "
+                         "node set; use a larger spacing")
+
+
 def check_case_count(parser, count, limit, made_by, nodes=0):
     """Exit 2 if a run would hold more than ``limit`` cases, or its cases more than
     :data:`MAX_RUN_NODES` nodes together: every study is bounded in its work, not only in

@@ -27,10 +27,10 @@ from sspheat import domains, problems
 from sspheat.equations.conditions import Convection, HeatFlux
 
 from . import _measure
-from ._common import (check_case_count, describe_failure, failure_lines, file_stem, finished,
-                      fitted_rate, fmt, markdown_table, palette, parse_problems, prepare_out,
-                      run_cases, run_header, save_figure, staged_output, study_parser,
-                      write_csv, write_text)
+from ._common import (check_case_count, check_spacing_nodes, describe_failure, failure_lines,
+                      file_stem, finished, fitted_rate, fmt, markdown_table, palette,
+                      parse_problems, prepare_out, run_cases, run_header, save_figure,
+                      staged_output, study_parser, write_csv, write_text)
 from .geometry import parse_seeds, parse_spacings
 
 DEFAULT_FORMULA = "exp(x*y)*sin(y)"
@@ -534,10 +534,8 @@ def check_spacings(spacings, setups):
                 domain.check_spacing(np.array([h]))
             except ValueError as exc:
                 raise ValueError(f"--spacings {h:g} on {setup_label(s)}: {exc}") from None
-            if domain.area / h**2 > MAX_CASE_NODES:
-                raise ValueError(f"--spacings {h:g} makes about {domain.area / h**2:,.0f} nodes "
-                                 f"on {setup_label(s)}, more than this study's "
-                                 f"{MAX_CASE_NODES:,}; use a larger spacing")
+            check_spacing_nodes(domain.area, h, MAX_CASE_NODES,
+                                f"--spacings {h:g} on {setup_label(s)}")
 
 
 def main(argv=None):

@@ -25,10 +25,11 @@ from fem_reference import node_mesh
 from sspheat import problems
 
 from . import _measure
-from ._common import (MMS_HELP, cached_problem, check_case_count, describe_failure, failure_lines,
-                      file_stem, finished, fitted_rate, fmt, markdown_table, palette, parse_names,
-                      parse_problems, prepare_out, run_cases, run_header, save_figure,
-                      staged_output, study_parser, write_csv, write_text, _items)
+from ._common import (MMS_HELP, cached_problem, check_case_count, check_spacing_nodes,
+                      describe_failure, failure_lines, file_stem, finished, fitted_rate, fmt,
+                      markdown_table, palette, parse_names, parse_problems, prepare_out, run_cases,
+                      run_header, save_figure, staged_output, study_parser, write_csv, write_text,
+                      _items)
 
 STUDY_PROBLEMS = (*problems.DOMAIN_PROBLEMS, "example1")
 """The problems on other domains, and Example 1 of the paper (its boundary data jump at its
@@ -812,11 +813,8 @@ def check_spacings(spacings, problem_names):
             except ValueError as exc:
                 raise ValueError(f"--spacings {h:g} on {name}: {exc}") from None
             # the finest graded set has about 2.5 times the uniform one's nodes
-            estimate = 2.5 * domain.area / h**2
-            if estimate > MAX_CASE_NODES:
-                raise ValueError(f"--spacings {h:g} on {name} makes about {estimate:,.0f} nodes, "
-                                 f"more than this study's {MAX_CASE_NODES:,} per node set; use "
-                                 "a larger spacing")
+            check_spacing_nodes(domain.area, h, MAX_CASE_NODES, f"--spacings {h:g} on {name}",
+                                factor=2.5)
 
 
 def main(argv=None):

@@ -51,6 +51,7 @@ def test_small_end_to_end_run_writes_every_output(tmp_path):
     (["--spacings", "0.1,-1"], "must be a positive number"),
     (["--spacings", "3"], "spacing 3 is larger than the domain"),
     (["--spacings", "0.001"], "more than this study's 50,000"),
+    (["--spacings", "1e-300"], "makes more than 1e+308 nodes"),
     (["--seeds", "0"], "--seeds '0' must be a whole number from 1 to 10"),
     (["--seeds", "10"], "make 560 cases; one run takes at most 300"),
     (["--jobs", "0"], "--jobs must be at least 1"),

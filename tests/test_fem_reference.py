@@ -169,6 +169,7 @@ def test_export_to_a_path_without_write_permission_says_so(tmp_path, monkeypatch
     (dict(nx=1), ValueError, "nx must be at least 2"),
     (dict(ny=0), ValueError, "ny must be at least 2"),
     (dict(nx=5.0), TypeError, "nx must be an integer"),
+    (dict(nx=100000, ny=100000), ValueError, "10,000,000,000 vertices, more than MAX_MESH"),
     (dict(solver="lu"), ValueError, "unknown solver 'lu'"),
     (dict(intorder=-3), ValueError, "intorder must be at least 1"),
     (dict(intorder=0), ValueError, "intorder must be at least 1"),

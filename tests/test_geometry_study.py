@@ -155,6 +155,8 @@ def test_small_end_to_end_run_writes_all_reports(tmp_path):
     (["--spacings", "0.1,0.1"], "given twice in --spacings"),
     (["--spacings", "5"], "--spacings 5 on l_shape_corner: spacing 5 is larger than the domain"),
     (["--spacings", "0.1", "--quick"], "not both"),
+    (["--spacings", "1e-300", "--problems", "annulus_smooth"],   # h**2 underflows (B6)
+     "makes more than 1e+308 nodes, more than this study's 200,000"),
     (["--node-kinds", "gmsh"], "unknown node kind 'gmsh'"),
     (["--jobs", "0"], "--jobs must be at least 1"),
     (["--seeds", "0"], "--seeds '0' must be a whole number from 1 to 10"),
