@@ -87,10 +87,33 @@ def field_values(values, n, name):
 
 
 def evaluate_field(function, x, y, name):
-    """Call ``function(x, y)`` and return a finite array with one value per point."""
+    """Call ``function(x, y)`` and return a finite array with one value per point.
+
+    A callable that returns booleans (``x > 0.5``) is refused, as boolean
+    arrays are where values are measured: it is a mask, not a field.
+
+    >>> evaluate_field(lambda x, y: x > 0.5, np.array([0.0, 1.0]), np.zeros(2), "source")
+    Traceback (most recent call last):
+    ...
+    TypeError: source(x, y) returned booleans (a mask?); return numbers, such as np.where(mask, 1.0, 0.0)
+    """
     if not callable(function):
         raise TypeError(f"{name} must be a callable f(x, y), got {type(function).__name__}")
-    return field_values(function(x, y), x.size, f"{name}(x, y)")
+    values = function(x, y)
+    if _dtype_kind(values) == "b":
+        raise TypeError(f"{name}(x, y) returned booleans (a mask?); return numbers, such as "
+                        "np.where(mask, 1.0, 0.0)")
+    return field_values(values, x.size, f"{name}(x, y)")
+
+
+def _dtype_kind(values):
+    """The numpy dtype kind of ``values``, or None if they are not one array (ragged)."""
+    if hasattr(values, "dtype"):
+        return values.dtype.kind
+    try:
+        return np.asarray(values).dtype.kind
+    except ValueError:
+        return None
 
 
 def real_array(values, name):

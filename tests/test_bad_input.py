@@ -71,6 +71,7 @@ def test_solve_poisson_rejects_bad_options(kw, match):
     (lambda x, y: np.full_like(x, np.nan), r"source\(x, y\) contains"),
     (lambda x, y: np.zeros(3), r"source\(x, y\) must have shape \(24,\)"),
     (3.0, "source must be a callable"),
+    (lambda x, y: x > 0.5, r"source\(x, y\) returned booleans \(a mask\?\)"),   # W5
 ])
 def test_solve_poisson_rejects_bad_source(source, match):
     with pytest.raises((ValueError, TypeError), match=match):
@@ -188,3 +189,8 @@ def test_support_factors_above_the_measured_range_warn_at_the_callers_line():
     with pytest.warns(UserWarning, match="above the measured range") as record:
         sspheat.solve_poisson(nodes, p.source, p.dirichlet, support_factor=6.0)
     assert record[0].filename == __file__   # the user's line, not the library's
+
+
+def test_a_dirichlet_callable_returning_booleans_is_refused():
+    with pytest.raises(TypeError, match=r"dirichlet\(x, y\) returned booleans"):
+        sspheat.solve_poisson(NODES, EX3.source, lambda x, y: y > 0.5)

@@ -235,6 +235,8 @@ def test_source_is_called_with_1d_arrays_and_a_scalar_means_a_constant():
     ("dirichlet", lambda x, y: (np.exp(x) + np.exp(y)) * (1 + 1e-3j), TypeError,
      r"dirichlet\(x, y\) must be real numbers"),
     ("dirichlet", lambda x, y: np.zeros(3), ValueError, r"dirichlet\(x, y\) must have shape"),
+    ("source", lambda x, y: x > 0.5, TypeError, r"source\(x, y\) returned booleans"),
+    ("dirichlet", lambda x, y: y > 1.0, TypeError, r"dirichlet\(x, y\) returned booleans"),
     ("exact", lambda x, y: (np.exp(x) + np.exp(y)).astype(complex), TypeError,
      r"exact\(x, y\) must be real numbers"),
     ("exact", lambda x, y: np.exp(x[:, None]), ValueError, r"exact\(x, y\) must have shape"),
