@@ -194,3 +194,19 @@ def test_support_factors_above_the_measured_range_warn_at_the_callers_line():
 def test_a_dirichlet_callable_returning_booleans_is_refused():
     with pytest.raises(TypeError, match=r"dirichlet\(x, y\) returned booleans"):
         sspheat.solve_poisson(NODES, EX3.source, lambda x, y: y > 0.5)
+
+
+@pytest.mark.parametrize("make", [lambda: sspheat.domains.rectangle(1e-200, 1e-200),
+                                  lambda: sspheat.domains.polygon(np.eye(3)[:, :2] * 1e-170),
+                                  lambda: sspheat.domains.disc(1e-200)])
+def test_a_tiny_domain_is_refused_as_an_area_underflow_not_as_collinear(make):
+    with pytest.raises(ValueError, match="it underflows to 0 at the domain's size .*rescale"):
+        make()
+
+
+def test_a_domain_far_from_the_origin_keeps_its_area_and_nodes_say_translate():
+    # the vertices are exact at 1e15; the shoelace sum of their coordinates cancelled to 0
+    square = sspheat.domains.polygon(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) + 1e15)
+    assert square.area == 1.0
+    with pytest.raises(ValueError, match="shift the domain toward the origin"):
+        sspheat.scattered_nodes(square, 0.1)

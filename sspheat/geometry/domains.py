@@ -248,6 +248,35 @@ def _readonly(array):
     return array
 
 
+def _unit_offsets(vertices):
+    """The offsets of ``vertices`` to the first one, over a power of two near their largest.
+
+    Dividing by a power of two is exact, so the shoelace sum and the collinearity
+    test of the unit offsets neither underflow on a tiny polygon (1e-200 a side)
+    nor cancel on one far from the origin (translated by 1e15).
+
+    Returns
+    -------
+    unit : ndarray, shape (n, 2)
+    scale : float
+        The power of two: ``offsets = unit * scale``.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        offsets = vertices - vertices[0]
+        largest = float(np.max(np.abs(offsets)))
+    if not (np.isfinite(largest) and largest > 0):
+        return offsets, 1.0
+    scale = 2.0 ** int(np.frexp(largest)[1])
+    return offsets / scale, scale
+
+
+def _shoelace(points):
+    """The signed area of the polygon ``points`` (counter-clockwise positive)."""
+    ahead = np.roll(points, -1, axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return 0.5 * float(np.sum(points[:, 0] * ahead[:, 1] - ahead[:, 0] * points[:, 1]))
+
+
 @dataclass(frozen=True, eq=False)
 class PolygonLoop:
     """A closed loop of straight edges: a simple polygon, as an outer boundary or a hole.
@@ -290,12 +319,14 @@ class PolygonLoop:
             k = int(same[0])
             raise ValueError(f"polygon vertices {k} and {(k + 1) % n} coincide at "
                              f"({vertices[k, 0]:.6g}, {vertices[k, 1]:.6g}); remove one of them")
-        signed = 0.5 * float(np.sum(vertices[:, 0] * ahead[:, 1] - ahead[:, 0] * vertices[:, 1]))
-        offsets = vertices - vertices[0]
-        if np.all(offsets[:, 0] * offsets[1, 1] == offsets[:, 1] * offsets[1, 0]):
+        unit, _ = _unit_offsets(vertices)
+        if np.all(unit[:, 0] * unit[1, 1] == unit[:, 1] * unit[1, 0]):
             raise ValueError("polygon has zero area: its vertices lie on one line")
-        reason = shapely.is_valid_reason(shapely.Polygon(vertices))
-        if reason != "Valid Geometry":
+        signed = _shoelace(unit)
+        # tested on the unit offsets, as shapely's predicates underflow on a polygon 1e-170 a
+        # side; the reason names a point in the caller's coordinates
+        if not shapely.is_valid(shapely.Polygon(unit)):
+            reason = shapely.is_valid_reason(shapely.Polygon(vertices))
             raise ValueError(f"polygon is not simple ({reason}): its edges must not cross or "
                              "touch; give the vertices in order round the boundary")
         if signed < 0:
@@ -318,10 +349,12 @@ class PolygonLoop:
 
     @property
     def area(self):
-        """Enclosed area (inf or NaN if it overflows: :class:`Domain` refuses it)."""
-        v, ahead = self.vertices, np.roll(self.vertices, -1, axis=0)
-        with np.errstate(over="ignore", invalid="ignore"):
-            return 0.5 * float(np.sum(v[:, 0] * ahead[:, 1] - ahead[:, 0] * v[:, 1]))
+        """Enclosed area (0 if it underflows, inf or NaN if it overflows: :class:`Domain`
+        refuses both), from the offsets to the first vertex so that it does not cancel far
+        from the origin."""
+        unit, scale = _unit_offsets(self.vertices)
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            return _shoelace(unit) * scale * scale
 
     @property
     def bounds(self):
@@ -542,9 +575,11 @@ class Domain:
                 raise ValueError(f"holes {i} and {j} overlap or touch; holes must be disjoint")
         area = self.area
         if not (np.isfinite(area) and area > 0):
+            what = "underflows to 0" if area == 0 else "overflows"
             raise ValueError(f"the domain's area ({area:.3g}) is not a positive, finite "
-                             f"floating-point number at its size ({size:.3g}); rescale it (the "
-                             "method is scale-invariant)")
+                             f"floating-point number: it {what} at the domain's size "
+                             f"({size:.3g}); rescale the domain to a size near 1 (the method is "
+                             "scale-invariant)")
 
     @property
     def loops(self):
