@@ -166,8 +166,7 @@ def refuse_booleans(values, name):
     ...
     TypeError: numerical values must be numbers, got booleans (a mask?); pass the values themselves
     """
-    dtype = values.dtype if hasattr(values, "dtype") else np.asarray(values).dtype
-    if dtype.kind == "b":
+    if _dtype_kind(values) == "b":
         raise TypeError(f"{name} must be numbers, got booleans (a mask?); pass the values "
                         "themselves")
 

@@ -210,3 +210,26 @@ def test_a_domain_far_from_the_origin_keeps_its_area_and_nodes_say_translate():
     assert square.area == 1.0
     with pytest.raises(ValueError, match="shift the domain toward the origin"):
         sspheat.scattered_nodes(square, 0.1)
+
+
+def test_an_elongated_grid_is_refused_naming_its_aspect_ratio_not_duplicates():
+    with pytest.raises(ValueError, match=r"aspect ratio \(longest side over node spacing\) of "
+                                         r"4e\+300"):
+        sspheat.uniform_grid(5, 5, 1.0, 1e300)
+    with pytest.raises(ValueError, match=r"at \(0, 0\) and \(1e-13, 0\) are 1e-13 apart"):
+        sspheat.NodeSet([[0, 0], [1e-13, 0], [1, 1]], [True] * 3)
+
+
+def test_boolean_points_and_degenerate_cells_are_refused():
+    rng = np.random.default_rng(0)
+    with pytest.raises(TypeError, match="points must be numbers, got booleans"):
+        sspheat.NodeSet(rng.random((10, 2)) > 0.5, np.zeros(10, bool))
+    points = np.array([[0, 0], [1, 0], [0, 1], [2, 0]], float)
+    for cells in ([[0, 1, 2], [0, 0, 1]], [[0, 1, 3]]):    # a repeated vertex; collinear
+        with pytest.raises(ValueError, match=r"cell \d \(vertices .*\) is degenerate"):
+            sspheat.NodeSet(points, np.ones(4, bool), cells=np.array(cells))
+
+
+def test_a_folder_given_as_a_mesh_file_is_named_a_folder(tmp_path):
+    with pytest.raises(IsADirectoryError, match="is a folder; give the path of a mesh file"):
+        sspheat.domains.from_mesh(tmp_path)

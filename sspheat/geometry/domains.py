@@ -917,6 +917,9 @@ def _read_mesh(mesh_or_path):
 
 
 def _read_file(path, meshio):
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"mesh file {os.fspath(path)!r} is a folder; give the path of "
+                                "a mesh file in it")
     if not os.path.isfile(path):
         raise FileNotFoundError(f"mesh file {os.fspath(path)!r} does not exist")
     # .msh is also an ANSYS suffix; naming the format makes meshio raise instead of exiting

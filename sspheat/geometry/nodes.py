@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._validation import as_points, integer_at_least, one_of, positive_number, refuse_masked
+from .._validation import (as_points, integer_at_least, one_of, positive_number,
+                           refuse_booleans, refuse_masked)
 from .neighbours import BucketGrid, KDTree, neighbour_search
 
 MIN_SEPARATION = 0.05
@@ -135,6 +136,7 @@ class NodeSet:
     search: BucketGrid | KDTree = field(init=False, repr=False)
 
     def __post_init__(self):
+        refuse_booleans(self.points, "points")
         points = as_points(self.points, "points").copy()
         boundary = _boundary_mask(self.boundary, points.shape[0])
         tags, normals = _tags_and_normals(self.tags, self.normals, boundary)
@@ -144,6 +146,7 @@ class NodeSet:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
         origin, scale = _normalisation(points)
         unit = (points - origin) / scale
+        _refuse_degenerate_cells(cells, unit)
         search = neighbour_search(unit)
         nearest, spacing = (scale * d for d in _unit_spacing(search, unit, points,
                                                              self.spacing_rule))
@@ -269,6 +272,20 @@ def _triangles(cells, m):
     return cells.astype(np.int64)
 
 
+def _refuse_degenerate_cells(cells, unit):
+    """Raise if a cell repeats a vertex or has three collinear ones (an area of exactly 0)."""
+    if cells is None:
+        return
+    a, b, c = (unit[cells[:, k]] for k in range(3))
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    flat = np.flatnonzero(cross == 0)
+    if flat.size:
+        k = int(flat[0])
+        raise ValueError(f"cell {k} (vertices {cells[k].tolist()}) is degenerate: it repeats a "
+                         "vertex or its vertices lie on one line, so it covers no area "
+                         f"({flat.size} cell(s) affected); remove such cells")
+
+
 def _unit_spacing(search, unit, points, rule):
     """Nearest-particle distance and Delta per particle in normalised coordinates, refusing
     duplicate particles."""
@@ -277,9 +294,17 @@ def _unit_spacing(search, unit, points, rule):
     if close.any():
         i = int(np.flatnonzero(close)[0])
         j = int(index[i])
-        raise ValueError(f"duplicate nodes: points {min(i, j)} and {max(i, j)} are both at "
-                         f"({points[i, 0]:.12g}, {points[i, 1]:.12g}) (closer than "
-                         f"{DUPLICATE_TOLERANCE:g} of the node set's extent); remove one of them")
+        i, j = min(i, j), max(i, j)
+        extent = float(np.max(np.ptp(points, axis=0)))
+        if np.array_equal(points[i], points[j]):
+            where, fix = f"are both at ({points[i, 0]:.12g}, {points[i, 1]:.12g})", ""
+        else:   # apart in the caller's units, but not at the node set's extent
+            where = (f"at ({points[i, 0]:.12g}, {points[i, 1]:.12g}) and ({points[j, 0]:.12g}, "
+                     f"{points[j, 1]:.12g}) are {np.hypot(*(points[i] - points[j])):.3g} apart")
+            fix = " (or, if the node set is that elongated, make its sides closer in size)"
+        raise ValueError(f"duplicate nodes: points {i} and {j} {where}, closer than "
+                         f"{DUPLICATE_TOLERANCE:g} of the node set's extent ({extent:.3g}); "
+                         f"remove one of them{fix}")
     if rule == "nearest":
         return nearest, nearest
     rank = min(NEIGHBOUR_RANK, len(unit) - 1)
@@ -316,6 +341,12 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
                          f"{MAX_GRID_NODES:,} this machine class can hold with its operators")
     a = positive_number(a, "a")
     b = positive_number(b, "b")
+    aspect = max(a, b) / min(a / (nx - 1), b / (ny - 1))
+    if not aspect * DUPLICATE_TOLERANCE < 1.0:
+        raise ValueError(f"a {a:g} x {b:g} grid of {nx} x {ny} nodes has an aspect ratio "
+                         f"(longest side over node spacing) of {aspect:.3g}, above the "
+                         f"{1 / DUPLICATE_TOLERANCE:.0e} at which node sets take neighbours as "
+                         "duplicates; make a and b closer in size")
     x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
     i, j = np.meshgrid(np.arange(nx), np.arange(ny))
     boundary = (i == 0) | (i == nx - 1) | (j == 0) | (j == ny - 1)
