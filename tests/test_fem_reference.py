@@ -410,3 +410,13 @@ def test_error_quadrature_neither_overflows_nor_underflows():
                                      exact=lambda x, y, s=size: np.full(np.shape(x), s), b=2.0)
         # the error of u = 0 is size * sqrt(area) = size * sqrt(2)
         assert quad.l2_error(np.zeros(len(quad.points)), p) == pytest.approx(size * np.sqrt(2))
+
+
+def test_export_refuses_another_domains_problem_and_a_path_that_is_not_one(tmp_path):
+    res = fem_reference.solve_poisson(problems.example3(), 5, 9)
+    with pytest.raises(ValueError, match="annulus_smooth.*mesh the problem's domain"):
+        fem_reference.export_fem(res, tmp_path / "x.vtu", problem=problems.annulus_smooth())
+    fem_reference.export_fem(res, tmp_path / "x.vtu", problem=problems.example3())
+    with pytest.raises(TypeError, match="path must be a file name .* got NoneType"):
+        fem_reference.export_point_cloud(res.points, res.nodal_temperature, None)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.vtu"]

@@ -266,7 +266,7 @@ def _unit_offsets(vertices):
         largest = float(np.max(np.abs(offsets)))
     if not (np.isfinite(largest) and largest > 0):
         return offsets, 1.0
-    scale = 2.0 ** int(np.frexp(largest)[1])
+    scale = float(np.ldexp(1.0, int(np.frexp(largest)[1]) - 1))   # 2**1024 would overflow
     return offsets / scale, scale
 
 

@@ -21,6 +21,9 @@ FORMATS = (".vtu", ".xdmf")
 def check_path(path):
     """``path`` as a Path, if it names a file of :data:`FORMATS` that can be written: not a
     folder, in an existing folder this process may write in (and writable if it exists)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a file name (a str or a pathlib.Path) ending in "
+                        f"{' or '.join(FORMATS)}, got {type(path).__name__}")
     path = Path(path)
     if path.suffix not in FORMATS:
         raise ValueError(f"cannot export to {path.name!r}: use a file name ending in "

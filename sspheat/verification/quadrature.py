@@ -88,14 +88,15 @@ class ErrorQuadrature:
         if check_problem(problem).exact is None:
             raise ValueError(f"problem {problem.name!r} has no exact solution, so its L2 error "
                              "cannot be computed")
-        self._check_within(problem)
+        self.check_within(problem)
         values = field_values(values, len(self.points), "values")
         exact = evaluate_field(problem.exact, *self.points.T, "exact")
         return self._norm(values - exact)
 
-    def _check_within(self, problem):
+    def check_within(self, problem):
         """Raise unless the mesh lies in the problem's domain's bounding box and has its area
-        (to ``AREA_TOLERANCE``: circles are meshed by inscribed polygons)."""
+        (to ``AREA_TOLERANCE``: circles are meshed by inscribed polygons): the error norms,
+        and an export of the error, need the problem the mesh was made for."""
         x0, y0, x1, y1 = problem.domain.bounding_box
         margin = 1e-9 * max(x1 - x0, y1 - y0)
         (px0, py0), (px1, py1) = self.points.min(axis=0), self.points.max(axis=0)
@@ -117,7 +118,7 @@ class ErrorQuadrature:
         """
         if check_problem(problem).gradient is None:
             return float("nan")
-        self._check_within(problem)
+        self.check_within(problem)
         n = len(self.points)
         gradients = real_array(gradients, "gradients")
         if gradients.shape != (n, 2):
