@@ -318,3 +318,12 @@ def test_a_tag_change_on_a_straight_edge_stays_a_node():
 def test_boundary_nodes_the_solve_would_refuse_are_refused_before_the_fill(make_domain):
     with pytest.raises(ValueError, match="below MIN_SEPARATION.*Use a spacing at most"):
         sspheat.scattered_nodes(make_domain(), 0.05)
+
+
+def test_a_tiny_disc_gets_its_nodes_without_an_overflow_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        nodes = sspheat.scattered_nodes(sspheat.domains.disc(1e-100), 1e-101, seed=0)
+    assert len(nodes) > 300 and np.abs(nodes.points).max() <= 1e-100

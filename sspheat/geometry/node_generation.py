@@ -222,7 +222,10 @@ def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing
     # (c / beta s)^2 nodes in each of the few cells around it; with about 1 / s^2 candidates
     # per unit area, the work is least for c^4 = 4 beta^4 / mean(s^-4) (sqrt(2) beta s on a
     # constant spacing; measured as fast as 0.5 to 1.4 times that, on 10^5 nodes)
-    cell = np.sqrt(2) * MIN_DISTANCE * np.mean(sample ** -4.0) ** -0.25
+    # in units of the smallest spacing, so that s^-4 cannot overflow on a tiny domain
+    smallest = sample.min()
+    with np.errstate(under="ignore"):
+        cell = np.sqrt(2) * MIN_DISTANCE * smallest * np.mean((sample / smallest) ** -4.0) ** -0.25
     grid = _Grid(domain, fixed, fixed_spacing, cell)
     # the pool's points are independent, so their order is already a random one
     grid.add(*_first_pass_pool(domain, spacing, probes, probe_spacing, rng))
