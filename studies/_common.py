@@ -269,7 +269,7 @@ def staged_output(parser, out):
     - Staging folders of runs that were killed are removed by the next run.
     """
     out = Path(out)
-    with _run_lock(parser, out):
+    with run_lock(parser, out):
         for stale in out.glob(f"{STAGING_PREFIX}*"):
             # safe: only the holder of the lock stages, so these belong to killed runs
             shutil.rmtree(stale, ignore_errors=True)
@@ -308,31 +308,35 @@ def _keep_or_remove(stage, out, prog):
 
 
 @contextlib.contextmanager
-def _run_lock(parser, out):
+def run_lock(parser, out, name=None):
     """Hold ``out/.study.lock`` exclusively for the block, or exit 2 naming its holder.
 
     The holder removes the file when it is done (while still holding it), so an opener
     checks after locking that it holds the file that is still there, and tries again once if not.
+    ``name`` is the folder's name in the messages; by default ``--out`` (which another run may
+    avoid by choosing another).
     """
     path = out / LOCK_NAME
+    what = f"--out {str(out)!r}" if name is None else name
+    advice = ", or choose another --out" if name is None else ""
     for _ in range(3):
         try:
             handle = open(path, "a+")
         except OSError as exc:
-            parser.error(f"cannot write to --out {str(out)!r}: {exc.strerror or exc}")
+            parser.error(f"cannot write to {what}: {exc.strerror or exc}")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.seek(0)
             holder = handle.read().strip() or "a process that has not said which yet"
             handle.close()
-            parser.error(f"--out {str(out)!r} is in use by another study run ({holder}); "
-                         "wait for it to finish, or choose another --out")
+            parser.error(f"{what} is in use by another study run ({holder}); wait for it to "
+                         f"finish{advice}")
         if _is_file_at(handle, path):
             break
         handle.close()
     else:
-        parser.error(f"cannot lock --out {str(out)!r}: its {LOCK_NAME} keeps being replaced")
+        parser.error(f"cannot lock {what}: its {LOCK_NAME} keeps being replaced")
     try:
         started = datetime.datetime.now(datetime.timezone.utc)
         handle.seek(0)

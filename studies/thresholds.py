@@ -10,6 +10,8 @@ variant and error, the smallest allowed fitted rate (measured minus
 ``RATE_MARGIN``). ``tests/test_regression.py`` checks a fresh run against it.
 A change of thresholds is then a reviewable diff of that file. A run in which
 a case failed gives no thresholds: the command names the cases and exits 1.
+While it runs it holds the lock of the file's folder, as the other studies hold
+their ``--out``: a second run at the same time exits 2, naming the first.
 """
 
 import sys
@@ -18,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import convergence
-from ._common import REPO, study_parser, write_csv
+from ._common import REPO, run_lock, study_parser, write_csv
 
 THRESHOLDS = REPO / "tests" / "regression_thresholds.csv"
 ERROR_MARGIN = 1.05
@@ -89,13 +91,15 @@ def check(frame, rates, thresholds):
 def main(argv=None):
     parser = study_parser("thresholds", __doc__.split("\n")[0], writes_reports=False, jobs=True)
     args = parser.parse_args(argv)
-    frame, rates = measured_quick_run(args.jobs)
-    try:
-        thresholds = derive(frame, rates)
-    except ValueError as exc:
-        print(f"{parser.prog}: {exc}", file=sys.stderr)
-        return 1
-    write_csv(THRESHOLDS, thresholds)
+    # one run at a time, as for the other studies: a second one exits 2 at once
+    with run_lock(parser, THRESHOLDS.parent, name=f"the folder of {THRESHOLDS.name}"):
+        frame, rates = measured_quick_run(args.jobs)
+        try:
+            thresholds = derive(frame, rates)
+        except ValueError as exc:
+            print(f"{parser.prog}: {exc}", file=sys.stderr)
+            return 1
+        write_csv(THRESHOLDS, thresholds)
     print(f"wrote {len(thresholds)} thresholds to {THRESHOLDS}")
 
 

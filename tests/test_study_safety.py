@@ -218,6 +218,35 @@ def test_a_second_run_into_the_same_out_refuses_naming_the_holder(tmp_path, caps
         pass
 
 
+LOCK_HOLDER = """
+import sys
+from pathlib import Path
+from studies._common import run_lock, study_parser
+with run_lock(study_parser("holder", ""), Path(sys.argv[1])):
+    print("held", flush=True)
+    sys.stdin.read()
+"""
+
+
+def test_a_second_thresholds_run_refuses_at_once_naming_the_holder(tmp_path, capsys,
+                                                                    monkeypatch):
+    from studies import thresholds
+
+    monkeypatch.setattr(thresholds, "THRESHOLDS", tmp_path / "regression_thresholds.csv")
+    monkeypatch.setattr(thresholds, "measured_quick_run", lambda jobs: pytest.fail("it ran"))
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(tmp_path)], cwd=REPO,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        status, out, err = exit_of(thresholds.main, [], capsys)
+        assert status == 2 and len(err.strip().splitlines()) == 1
+        assert ("the folder of regression_thresholds.csv is in use by another study run "
+                f"(pid {holder.pid}") in err
+    finally:
+        holder.communicate("")
+    assert holder.returncode == 0 and not list(tmp_path.iterdir())
+
+
 def old_reports(out):
     (out / "figures").mkdir(parents=True, exist_ok=True)
     for name in ("convergence.csv", "convergence.md", "figures/convergence_example3.png"):
