@@ -469,9 +469,20 @@ def fitted_rate(spacing, errors):
     return float(np.polyfit(np.log(spacing[ok]), np.log(errors[ok]), 1)[0])
 
 
+CLI_STENCIL_NOTE = ("(no option of the studies grows supports or sets support_factor: from "
+                    "the command line, use finer grids or node sets; in Python, pass "
+                    "stencil_policy='grow' or a larger support_factor to sspheat.solve_poisson)")
+"""Said after a library message that recommends what only a Python caller can pass."""
+
+
 def describe_failure(exc):
-    """One line naming an exception's class and message: the ``failure`` of a row."""
-    return " ".join(f"{type(exc).__name__}: {exc}".split())
+    """One line naming an exception's class and message: the ``failure`` of a row.
+
+    A message that recommends ``stencil_policy='grow'`` (or a support_factor) is followed
+    by :data:`CLI_STENCIL_NOTE`, as the reader of a study's rows ran it from the command line.
+    """
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return f"{text} {CLI_STENCIL_NOTE}" if "stencil_policy='grow'" in text else text
 
 
 def attempt(function, case):

@@ -463,3 +463,15 @@ def test_the_methods_of_each_study_have_distinct_csv_names():
         assert len(set(names)) == len(names)
     assert len({_measure.METHODS[m].variant for m in convergence.METHODS}) == len(
         convergence.METHODS)
+
+
+def test_a_failure_row_says_what_a_command_line_user_can_do():
+    import sspheat
+
+    with pytest.raises(sspheat.StencilError) as info:
+        sspheat.solve_poisson(sspheat.uniform_grid(3, 3, 1.0, 2.0), lambda x, y: 0 * x,
+                              lambda x, y: x)
+    row = _common.describe_failure(info.value)
+    assert row.startswith("StencilError: ") and "stencil_policy='grow'" in row
+    assert row.endswith(_common.CLI_STENCIL_NOTE) and "from the command line" in row
+    assert _common.describe_failure(ValueError("x")) == "ValueError: x"
