@@ -98,7 +98,16 @@ def time_basis(case):
 
 
 def support_factors(d_min=D_MIN, d_max=D_MAX, step=D_STEP):
-    return [round(d, 10) for d in np.arange(d_min, d_max + step / 2, step)]
+    """The swept d: ``d_min`` to ``d_max`` in the whole number of steps nearest to ``step``.
+
+    Counted in steps rather than added up, so that a step accepted within round-off
+    (``0.05000000001``) still ends at ``d_max`` exactly, not beyond the measured range.
+
+    >>> support_factors(step=0.05000000001)[-3:]
+    [3.9, 3.95, 4.0]
+    """
+    count = int(round((d_max - d_min) / step))
+    return [round(d_min + k * (d_max - d_min) / count, 10) for k in range(count + 1)]
 
 
 def check_step(step):

@@ -84,6 +84,14 @@ def test_the_largest_sweep_step_count_is_within_the_bound():
     assert len(cases) + len(timings) == 4518 + 502 <= support_sweep.MAX_CASES
 
 
+def test_a_step_accepted_within_round_off_sweeps_the_same_d_ending_at_4():
+    for step in (0.05, 0.01, 0.025, 0.1):
+        factors = support_sweep.support_factors(step=step)
+        assert factors == support_sweep.support_factors(step=step * (1 + 2e-10))
+        assert factors[0] == 1.5 and factors[-1] == 4.0 and 2.0 in factors
+        assert len(factors) == round(2.5 / step) + 1
+
+
 # ---- rates only from distinct, finished cases ------------------------------------------
 
 def synthetic_runs(spacings, rate=2.0):
