@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sspheat import problems
+
 from ._common import (SUPPORT_FACTOR, describe_failure, finished, fmt, markdown_table,
                       prepare_out, run_header, staged_output, study_parser, write_text)
 from .convergence import asymptotic_rate, rate_text
@@ -44,6 +46,10 @@ CASE_COLUMNS = {
 """The columns that name a case in each CSV: a case appears once (a repeated one would be
 counted twice in a claim's tally)."""
 SWEEP_STATUSES = ("ok", "too few neighbours", "failed")
+ERROR_COLUMNS = {"convergence": ("l2_nodal_percent", "l2_continuous"),
+                 "support_sweep": ("l2_nodal_percent",)}
+"""The measured errors of each CSV: a run in which every one of a column is 0 was not measured
+(round-off alone leaves more), and no claim can rest on it."""
 
 
 def load(out):
@@ -67,10 +73,29 @@ def load(out):
         if unknown:
             raise ValueError(f"{path}: unknown status {sorted(unknown)[0]!r} (expected one of "
                              f"{', '.join(SWEEP_STATUSES)}); {rerun}")
+        refuse_unmeasured(path, frames[name], ERROR_COLUMNS.get(name, ()), rerun)
     if finished(frames["convergence"]).empty:
         raise ValueError(f"{Path(out) / 'convergence.csv'}: no case finished; rerun "
                          f"python -m studies.convergence --out {out}")
     return frames
+
+
+def refuse_unmeasured(path, frame, errors, rerun):
+    """ValueError if a problem is not one the grid studies run, or if every error of one of
+    the ``errors`` columns is 0 (the claims would judge numbers nobody measured)."""
+    if "problem" in frame:
+        known = list(problems.GRID_PROBLEMS)
+        unknown = [p for p in frame.problem if p not in known and not str(p).startswith("mms:")]
+        if unknown:
+            row = frame.index[frame.problem == unknown[0]][0]
+            raise ValueError(f"{path}: problem {unknown[0]!r} in row {row + 2} is not one the "
+                             f"studies run ({', '.join(known)} or mms:EXPR); {rerun}")
+    done = finished(frame)
+    for column in errors:
+        values = done[column].dropna()
+        if len(values) and (values == 0).all():
+            raise ValueError(f"{path}: every {column} of the finished cases is 0, which no "
+                             f"solve measures (round-off alone leaves more); {rerun}")
 
 
 def read_table(path, rerun):
