@@ -6,6 +6,13 @@ elements on tensor grids are not nodally exact) and ones with a non-smooth
 source, to test the paper's claim 5. Each is a :class:`Problem`; users build
 their own the same way.
 
+Inputs: every solver, norm and export calls a problem's callables with 1-D
+float arrays of the coordinates, which it has checked. The callables of the
+built-in problems are plain numpy formulas and do not check their arguments
+again (issue 13 keeps them fast): called directly with complex numbers they
+return complex values, and with strings numpy raises its own TypeError. Pass
+real float arrays (``np.asarray(x, dtype=float)``).
+
 Examples
 --------
 >>> import numpy as np
