@@ -209,6 +209,24 @@ def file_stem(name):
     return f"{readable}_{hashlib.sha1(name.encode()).hexdigest()[:8]}"
 
 
+def check_spacing_nodes(area, h, limit, where, factor=1.0):
+    """ValueError unless a node set of spacing ``h`` on ``area`` has about ``limit`` nodes at most.
+
+    The estimate is ``factor * area / h**2``, divided in two steps so that a tiny ``h``
+    gives infinitely many nodes rather than a division by an underflowed ``h**2``.
+
+    >>> check_spacing_nodes(1.0, 1e-300, 1000, "--spacings 1e-300 on a square")
+    Traceback (most recent call last):
+    ...
+    ValueError: --spacings 1e-300 on a square makes more than 1e+308 nodes, more than this study's 1,000 per node set; use a larger spacing
+    """
+    estimate = factor * (area / h) / h
+    if estimate > limit:
+        count = f"about {estimate:,.0f}" if np.isfinite(estimate) else "more than 1e+308"
+        raise ValueError(f"{where} makes {count} nodes, more than this study's {limit:,} per "
+                         "node set; use a larger spacing")
+
+
 def check_case_count(parser, count, limit, made_by, nodes=0):
     """Exit 2 if a run would hold more than ``limit`` cases, or its cases more than
     :data:`MAX_RUN_NODES` nodes together: every study is bounded in its work, not only in
@@ -251,7 +269,7 @@ def staged_output(parser, out):
     - Staging folders of runs that were killed are removed by the next run.
     """
     out = Path(out)
-    with _run_lock(parser, out):
+    with run_lock(parser, out):
         for stale in out.glob(f"{STAGING_PREFIX}*"):
             # safe: only the holder of the lock stages, so these belong to killed runs
             shutil.rmtree(stale, ignore_errors=True)
@@ -290,31 +308,35 @@ def _keep_or_remove(stage, out, prog):
 
 
 @contextlib.contextmanager
-def _run_lock(parser, out):
+def run_lock(parser, out, name=None):
     """Hold ``out/.study.lock`` exclusively for the block, or exit 2 naming its holder.
 
     The holder removes the file when it is done (while still holding it), so an opener
     checks after locking that it holds the file that is still there, and tries again once if not.
+    ``name`` is the folder's name in the messages; by default ``--out`` (which another run may
+    avoid by choosing another).
     """
     path = out / LOCK_NAME
+    what = f"--out {str(out)!r}" if name is None else name
+    advice = ", or choose another --out" if name is None else ""
     for _ in range(3):
         try:
             handle = open(path, "a+")
         except OSError as exc:
-            parser.error(f"cannot write to --out {str(out)!r}: {exc.strerror or exc}")
+            parser.error(f"cannot write to {what}: {exc.strerror or exc}")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.seek(0)
             holder = handle.read().strip() or "a process that has not said which yet"
             handle.close()
-            parser.error(f"--out {str(out)!r} is in use by another study run ({holder}); "
-                         "wait for it to finish, or choose another --out")
+            parser.error(f"{what} is in use by another study run ({holder}); wait for it to "
+                         f"finish{advice}")
         if _is_file_at(handle, path):
             break
         handle.close()
     else:
-        parser.error(f"cannot lock --out {str(out)!r}: its {LOCK_NAME} keeps being replaced")
+        parser.error(f"cannot lock {what}: its {LOCK_NAME} keeps being replaced")
     try:
         started = datetime.datetime.now(datetime.timezone.utc)
         handle.seek(0)
@@ -447,9 +469,20 @@ def fitted_rate(spacing, errors):
     return float(np.polyfit(np.log(spacing[ok]), np.log(errors[ok]), 1)[0])
 
 
+CLI_STENCIL_NOTE = ("(no option of the studies grows supports or sets support_factor: from "
+                    "the command line, use finer grids or node sets; in Python, pass "
+                    "stencil_policy='grow' or a larger support_factor to sspheat.solve_poisson)")
+"""Said after a library message that recommends what only a Python caller can pass."""
+
+
 def describe_failure(exc):
-    """One line naming an exception's class and message: the ``failure`` of a row."""
-    return " ".join(f"{type(exc).__name__}: {exc}".split())
+    """One line naming an exception's class and message: the ``failure`` of a row.
+
+    A message that recommends ``stencil_policy='grow'`` (or a support_factor) is followed
+    by :data:`CLI_STENCIL_NOTE`, as the reader of a study's rows ran it from the command line.
+    """
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return f"{text} {CLI_STENCIL_NOTE}" if "stencil_policy='grow'" in text else text
 
 
 def attempt(function, case):

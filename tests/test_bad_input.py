@@ -71,6 +71,7 @@ def test_solve_poisson_rejects_bad_options(kw, match):
     (lambda x, y: np.full_like(x, np.nan), r"source\(x, y\) contains"),
     (lambda x, y: np.zeros(3), r"source\(x, y\) must have shape \(24,\)"),
     (3.0, "source must be a callable"),
+    (lambda x, y: x > 0.5, r"source\(x, y\) returned booleans \(a mask\?\)"),   # W5
 ])
 def test_solve_poisson_rejects_bad_source(source, match):
     with pytest.raises((ValueError, TypeError), match=match):
@@ -188,3 +189,47 @@ def test_support_factors_above_the_measured_range_warn_at_the_callers_line():
     with pytest.warns(UserWarning, match="above the measured range") as record:
         sspheat.solve_poisson(nodes, p.source, p.dirichlet, support_factor=6.0)
     assert record[0].filename == __file__   # the user's line, not the library's
+
+
+def test_a_dirichlet_callable_returning_booleans_is_refused():
+    with pytest.raises(TypeError, match=r"dirichlet\(x, y\) returned booleans"):
+        sspheat.solve_poisson(NODES, EX3.source, lambda x, y: y > 0.5)
+
+
+@pytest.mark.parametrize("make", [lambda: sspheat.domains.rectangle(1e-200, 1e-200),
+                                  lambda: sspheat.domains.polygon(np.eye(3)[:, :2] * 1e-170),
+                                  lambda: sspheat.domains.disc(1e-200)])
+def test_a_tiny_domain_is_refused_as_an_area_underflow_not_as_collinear(make):
+    with pytest.raises(ValueError, match="it underflows to 0 at the domain's size .*rescale"):
+        make()
+
+
+def test_a_domain_far_from_the_origin_keeps_its_area_and_nodes_say_translate():
+    # the vertices are exact at 1e15; the shoelace sum of their coordinates cancelled to 0
+    square = sspheat.domains.polygon(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) + 1e15)
+    assert square.area == 1.0
+    with pytest.raises(ValueError, match="shift the domain toward the origin"):
+        sspheat.scattered_nodes(square, 0.1)
+
+
+def test_an_elongated_grid_is_refused_naming_its_aspect_ratio_not_duplicates():
+    with pytest.raises(ValueError, match=r"aspect ratio \(longest side over node spacing\) of "
+                                         r"4e\+300"):
+        sspheat.uniform_grid(5, 5, 1.0, 1e300)
+    with pytest.raises(ValueError, match=r"at \(0, 0\) and \(1e-13, 0\) are 1e-13 apart"):
+        sspheat.NodeSet([[0, 0], [1e-13, 0], [1, 1]], [True] * 3)
+
+
+def test_boolean_points_and_degenerate_cells_are_refused():
+    rng = np.random.default_rng(0)
+    with pytest.raises(TypeError, match="points must be numbers, got booleans"):
+        sspheat.NodeSet(rng.random((10, 2)) > 0.5, np.zeros(10, bool))
+    points = np.array([[0, 0], [1, 0], [0, 1], [2, 0]], float)
+    for cells in ([[0, 1, 2], [0, 0, 1]], [[0, 1, 3]]):    # a repeated vertex; collinear
+        with pytest.raises(ValueError, match=r"cell \d \(vertices .*\) is degenerate"):
+            sspheat.NodeSet(points, np.ones(4, bool), cells=np.array(cells))
+
+
+def test_a_folder_given_as_a_mesh_file_is_named_a_folder(tmp_path):
+    with pytest.raises(IsADirectoryError, match="is a folder; give the path of a mesh file"):
+        sspheat.domains.from_mesh(tmp_path)

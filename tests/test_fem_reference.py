@@ -169,6 +169,7 @@ def test_export_to_a_path_without_write_permission_says_so(tmp_path, monkeypatch
     (dict(nx=1), ValueError, "nx must be at least 2"),
     (dict(ny=0), ValueError, "ny must be at least 2"),
     (dict(nx=5.0), TypeError, "nx must be an integer"),
+    (dict(nx=100000, ny=100000), ValueError, "10,000,000,000 vertices, more than MAX_MESH"),
     (dict(solver="lu"), ValueError, "unknown solver 'lu'"),
     (dict(intorder=-3), ValueError, "intorder must be at least 1"),
     (dict(intorder=0), ValueError, "intorder must be at least 1"),
@@ -234,6 +235,8 @@ def test_source_is_called_with_1d_arrays_and_a_scalar_means_a_constant():
     ("dirichlet", lambda x, y: (np.exp(x) + np.exp(y)) * (1 + 1e-3j), TypeError,
      r"dirichlet\(x, y\) must be real numbers"),
     ("dirichlet", lambda x, y: np.zeros(3), ValueError, r"dirichlet\(x, y\) must have shape"),
+    ("source", lambda x, y: x > 0.5, TypeError, r"source\(x, y\) returned booleans"),
+    ("dirichlet", lambda x, y: y > 1.0, TypeError, r"dirichlet\(x, y\) returned booleans"),
     ("exact", lambda x, y: (np.exp(x) + np.exp(y)).astype(complex), TypeError,
      r"exact\(x, y\) must be real numbers"),
     ("exact", lambda x, y: np.exp(x[:, None]), ValueError, r"exact\(x, y\) must have shape"),
@@ -407,3 +410,13 @@ def test_error_quadrature_neither_overflows_nor_underflows():
                                      exact=lambda x, y, s=size: np.full(np.shape(x), s), b=2.0)
         # the error of u = 0 is size * sqrt(area) = size * sqrt(2)
         assert quad.l2_error(np.zeros(len(quad.points)), p) == pytest.approx(size * np.sqrt(2))
+
+
+def test_export_refuses_another_domains_problem_and_a_path_that_is_not_one(tmp_path):
+    res = fem_reference.solve_poisson(problems.example3(), 5, 9)
+    with pytest.raises(ValueError, match="annulus_smooth.*mesh the problem's domain"):
+        fem_reference.export_fem(res, tmp_path / "x.vtu", problem=problems.annulus_smooth())
+    fem_reference.export_fem(res, tmp_path / "x.vtu", problem=problems.example3())
+    with pytest.raises(TypeError, match="path must be a file name .* got NoneType"):
+        fem_reference.export_point_cloud(res.points, res.nodal_temperature, None)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.vtu"]

@@ -84,6 +84,14 @@ def test_the_largest_sweep_step_count_is_within_the_bound():
     assert len(cases) + len(timings) == 4518 + 502 <= support_sweep.MAX_CASES
 
 
+def test_a_step_accepted_within_round_off_sweeps_the_same_d_ending_at_4():
+    for step in (0.05, 0.01, 0.025, 0.1):
+        factors = support_sweep.support_factors(step=step)
+        assert factors == support_sweep.support_factors(step=step * (1 + 2e-10))
+        assert factors[0] == 1.5 and factors[-1] == 4.0 and 2.0 in factors
+        assert len(factors) == round(2.5 / step) + 1
+
+
 # ---- rates only from distinct, finished cases ------------------------------------------
 
 def synthetic_runs(spacings, rate=2.0):
@@ -216,6 +224,35 @@ def test_a_second_run_into_the_same_out_refuses_naming_the_holder(tmp_path, caps
     assert holder.returncode == 0 and not (tmp_path / _common.LOCK_NAME).exists()
     with staged_output(study_parser("x", ""), tmp_path):   # free again once the holder is done
         pass
+
+
+LOCK_HOLDER = """
+import sys
+from pathlib import Path
+from studies._common import run_lock, study_parser
+with run_lock(study_parser("holder", ""), Path(sys.argv[1])):
+    print("held", flush=True)
+    sys.stdin.read()
+"""
+
+
+def test_a_second_thresholds_run_refuses_at_once_naming_the_holder(tmp_path, capsys,
+                                                                    monkeypatch):
+    from studies import thresholds
+
+    monkeypatch.setattr(thresholds, "THRESHOLDS", tmp_path / "regression_thresholds.csv")
+    monkeypatch.setattr(thresholds, "measured_quick_run", lambda jobs: pytest.fail("it ran"))
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(tmp_path)], cwd=REPO,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        status, out, err = exit_of(thresholds.main, [], capsys)
+        assert status == 2 and len(err.strip().splitlines()) == 1
+        assert ("the folder of regression_thresholds.csv is in use by another study run "
+                f"(pid {holder.pid}") in err
+    finally:
+        holder.communicate("")
+    assert holder.returncode == 0 and not list(tmp_path.iterdir())
 
 
 def old_reports(out):
@@ -351,6 +388,12 @@ VALID = {
     ("convergence", VALID["convergence"].replace(",\n", ",StencilError: x\n"),
      "convergence.csv: no case finished"),
     ("convergence", '"a,b\n1,2\n', "cannot read"),
+    ("convergence", VALID["convergence"].replace("example3", "example9"),
+     "problem 'example9' in row 2 is not one the studies run"),
+    ("convergence", VALID["convergence"].replace("0.01,0.001", "0,0.001"),
+     "every l2_nodal_percent of the finished cases is 0"),
+    ("support_sweep", VALID["support_sweep"].replace("0.01,", "0.0,"),
+     "every l2_nodal_percent of the finished cases is 0"),
     ("support_sweep", VALID["support_sweep"].replace("ok", "maybe"), "unknown status 'maybe'"),
     ("support_sweep", VALID["support_sweep"].replace(",failure", ",other"),
      "support_sweep.csv lacks the column(s) failure"),
@@ -434,3 +477,15 @@ def test_the_methods_of_each_study_have_distinct_csv_names():
         assert len(set(names)) == len(names)
     assert len({_measure.METHODS[m].variant for m in convergence.METHODS}) == len(
         convergence.METHODS)
+
+
+def test_a_failure_row_says_what_a_command_line_user_can_do():
+    import sspheat
+
+    with pytest.raises(sspheat.StencilError) as info:
+        sspheat.solve_poisson(sspheat.uniform_grid(3, 3, 1.0, 2.0), lambda x, y: 0 * x,
+                              lambda x, y: x)
+    row = _common.describe_failure(info.value)
+    assert row.startswith("StencilError: ") and "stencil_policy='grow'" in row
+    assert row.endswith(_common.CLI_STENCIL_NOTE) and "from the command line" in row
+    assert _common.describe_failure(ValueError("x")) == "ValueError: x"
