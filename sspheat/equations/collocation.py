@@ -266,7 +266,9 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
                          f"{nodes.points[i, 1]:.6g}) has all its stencil neighbours on one side: "
                          f"it lies on the edge of the node set, as do {exposed.size} interior "
                          "node(s) in all, so part of the boundary is not marked and the "
-                         "Dirichlet problem is ill-posed; mark the nodes on the domain's boundary")
+                         "Dirichlet problem is ill-posed; mark the nodes on the domain's boundary "
+                         "(or, if it is marked, the spacing may jump there by more than the "
+                         "supports can bridge: grade it more gently)")
     if settings.support_factor < EMPTY_REGION_MIN_SUPPORT:
         return
     bordering = np.flatnonzero(gaps >= EMPTY_REGION_GAP)
@@ -281,7 +283,9 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
                          "a domain): an unmarked hole, re-entrant edge or missing part of the "
                          "domain, so the Dirichlet problem is not the one meant; mark the nodes "
                          "on the edge of that region as boundary nodes (NodeSet(points, "
-                         "boundary)) and give them boundary values, or fill it with nodes")
+                         "boundary)) and give them boundary values, or fill it with nodes (a "
+                         "spacing that jumps sharply there leaves such regions too: grade it "
+                         "more gently)")
 
 
 def _warn_if_weak(nodes, edge, value_rows):
