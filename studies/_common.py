@@ -502,6 +502,25 @@ def finished(frame):
     return frame[frame["failure"].isna()]
 
 
+def rate_text(value):
+    """A rate with two decimals; a dash where none could be fitted."""
+    return f"{value:.2f}" if np.isfinite(value) else "—"
+
+
+def verdict(met):
+    """A goal's verdict, in bold."""
+    return "**met**" if met else "**not met**"
+
+
+def p1_ratios(cases, method):
+    """Eq. (15) of ``method`` over FEM P1's, per spacing where both finished, among the rows
+    ``cases`` of one setup."""
+    sub = finished(cases)
+    both = sub[sub.method == method].merge(sub[sub.method == "fem-P1"], on="spacing",
+                                           suffixes=("", "_p1"))
+    return (both.l2_nodal_percent / both.l2_nodal_percent_p1).to_numpy(float)
+
+
 def failure_lines(frame, columns, cells):
     """A report's account of the cases that did not finish: ``columns`` name them, and
     ``cells(row)`` gives a failed row's cells in that order; the failure comes last."""

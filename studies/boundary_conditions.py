@@ -28,9 +28,9 @@ from sspheat.equations.conditions import Convection, HeatFlux
 
 from . import _measure
 from ._common import (check_case_count, check_spacing_nodes, describe_failure, failure_lines,
-                      file_stem, finished, fitted_rate, fmt, markdown_table, palette,
-                      parse_problems, prepare_out, run_cases, run_header, save_figure,
-                      staged_output, study_parser, write_csv, write_text)
+                      file_stem, finished, fitted_rate, fmt, markdown_table, p1_ratios, palette,
+                      parse_problems, prepare_out, rate_text, run_cases, run_header, save_figure,
+                      staged_output, study_parser, verdict, write_csv, write_text)
 from .geometry import parse_seeds, parse_spacings
 
 DEFAULT_FORMULA = "exp(x*y)*sin(y)"
@@ -254,22 +254,6 @@ def monotone(mean, setup, method, error="l2_nodal_percent"):
             and bool(np.all(np.diff(sub[error].to_numpy(float)) < 0)))
 
 
-def p1_ratios(mean, setup, method):
-    """Eq. (15) of ``method`` over FEM P1's at each spacing where both finished."""
-    sub = finished(select(mean, setup))
-    both = sub[sub.method == method].merge(sub[sub.method == "fem-P1"], on="spacing",
-                                           suffixes=("", "_p1"))
-    return (both.l2_nodal_percent / both.l2_nodal_percent_p1).to_numpy(float)
-
-
-def rate_text(value):
-    return f"{value:.2f}" if np.isfinite(value) else "—"
-
-
-def verdict(met):
-    return "**met**" if met else "**not met**"
-
-
 def setup_label(setup):
     problem, domain, conditions = setup
     return problem if problem in BENCHMARKS else f"{problem} on the {domain}, {conditions}"
@@ -285,7 +269,8 @@ def goal_rows(mean, rates, setups, methods):
     rows, met_count = [], 0
     for s in setups:
         for m in methods:
-            rate, ratios, down = rate_of(rates, s, m), p1_ratios(mean, s, m), monotone(mean, s, m)
+            rate, ratios = rate_of(rates, s, m), p1_ratios(select(mean, s), m)
+            down = monotone(mean, s, m)
             rate_met = down and np.isfinite(rate) and rate >= RATE_GOAL
             error_met = ratios.size > 0 and ratios.max() <= 1.0
             met_count += rate_met and error_met

@@ -16,8 +16,8 @@ import pandas as pd
 from sspheat import problems
 
 from ._common import (SUPPORT_FACTOR, describe_failure, finished, fmt, markdown_table,
-                      prepare_out, run_header, staged_output, study_parser, write_text)
-from .convergence import asymptotic_rate, rate_text
+                      prepare_out, rate_text, run_header, staged_output, study_parser, write_text)
+from .convergence import asymptotic_rate
 from .support_sweep import KERNELS, d_label
 
 HOLDS, PARTLY, FAILS, NOT_CHECKED = "holds", "holds partly", "does not hold", "not checked"

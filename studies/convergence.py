@@ -21,8 +21,8 @@ from . import _measure
 from ._common import (DEFAULT_OUT, MMS_HELP, PAPER_GRIDS, REPO, SUPPORT_FACTOR, cached_problem,
                       check_case_count, failure_lines, file_stem, finished, fitted_rate, fmt,
                       markdown_table, palette, parse_grids, parse_names, parse_problems,
-                      prepare_out, run_cases, run_header, save_figure, staged_output,
-                      study_parser, write_csv, write_text)
+                      prepare_out, rate_text, run_cases, run_header, save_figure,
+                      staged_output, study_parser, write_csv, write_text)
 
 METHODS = ("ssph-rsgf", "ssph-rgf", "fem-tensor-P1", "fem-tensor-P2", "fem-tensor-Q1",
            "fem-tensor-Q2")
@@ -154,11 +154,6 @@ def plot_problem(frame, problem, path):
     ax_t.set_ylabel("continuous L2 error ‖T_h − T‖")
     ax_t.set_title(f"{problem}: work-precision")
     save_figure(path, fig, (ax_h, ax_t))
-
-
-def rate_text(value):
-    """A rate with two decimals; a dash where none could be fitted."""
-    return f"{value:.2f}" if np.isfinite(value) else "—"
 
 
 def find_rate(rates, problem, method, variant, error):

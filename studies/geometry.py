@@ -27,9 +27,9 @@ from sspheat import problems
 from . import _measure
 from ._common import (MMS_HELP, cached_problem, check_case_count, check_spacing_nodes,
                       describe_failure, failure_lines, file_stem, finished, fitted_rate, fmt,
-                      markdown_table, palette, parse_names, parse_problems, prepare_out, run_cases,
-                      run_header, save_figure, staged_output, study_parser, write_csv, write_text,
-                      _items)
+                      markdown_table, p1_ratios, palette, parse_names, parse_problems,
+                      prepare_out, rate_text, run_cases, run_header, save_figure, staged_output,
+                      study_parser, verdict, write_csv, write_text, _items)
 
 STUDY_PROBLEMS = (*problems.DOMAIN_PROBLEMS, "example1")
 """The problems on other domains, and Example 1 of the paper (its boundary data jump at its
@@ -360,22 +360,6 @@ def rate_of(rates, problem, kind, method, error="l2_nodal_percent"):
     return float(hit[error].iloc[0]) if len(hit) else float("nan")
 
 
-def p1_ratios(frame, problem, kind, method):
-    """Eq. (15) of ``method`` over FEM P1's, per node set where both finished."""
-    sub = finished(frame[(frame.problem == problem) & (frame.node_kind == kind)])
-    both = sub[sub.method == method].merge(sub[sub.method == "fem-P1"], on="spacing",
-                                           suffixes=("", "_p1"))
-    return (both.l2_nodal_percent / both.l2_nodal_percent_p1).to_numpy(float)
-
-
-def rate_text(value):
-    return f"{value:.2f}" if np.isfinite(value) else "—"
-
-
-def verdict(met):
-    return "**met**" if met else "**not met**"
-
-
 NOT_MONOTONE = "†"
 """Marks a rate whose Eq. (15) errors do not decrease at every refinement."""
 
@@ -407,7 +391,8 @@ def goal_lines(frame, rates):
         rows = []
         for p in smooth:
             for m in ssph:
-                ratios = p1_ratios(frame, p, "uniform", m)
+                uniform = frame[(frame.problem == p) & (frame.node_kind == "uniform")]
+                ratios = p1_ratios(uniform, m)
                 rows.append([p, m, rate_cell(frame, rates, p, "uniform", m),
                              at_least(rate_of(rates, p, "uniform", m), SSPH_RATE_GOAL),
                              f"{ratios.min():.2f}–{ratios.max():.2f}" if ratios.size else "—",
@@ -545,7 +530,7 @@ def ratio_lines(frame, smooth, ssph):
     for p in smooth:
         for kind in dict.fromkeys(frame[frame.problem == p].node_kind):
             for m in ssph:
-                ratios = p1_ratios(frame, p, kind, m)
+                ratios = p1_ratios(frame[(frame.problem == p) & (frame.node_kind == kind)], m)
                 if ratios.size:
                     rows.append([p, KIND_NAMES[kind], m,
                                  f"{ratios.min():.2f}–{ratios.max():.2f}"])
