@@ -83,20 +83,18 @@ def test_quadratic_with_a_robin_edge_everywhere_on_the_disc(flux_rows):
     np.testing.assert_allclose(sol.temperature, quadratic(*nodes.points.T), atol=1e-10)
 
 
-def test_the_corner_rule_is_what_makes_mixed_corners_exact():
-    # with the bisector at the Robin corner (1, 1), a quadratic is no longer reproduced
+def test_the_corner_rule_is_what_makes_mixed_corners_exact(monkeypatch):
+    # with every node's own (bisector) normal at the corners, a quadratic is no longer reproduced
     from sspheat.equations import boundary_rows
 
     exact = sspheat.solve_poisson(RECTANGLE, six, rectangle_conditions(quadratic,
                                                                        quadratic_gradient))
     assert exact.temperature.size == len(RECTANGLE)
-    saved = boundary_rows.CORNER_ANGLE
-    try:
-        boundary_rows.CORNER_ANGLE = np.pi / 2   # no node is a corner
-        naive = sspheat.solve_poisson(RECTANGLE, six, rectangle_conditions(quadratic,
-                                                                           quadratic_gradient))
-    finally:
-        boundary_rows.CORNER_ANGLE = saved
+    none = np.zeros(0, dtype=int)
+    monkeypatch.setattr(boundary_rows, "_corners", lambda *args: (
+        none, np.zeros((0, 2)), none, np.zeros((0, 2), dtype=int)))
+    naive = sspheat.solve_poisson(RECTANGLE, six, rectangle_conditions(quadratic,
+                                                                       quadratic_gradient))
     assert np.abs(naive.temperature - quadratic(*RECTANGLE.points.T)).max() > 1e-3
 
 

@@ -181,3 +181,18 @@ def test_diagnosis_names_the_nearest_rule_on_irregular_nodes_only():
 def _interior_rows(nodes):
     import scipy.sparse as sp
     return sp.identity(len(nodes), format="csr")[nodes.interior]
+
+
+@pytest.mark.parametrize("sides", [6, 8, 12])
+def test_obtuse_vertices_between_flux_tags_are_corners(sides):
+    # their interior angles (120-150 degrees) pass the angle test: the tag change marks them
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    polygon = sspheat.domains.polygon(np.column_stack([np.cos(t), np.sin(t)]),
+                                      tags=[f"e{i}" for i in range(sides)])
+    p = sspheat.problems.manufactured(
+        "x**2+3*y**2+x*y+x", domain=polygon,
+        boundary={f"e{i}": "neumann" if i else "dirichlet" for i in range(sides)})
+    nodes = sspheat.scattered_nodes(polygon, 0.1, seed=0)
+    sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
+    # measured 1e-12 %; with the bisector at these vertices 4.5-7.3 %
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 1e-8

@@ -75,16 +75,23 @@ SMOOTH_CHORD_ANGLE = np.radians(150.0)
 where the boundary is smooth there (measured: at least 168.7 degrees on the generated
 circles from spacing 0.1 of the radius, 180 on straight edges; corners 20-90, and nodes next
 to acute vertices whose two nearest boundary nodes lie on the same side)."""
-MAX_NORMAL_TILT = np.radians(15.0)
+MAX_NORMAL_TILT = np.radians(2.0)
 """Largest angle between a flux node's normal and the perpendicular of the boundary there
 (from its two nearest boundary nodes, where their chords make :data:`SMOOTH_CHORD_ANGLE` or
 more). Measured on the generated normals of the node sets of :data:`MAX_OUTWARD_SIDE`:
 below 0.01 degrees; radial normals on unevenly spaced circle nodes give about a quarter of
 the difference of the two chords' angles at the centre (0.7 degrees at spacings 0.1 R and
-0.05 R); normals rotated by 34 degrees gave a 0.39 % error instead of 1e-12 %."""
+0.05 R); rotated normals cost much more than their angle suggests (a re-run of the hostile
+probe: 5, 10, 14 degrees on a Robin disc gave 1.25, 2.5, 3.55 % instead of 0.117 %; 3 to 10
+degrees on a Neumann edge of the square 24 to 85 times the error), hence a bound near the
+largest measured on generated nodes."""
 EDGE_LIMIT_STEP = 1e-3
 """The data of a flux corner within one tag are taken along its edge, at this fraction and
 twice it of the chord to the next node of that edge (see :func:`_edge_limit`)."""
+TAG_CORNER_ANGLE = np.radians(5.0)
+"""Where the tag changes, a node is a corner already at this angle (an interior angle below
+170 degrees): the vertices of regular polygons with up to about 36 sides, while a circle
+split into two tags needs nodes at most 0.17 of its radius apart not to look like one."""
 GHOST_DISTANCE = 0.5
 """A ghost node sits this many spacings Delta outside its boundary node, along the normal."""
 GHOST_MIN_DISTANCE = 0.5
@@ -210,7 +217,13 @@ def _corners(points, tags, normals, is_dirichlet):
     chords /= np.linalg.norm(chords, axis=-1, keepdims=True)
     with np.errstate(invalid="ignore"):
         off = np.abs(np.einsum("nkd,nd->nk", chords, normals)).min(axis=1)
-    corners = np.flatnonzero(off > np.sin(CORNER_ANGLE))
+    # where the tag changes, an obtuse vertex (up to 180 - 2 TAG_CORNER_ANGLE degrees) is a
+    # corner too: with the bisector, the vertices of a hexagon to a 12-gon between flux tags
+    # gave 4.5-7.3 % on a quadratic (Neumann on all edges but one), exact with the rule
+    own = tags[near] == tags[:, None]
+    tag_change = own.any(axis=1) & ~own.all(axis=1)
+    corners = np.flatnonzero((off > np.sin(CORNER_ANGLE))
+                             | (tag_change & (off > np.sin(TAG_CORNER_ANGLE))))
     same = tags[near[corners]] == tags[corners][:, None]
     # the perpendiculars of both chords, on the side of the node's (bisector) normal
     perpendicular = np.stack([chords[corners, :, 1], -chords[corners, :, 0]], axis=-1)

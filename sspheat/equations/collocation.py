@@ -74,9 +74,12 @@ alpha L = 1, 0.1, 0.01, 0.001, 1e-4: 0.144 / 0.035, 1.38 / 0.34, 13.8 / 3.4, 138
 1380 / 338; the unit disc (L = 2) at alpha L = 2 ... 2e-4: 0.116 / 0.030, 1.35 / 0.35,
 13.7 / 3.6, 137 / 36, 1370 / 356 (FEM P1 on the same nodes: 0.048 % at 1e-3). Below this
 the level cannot be vouched for: the solve refuses."""
-WARN_ALPHA_L = 0.1
-"""Mean ``alpha L`` below which a problem without a Dirichlet part warns: its error is then
-about 10 times or more that of the same problem with alpha L = 1 (see :data:`MIN_ALPHA_L`)."""
+WARN_ALPHA_L = 1.0
+"""Mean ``alpha L`` below which a problem without a Dirichlet part warns. At alpha L = 1 the
+error is already about 3 times FEM P1's on the same nodes (0.144 % against 0.048 % above),
+and it grows like 1 / (alpha L): a re-run of the hostile probe measured 10 to 20 times FEM
+P1's at alpha L = 0.15-0.3, and 18 times with three Neumann edges and a Robin one (mean
+alpha L 0.25) on the unit square (see :data:`MIN_ALPHA_L`)."""
 MAX_ALPHA_L = 1e10
 """Largest ``alpha L`` of a Robin condition that is solved: at larger values the condition
 number (about 0.1 alpha L on the unit square, spacing 0.05, every edge Robin, with an
