@@ -339,3 +339,13 @@ def test_plate_refuses_points_it_cannot_sum_and_bad_parameters():
 def test_boundary_problems_are_in_the_catalogue():
     assert {"insulated_pipe", "convective_plate"} <= set(problems.CATALOGUE)
     assert problems.get_problem("convective_plate").boundary["right"].kind == "robin"
+
+
+def test_a_pole_hidden_in_an_expanded_product_is_found():
+    # the guard is smallest near (0, 0), where the factor x**2 + y**2 + 1e-6 is small, not at
+    # the pole (0.31234, 1.1234): the search starts from several local minima
+    formula = ("1/(x**4 - 0.62468*x**3 + 2*x**2*y**2 - 2.2468*x**2*y + 1.3595848356*x**2"
+               " - 0.62468*x*y**2 - 6.2468e-7*x + y**4 - 2.2468*y**3 + 1.3595848356*y**2"
+               " - 2.2468e-6*y + 1.3595838356e-6)")
+    with pytest.raises(ValueError, match="singular or not smooth"):
+        manufactured(formula)

@@ -78,6 +78,8 @@ ZOOM_LEVELS = 12
 """Levels of the search for a guard's minimum, each in a window a quarter of the last one's."""
 ZOOM_POINTS = 9
 """Points per side of each level's window."""
+ZOOM_STARTS = 8
+"""Local minima of a guard's samples from which the search starts."""
 KINDS = ("dirichlet", "neumann", "robin")
 
 _ALLOWED = (f"use only numbers, x, y, + - * / **, the constants {', '.join(CONSTANTS)} and the "
@@ -353,15 +355,36 @@ def _vanishing_point(guard, values, points, domain, spacing):
     """A point of the domain at which ``guard`` (a function, ``values`` at ``points``) is 0, or None.
 
     A change of sign between samples (the domain is connected) finds a simple
-    zero; otherwise the smallest sample is refined in :data:`ZOOM_LEVELS`
-    shrinking windows inside the domain, which finds a double zero such as
-    that of ``x**2 + y**2`` at a point between the samples.
+    zero; otherwise each of the :data:`ZOOM_STARTS` smallest local minima among
+    the samples is refined in :data:`ZOOM_LEVELS` shrinking windows inside the
+    domain, which finds a double zero such as that of ``x**2 + y**2`` at a
+    point between the samples, also where the guard is small elsewhere too
+    (a product of a pole's factor and a small one).
     """
     magnitude = np.abs(values)
-    centre, smallest = points[np.argmin(magnitude)], magnitude.min()
     threshold = ZERO_TOLERANCE * magnitude.max()
     if (values > 0).any() and (values < 0).any():
-        return centre
+        return points[np.argmin(magnitude)]
+    for start in _local_minima(magnitude, points, spacing):
+        where = _zoom(guard, points[start], magnitude[start], threshold, domain, spacing)
+        if where is not None:
+            return where
+    return None
+
+
+def _local_minima(magnitude, points, spacing):
+    """Up to :data:`ZOOM_STARTS` samples, smallest first, at least 2 spacings apart."""
+    chosen = []
+    for i in np.argsort(magnitude):
+        if all(np.hypot(*(points[i] - points[j])) >= 2 * spacing for j in chosen):
+            chosen.append(i)
+            if len(chosen) == ZOOM_STARTS:
+                break
+    return chosen
+
+
+def _zoom(guard, centre, smallest, threshold, domain, spacing):
+    """The refinement of one start (see :func:`_vanishing_point`)."""
     offsets, width = np.linspace(-1.0, 1.0, ZOOM_POINTS), spacing
     for _ in range(ZOOM_LEVELS):
         if smallest <= threshold:
