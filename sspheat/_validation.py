@@ -15,7 +15,8 @@ MAX_STACK_DEPTH = 50
 
 
 def as_points(points, name="points"):
-    """Return ``points`` as a finite float array of shape (K, 2)."""
+    """Return ``points`` as a finite float array of shape (K, 2) (booleans refused: a mask)."""
+    refuse_booleans(points, name)
     arr = real_array(points, name)
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise ValueError(f"{name} must have shape (K, 2) (one x, y pair per row), "

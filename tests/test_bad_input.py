@@ -233,3 +233,10 @@ def test_boolean_points_and_degenerate_cells_are_refused():
 def test_a_folder_given_as_a_mesh_file_is_named_a_folder(tmp_path):
     with pytest.raises(IsADirectoryError, match="is a folder; give the path of a mesh file"):
         sspheat.domains.from_mesh(tmp_path)
+
+
+def test_boolean_points_are_refused_where_a_field_is_evaluated():
+    nodes, p = sspheat.uniform_grid(9, 18, 1.0, 2.0), sspheat.problems.example3()
+    sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
+    with pytest.raises(TypeError, match="got booleans"):
+        sol.evaluate(np.array([[True, False]]))
