@@ -349,3 +349,11 @@ def test_a_pole_hidden_in_an_expanded_product_is_found():
                " - 2.2468e-6*y + 1.3595838356e-6)")
     with pytest.raises(ValueError, match="singular or not smooth"):
         manufactured(formula)
+
+
+@pytest.mark.parametrize("formula", ["sqrt(x+1)", "1/(x+1)", "log(x+1)", "(x+1)**1.5"])
+def test_a_zero_of_a_guard_on_a_curved_boundary_is_found(formula):
+    # x + 1 vanishes at (-1, 0) on the unit circle only: the zoom windows, which keep to the
+    # open domain, never reach it; the search along each loop does
+    with pytest.raises(ValueError, match=r"x \+ 1 vanishes near \(-1, "):
+        manufactured(formula, domain=domains.disc(1.0))

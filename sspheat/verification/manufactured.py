@@ -80,6 +80,8 @@ ZOOM_POINTS = 9
 """Points per side of each level's window."""
 ZOOM_STARTS = 8
 """Local minima of a guard's samples from which the search starts."""
+BOUNDARY_SAMPLES = 2049
+"""Samples along each circle or polygon edge where a guard's zeros on the boundary are sought."""
 KINDS = ("dirichlet", "neumann", "robin")
 
 _ALLOWED = (f"use only numbers, x, y, + - * / **, the constants {', '.join(CONSTANTS)} and the "
@@ -369,6 +371,41 @@ def _vanishing_point(guard, values, points, domain, spacing):
         where = _zoom(guard, points[start], magnitude[start], threshold, domain, spacing)
         if where is not None:
             return where
+    return _boundary_zero(guard, domain, threshold)
+
+
+def _boundary_zero(guard, domain, threshold):
+    """A point of the boundary where ``guard`` falls to ``threshold``, or None.
+
+    The zoom windows keep to the open domain, so they cannot reach a zero on a
+    curved boundary (``sqrt(x + 1)`` on the unit disc, at (-1, 0)). Each loop is
+    searched as a curve instead: :data:`BOUNDARY_SAMPLES` points along it, then
+    a bounded 1-D minimisation around the smallest.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from ..geometry.domains import CircleLoop
+
+    for loop in domain.loops:
+        if isinstance(loop, CircleLoop):
+            (cx, cy), r = loop.center, loop.radius
+            curve = [lambda t, cx=cx, cy=cy, r=r: (cx + r * np.cos(2 * np.pi * t),
+                                                   cy + r * np.sin(2 * np.pi * t))]
+        else:
+            v = np.asarray(loop.vertices, float)
+            curve = [lambda t, a=a, b=b: (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+                     for a, b in zip(v, np.roll(v, -1, axis=0))]
+        for piece in curve:
+            t = np.linspace(0.0, 1.0, BOUNDARY_SAMPLES)
+            values = np.abs(guard(*piece(t)))
+            k = int(np.argmin(values))
+            step = 1.0 / (BOUNDARY_SAMPLES - 1)
+            best = minimize_scalar(lambda u: float(np.abs(guard(*piece(np.array([u]))))[0]),
+                                   bounds=(max(t[k] - step, 0.0), min(t[k] + step, 1.0)),
+                                   method="bounded", options={"xatol": 1e-15})
+            if min(values[k], best.fun) <= threshold:
+                u = t[k] if values[k] <= best.fun else best.x
+                return np.array(piece(np.array([u]))).ravel()
     return None
 
 
