@@ -59,7 +59,7 @@ QUADRATIC = {"left": sspheat.Dirichlet(lambda x, y: x**2 + y**2),
     (lambda n: -n, "points into the domain"),
     (lambda n: n[:, ::-1] * [1, -1], "degrees from perpendicular"),   # tangents
     (lambda n: n @ np.array([[np.cos(0.6), np.sin(0.6)], [-np.sin(0.6), np.cos(0.6)]]),
-     "34 degrees from perpendicular")])
+     "34.4 degrees from perpendicular")])
 def test_wrong_normals_on_flux_nodes_are_refused(change, message):
     # inward normals gave 57 % silently, tangents "Factor is exactly singular"
     g = sspheat.uniform_grid(17, 17)
@@ -196,3 +196,18 @@ def test_obtuse_vertices_between_flux_tags_are_corners(sides):
     sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
     # measured 1e-12 %; with the bisector at these vertices 4.5-7.3 %
     assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 1e-8
+
+
+@pytest.mark.parametrize("sides", [24, 64])
+def test_generated_normals_of_many_sided_polygons_pass(sides):
+    # most vertices get no node there: the chords bend across them, and the edge's normal is
+    # then up to half that bend from the chords' perpendicular (refused at a flat 2 degrees)
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    polygon = domains.polygon(np.column_stack([np.cos(t), np.sin(t)]),
+                              tags=["a"] * (sides // 2) + ["b"] * (sides - sides // 2))
+    p = problems.manufactured("exp(x*y)*sin(y)", domain=polygon,
+                              boundary={"a": "dirichlet", "b": "neumann"})
+    nodes = sspheat.scattered_nodes(polygon, 0.05, seed=0)
+    sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
+    # measured 0.255 % (24 sides), 0.245 % (64)
+    assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 0.3

@@ -321,15 +321,21 @@ def check_normal_directions(nodes, flux):
     _, ends = cKDTree(unit[edge]).query(unit[flux], k=3)
     chords = unit[edge[ends[:, 1:]]] - unit[flux][:, None, :]
     chords /= np.linalg.norm(chords, axis=-1, keepdims=True)
-    smooth = np.einsum("nd,nd->n", chords[:, 0], chords[:, 1]) <= np.cos(SMOOTH_CHORD_ANGLE)
+    cosine = np.einsum("nd,nd->n", chords[:, 0], chords[:, 1])
+    smooth = cosine <= np.cos(SMOOTH_CHORD_ANGLE)
     along = chords[:, 0] - chords[:, 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         tilt = np.degrees(np.arcsin(np.minimum(np.abs(np.einsum("nd,nd->n", along, normals))
                                                / np.linalg.norm(along, axis=1), 1.0)))
-    _refuse(nodes, flux, smooth & (tilt > np.degrees(MAX_NORMAL_TILT)), tilt,
-            "is {:.0f} degrees from perpendicular to the boundary through its nearest "
+    # where the boundary bends between the two chords (a circle, a polygon vertex without a
+    # node), any normal between their perpendiculars is right: half the bend more is allowed
+    bend = 180.0 - np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    allowed = np.degrees(MAX_NORMAL_TILT) + bend / 2
+    _refuse(nodes, flux, smooth & (tilt > allowed), tilt,
+            "is {:.1f} degrees from perpendicular to the boundary through its nearest "
             f"boundary nodes (at most {np.degrees(MAX_NORMAL_TILT):g} allowed away from "
-            "corners): give outward unit normals, perpendicular to the boundary")
+            "corners, plus half the boundary's bend there): give outward unit normals, "
+            "perpendicular to the boundary")
     k = min(SIDE_NEIGHBOURS + 1, len(nodes))
     _, near = cKDTree(unit).query(unit[flux], k=k)
     offsets = unit[near[:, 1:]] - unit[flux][:, None, :]
