@@ -75,7 +75,7 @@ SMOOTH_CHORD_ANGLE = np.radians(150.0)
 where the boundary is smooth there (measured: at least 168.7 degrees on the generated
 circles from spacing 0.1 of the radius, 180 on straight edges; corners 20-90, and nodes next
 to acute vertices whose two nearest boundary nodes lie on the same side)."""
-MAX_NORMAL_TILT = np.radians(2.0)
+MAX_NORMAL_TILT = np.radians(0.5)
 """Largest angle between a flux node's normal and the perpendicular of the boundary there
 (from its two nearest boundary nodes, where their chords make :data:`SMOOTH_CHORD_ANGLE` or
 more). Measured on the generated normals of the node sets of :data:`MAX_OUTWARD_SIDE`:
@@ -83,8 +83,10 @@ below 0.01 degrees; radial normals on unevenly spaced circle nodes give about a 
 the difference of the two chords' angles at the centre (0.7 degrees at spacings 0.1 R and
 0.05 R); rotated normals cost much more than their angle suggests (a re-run of the hostile
 probe: 5, 10, 14 degrees on a Robin disc gave 1.25, 2.5, 3.55 % instead of 0.117 %; 3 to 10
-degrees on a Neumann edge of the square 24 to 85 times the error), hence a bound near the
-largest measured on generated nodes."""
+degrees on a Neumann edge of the square 24 to 85 times the error, and 1-1.9 degrees still
+14-28 times FEM P1's), hence a small bound on straight boundaries; where the boundary bends
+between the two chords, half the bend is allowed on top (:func:`check_normal_directions`),
+which covers the circles' uneven spacing and polygon vertices without a node."""
 EDGE_LIMIT_STEP = 1e-3
 """The data of a flux corner within one tag are taken along its edge, at this fraction and
 twice it of the chord to the next node of that edge (see :func:`_edge_limit`)."""
