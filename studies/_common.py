@@ -502,6 +502,21 @@ def finished(frame):
     return frame[frame["failure"].isna()]
 
 
+def nodal_errors(problem, nodes, methods):
+    """``|T_h - T|`` at the nodes for each method, or the description of its failure: what an
+    error map draws."""
+    from . import _measure
+
+    exact = problem.exact(*nodes.points.T)
+    errors = {}
+    for method in methods:
+        try:
+            errors[method] = np.abs(_measure.solve(method, problem, nodes).temperature - exact)
+        except Exception as exc:   # noqa: BLE001  (a map that cannot be drawn says why)
+            errors[method] = describe_failure(exc)
+    return errors
+
+
 def rate_text(value):
     """A rate with two decimals; a dash where none could be fitted."""
     return f"{value:.2f}" if np.isfinite(value) else "—"

@@ -28,7 +28,8 @@ from sspheat.equations.conditions import Convection, HeatFlux
 
 from . import _measure
 from ._common import (check_case_count, check_spacing_nodes, describe_failure, failure_lines,
-                      file_stem, finished, fitted_rate, fmt, markdown_table, p1_ratios, palette,
+                      file_stem, finished, fitted_rate, fmt, markdown_table, nodal_errors,
+                      p1_ratios, palette,
                       parse_problems, prepare_out, rate_text, run_cases, run_header, save_figure,
                       staged_output, study_parser, verdict, write_csv, write_text)
 from .geometry import parse_seeds, parse_spacings
@@ -435,15 +436,9 @@ def plot_error_maps(setups, spacing, path):
         problem = setup_problem(*setup)
         nodes = make_nodes(problem, spacing, 0)
         mesh = node_mesh(nodes, problem.domain)
-        exact = problem.exact(*nodes.points.T)
         flux_tags = [t for t, c in problem.boundary.items() if c.kind != "dirichlet"]
         ring = nodes.boundary & np.isin(nodes.tags, flux_tags)
-        errors = {}
-        for method in ("ssph-rsgf", "fem-P1"):
-            try:
-                errors[method] = np.abs(_measure.solve(method, problem, nodes).temperature - exact)
-            except Exception as exc:   # noqa: BLE001  (a map that cannot be drawn says why)
-                errors[method] = describe_failure(exc)
+        errors = nodal_errors(problem, nodes, ("ssph-rsgf", "fem-P1"))
         top = max([e.max() for e in errors.values() if not isinstance(e, str)], default=1.0)
         for ax, (method, error) in zip((ax_s, ax_f), errors.items()):
             ax.set_aspect("equal")

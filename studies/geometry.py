@@ -27,9 +27,9 @@ from sspheat import problems
 from . import _measure
 from ._common import (MMS_HELP, cached_problem, check_case_count, check_spacing_nodes,
                       describe_failure, failure_lines, file_stem, finished, fitted_rate, fmt,
-                      markdown_table, p1_ratios, palette, parse_names, parse_problems,
-                      prepare_out, rate_text, run_cases, run_header, save_figure, staged_output,
-                      study_parser, verdict, write_csv, write_text, _items)
+                      markdown_table, nodal_errors, p1_ratios, palette, parse_names,
+                      parse_problems, prepare_out, rate_text, run_cases, run_header, save_figure,
+                      staged_output, study_parser, verdict, write_csv, write_text, _items)
 
 STUDY_PROBLEMS = (*problems.DOMAIN_PROBLEMS, "example1")
 """The problems on other domains, and Example 1 of the paper (its boundary data jump at its
@@ -684,13 +684,7 @@ def plot_error_maps(problem_names, h, path):
     for (ax_s, ax_f), name in zip(axes, problem_names):
         problem, nodes = make_nodes(name, "uniform", h)
         mesh = node_mesh(nodes, problem.domain)
-        exact = problem.exact(*nodes.points.T)
-        errors = {}
-        for method in ("ssph-rsgf", "fem-P1"):
-            try:
-                errors[method] = np.abs(_measure.solve(method, problem, nodes).temperature - exact)
-            except Exception as exc:   # noqa: BLE001  (a map that cannot be drawn says why)
-                errors[method] = describe_failure(exc)
+        errors = nodal_errors(problem, nodes, ("ssph-rsgf", "fem-P1"))
         top = max([e.max() for e in errors.values() if not isinstance(e, str)], default=1.0)
         for ax, (method, error) in zip((ax_s, ax_f), errors.items()):
             ax.set_aspect("equal")
