@@ -502,6 +502,24 @@ def finished(frame):
     return frame[frame["failure"].isna()]
 
 
+def measured_rows(problem, nodes, methods, columns, extra):
+    """One row per method on one node set, measured on the nodes' triangulation: the
+    method's ``columns(method)``, ``extra`` and the measured columns; a method that raises
+    gives a failure row."""
+    from . import _measure
+
+    quadrature = _measure.quadrature_on(nodes, problem.domain)
+    rows = []
+    for method in methods:
+        try:
+            measured = _measure.measure(problem, nodes, _measure.solve(method, problem, nodes),
+                                        quadrature)
+        except Exception as exc:   # noqa: BLE001  (a method that cannot vouch is a failure row)
+            measured = {"failure": describe_failure(exc)}
+        rows.append(dict(columns(method), **extra, **measured))
+    return rows
+
+
 def nodal_errors(problem, nodes, methods):
     """``|T_h - T|`` at the nodes for each method, or the description of its failure: what an
     error map draws."""

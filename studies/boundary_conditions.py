@@ -27,11 +27,10 @@ from sspheat import domains, problems
 from sspheat.equations.conditions import Convection, HeatFlux
 
 from . import _measure
-from ._common import (check_case_count, check_spacing_nodes, describe_failure, failure_lines,
-                      file_stem, finished, fitted_rate, fmt, markdown_table, nodal_errors,
-                      p1_ratios, palette,
-                      parse_problems, prepare_out, rate_text, run_cases, run_header, save_figure,
-                      staged_output, study_parser, verdict, write_csv, write_text)
+from ._common import (check_case_count, check_spacing_nodes, failure_lines, file_stem, finished,
+                      fitted_rate, fmt, markdown_table, measured_rows, nodal_errors, p1_ratios,
+                      palette, parse_problems, prepare_out, rate_text, run_cases, run_header,
+                      save_figure, staged_output, study_parser, verdict, write_csv, write_text)
 from .geometry import parse_seeds, parse_spacings
 
 DEFAULT_FORMULA = "exp(x*y)*sin(y)"
@@ -174,18 +173,9 @@ def run_case(case):
     """The rows of one node set, one per method; a method that raises gives a failure row."""
     problem = setup_problem(case.problem, case.domain, case.conditions)
     nodes = make_nodes(problem, case.spacing, case.seed)
-    quadrature = _measure.quadrature_on(nodes, problem.domain)
     size = dict(nodes=len(nodes), boundary_nodes=int(nodes.boundary.sum()),
                 flux_nodes=flux_nodes(problem, nodes))
-    rows = []
-    for method in case.methods:
-        try:
-            measured = _measure.measure(problem, nodes, _measure.solve(method, problem, nodes),
-                                        quadrature)
-        except Exception as exc:   # noqa: BLE001  (a method that cannot vouch is a failure row)
-            measured = {"failure": describe_failure(exc)}
-        rows.append(dict(case.columns(method), **size, **measured))
-    return rows
+    return measured_rows(problem, nodes, case.methods, case.columns, size)
 
 
 def study_cases(setups, spacings, methods, seeds):

@@ -27,7 +27,7 @@ from sspheat import problems
 from . import _measure
 from ._common import (MMS_HELP, cached_problem, check_case_count, check_spacing_nodes,
                       describe_failure, failure_lines, file_stem, finished, fitted_rate, fmt,
-                      markdown_table, nodal_errors, p1_ratios, palette, parse_names,
+                      markdown_table, measured_rows, nodal_errors, p1_ratios, palette, parse_names,
                       parse_problems, prepare_out, rate_text, run_cases, run_header, save_figure,
                       staged_output, study_parser, verdict, write_csv, write_text, _items)
 
@@ -203,17 +203,8 @@ class Case:
 def run_case(case):
     """The rows of one node set, one per method; a method that raises gives a failure row."""
     problem, nodes = make_nodes(case.problem, case.node_kind, case.size, case.seed)
-    quadrature = _measure.quadrature_on(nodes, problem.domain)
     size = dict(nodes=len(nodes), boundary_nodes=int(nodes.boundary.sum()))
-    rows = []
-    for method in case.methods:
-        try:
-            measured = _measure.measure(problem, nodes, _measure.solve(method, problem, nodes),
-                                        quadrature)
-        except Exception as exc:   # noqa: BLE001  (a method that cannot vouch is a failure row)
-            measured = {"failure": describe_failure(exc)}
-        rows.append(dict(case.columns(method), **size, **measured))
-    return rows
+    return measured_rows(problem, nodes, case.methods, case.columns, size)
 
 
 def study_cases(problem_names, kinds, spacings, methods, levels=MESH_LEVELS, seeds=SEEDS):
