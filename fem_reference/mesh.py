@@ -55,14 +55,26 @@ MIN_ANGLE_SINE = 1e-8
 """Triangles flatter than this (the sine of their smallest angle) are degenerate."""
 
 
+def _twice_area_and_sine(corners):
+    """Twice the area of triangles (K, 3, 2) and the sine of their smallest angle."""
+    edges = np.roll(corners, -1, axis=1) - corners
+    lengths = np.linalg.norm(edges, axis=2)
+    twice_area = np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
+    # sine of the smallest angle: 2 area / (product of the two longest sides)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sine = twice_area / (np.prod(lengths, axis=1) / lengths.min(axis=1))
+    return twice_area, np.nan_to_num(sine, nan=0.0)
+
+
 def node_mesh(nodes, domain):
     """A triangle mesh whose vertices are exactly ``nodes``, in their order, filling ``domain``.
 
     The node set's own mesh where it has one (``nodes.cells``, as
     :func:`sspheat.mesh_nodes` gives); otherwise the Delaunay triangulation of
     the nodes (in their normalised coordinates), without the triangles whose
-    centroid lies outside the domain: outside a concave corner, across a
-    hole. The result is checked: every node is a
+    centroid lies outside the domain (outside a concave corner, across a
+    hole) and the flat slivers of three collinear boundary nodes that close
+    the convex hull along a straight edge. The result is checked: every node is a
     vertex, no triangle is degenerate, and the vertices on the mesh's
     boundary are exactly the node set's boundary nodes (which fails where the
     boundary nodes are too sparse for the domain's concave parts).
@@ -94,15 +106,17 @@ def node_mesh(nodes, domain):
     unit = nodes.search.points
     if nodes.cells is not None:
         triangles = nodes.cells
+        twice_area, sine = _twice_area_and_sine(unit[triangles])
     else:
         triangles = Delaunay(unit).simplices
         triangles = triangles[domain.contains(nodes.points[triangles].mean(axis=1))]
-    corners = unit[triangles]
-    edges = np.roll(corners, -1, axis=1) - corners
-    lengths = np.linalg.norm(edges, axis=2)
-    twice_area = np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
-    # sine of the smallest angle: 2 area / (product of the two longest sides)
-    sine = twice_area / (np.prod(lengths, axis=1) / lengths.min(axis=1))
+        twice_area, sine = _twice_area_and_sine(unit[triangles])
+        # boundary nodes along a straight edge are collinear: the Delaunay triangulation of
+        # a convex hull with them closes it with flat slivers of three boundary nodes, whose
+        # centroid rounding may put inside (the package's own 6- to 40-gons); they cover
+        # no area, so the triangles inside are the triangulation of the domain
+        sliver = (sine < MIN_ANGLE_SINE) & nodes.boundary[triangles].all(axis=1)
+        triangles, twice_area, sine = triangles[~sliver], twice_area[~sliver], sine[~sliver]
     if triangles.size == 0 or np.any(sine < MIN_ANGLE_SINE):
         raise ValueError("the nodes give degenerate triangles in the domain (collinear nodes "
                          "along a boundary?); use a finer or more regular node set")

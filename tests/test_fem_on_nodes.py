@@ -191,3 +191,36 @@ def test_node_mesh_needs_a_domain(domain):
     nodes = sspheat.scattered_nodes(DOMAINS["disc"], 0.2, seed=0)
     with pytest.raises(TypeError, match="domain must be a sspheat.domains.Domain .* got"):
         fem_reference.node_mesh(nodes, domain)
+
+
+def _regular_polygon(sides):
+    angle = np.linspace(0.0, 2 * np.pi, sides + 1)[:-1]
+    return domains.polygon(np.column_stack([np.cos(angle), np.sin(angle)]),
+                           tags=[f"e{k}" for k in range(sides)])
+
+
+@pytest.mark.parametrize("sides", [6, 12, 30, 36, 40])
+def test_node_mesh_accepts_the_packages_own_regular_polygon_nodes(sides):
+    """The boundary nodes along each straight edge are collinear: Delaunay closed the hull
+    with flat slivers of them, refused as "degenerate triangles" before."""
+    polygon = _regular_polygon(sides)
+    nodes = sspheat.scattered_nodes(polygon, 0.05, seed=0)
+    mesh = fem_reference.node_mesh(nodes, polygon)
+    np.testing.assert_array_equal(mesh.p.T, nodes.points)
+    on_boundary = np.zeros(len(nodes), bool)
+    on_boundary[mesh.boundary_nodes()] = True
+    np.testing.assert_array_equal(on_boundary, nodes.boundary)
+
+
+@pytest.mark.parametrize("sides", [6, 40])
+def test_fem_on_regular_polygon_nodes_converges_at_second_order(sides):
+    """Measured (exp(x*y)*sin(y), Neumann on all edges but one, h = 0.1, 0.05, 0.025): nodal
+    errors 0.27, 0.073, 0.016 % (6-gon) and 0.60, 0.13, 0.032 % (40-gon), rates in h of
+    1.88-2.24; asserted above 1.6."""
+    polygon = _regular_polygon(sides)
+    p = problems.manufactured("exp(x*y)*sin(y)", domain=polygon,
+                              boundary={f"e{k}": "neumann" for k in range(1, sides)})
+    errors = [fem_reference.solve_on_nodes(p, sspheat.scattered_nodes(polygon, h, seed=0))
+              .l2_nodal_percent for h in (0.1, 0.05, 0.025)]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > 1.6), (errors, rates)
