@@ -342,3 +342,15 @@ def test_from_mesh_rejects_what_it_cannot_use(tmp_path):
     tetra = skfem.MeshTet()
     with pytest.raises(ValueError, match="expected a 2D triangle or quad mesh"):
         domains.from_mesh(tetra)
+
+
+def test_corners_are_the_vertices_that_turn_or_change_tag():
+    t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    circle_like = domains.polygon(np.column_stack([np.cos(t), np.sin(t)]),
+                                  tags=["a"] * 32 + ["b"] * 32)
+    # 5.6 degrees a turn: only the two tag changes are corners
+    np.testing.assert_allclose(circle_like.corners, [[1.0, 0.0], [-1.0, 0.0]], atol=1e-15)
+    assert len(domains.l_shape().corners) == 6 and len(domains.disc().corners) == 0
+    plate = domains.plate_with_hole(1.0, 1.0, 0.25)
+    points, _, _ = plate.boundary_nodes(0.1)
+    assert plate.corner_mask(points).sum() == 4

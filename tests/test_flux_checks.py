@@ -211,3 +211,62 @@ def test_generated_normals_of_many_sided_polygons_pass(sides):
     sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
     # measured 0.255 % (24 sides), 0.245 % (64)
     assert sspheat.l2_error_percent(sol.temperature, p.exact(*nodes.points.T)) < 0.3
+
+
+def _tag_per_edge_polygon(sides):
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    return domains.polygon(np.column_stack([np.cos(t), np.sin(t)]),
+                           tags=[f"e{i}" for i in range(sides)])
+
+
+@pytest.mark.parametrize("sides, spacing", [(36, 0.05), (40, 0.05), (64, 0.05), (64, 0.1),
+                                            (40, 0.2)])
+def test_the_node_sets_own_corners_make_many_sided_flux_polygons_exact(sides, spacing):
+    # vertices of 170-178 degrees: the geometric rule (TAG_CORNER_ANGLE) missed them, 1.2-3.3 %
+    # silently; a node per vertex only (64-gon at 0.1, 40-gon at 0.2) kept the bisector with
+    # its edge's data, 4-8 %; measured with the node set's corners: 7e-13 to 4e-11 %
+    polygon = _tag_per_edge_polygon(sides)
+    p = problems.manufactured("x**2+3*y**2+x*y+x", domain=polygon,
+                              boundary={f"e{i}": "neumann" for i in range(1, sides)})
+    nodes = sspheat.scattered_nodes(polygon, spacing, seed=0)
+    assert nodes.corners.sum() == sides
+    assert _error(nodes, p) < 1e-8
+
+
+@pytest.mark.parametrize("angle", [170, 172, 175, 178])
+def test_a_tag_change_at_a_nearly_straight_vertex_is_exact(angle):
+    # 0.02-0.11 % on the quadratic before; measured 7e-13 to 3e-12 %
+    dip = 0.5 * np.tan(np.radians((180 - angle) / 2))
+    polygon = domains.polygon([(0, 0), (0.5, -dip), (1, 0), (1, 1), (0, 1)],
+                              tags=["b1", "b2", "r", "t", "l"])
+    p = problems.manufactured("x**2+3*y**2+x*y+x", domain=polygon,
+                              boundary={"b1": "neumann", "b2": "neumann", "r": "neumann"})
+    assert _error(sspheat.scattered_nodes(polygon, 0.05, seed=0), p) < 1e-8
+
+
+def test_a_40_gon_with_flux_edges_converges_near_fem():
+    """exp(x*y)*sin(y), Neumann on 39 of the 40 edges, h = 0.1, 0.05, 0.025: SSPH 3.43, 0.59,
+    0.093 % (rates 2.5, 2.7; before 14.7, 6.1, 2.6 %), FEM P1 on the same nodes 0.60, 0.13,
+    0.032 %. Asserted: rates above 1.8 and within 5 x FEM at the two finer spacings."""
+    import fem_reference
+
+    polygon = _tag_per_edge_polygon(40)
+    p = problems.manufactured("exp(x*y)*sin(y)", domain=polygon,
+                              boundary={f"e{i}": "neumann" for i in range(1, 40)})
+    ssph, fem = [], []
+    for h in (0.1, 0.05, 0.025):
+        nodes = sspheat.scattered_nodes(polygon, h, seed=0)
+        ssph.append(_error(nodes, p))
+        fem.append(fem_reference.solve_on_nodes(p, nodes).l2_nodal_percent)
+    assert np.all(np.log2(np.array(ssph[:-1]) / ssph[1:]) > 1.8), ssph
+    assert np.all(np.array(ssph[1:]) < 5 * np.array(fem[1:])), (ssph, fem)
+
+
+def test_the_corners_of_a_node_set_are_validated():
+    grid = sspheat.uniform_grid(4, 4)
+    assert np.flatnonzero(grid.corners).tolist() == [0, 3, 12, 15]
+    with pytest.raises(ValueError, match="not a boundary node"):
+        sspheat.NodeSet(grid.points, grid.boundary, grid.tags, grid.normals,
+                        corners=np.arange(16) == 5)
+    with pytest.raises(ValueError, match="boolean mask with one entry per point"):
+        sspheat.NodeSet(grid.points, grid.boundary, corners=[0, 3])

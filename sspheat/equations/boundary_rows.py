@@ -33,11 +33,18 @@ leaves it counterclockwise and the bisector of the two edges' normals (see
   both sides of either edge's normal); the sum, 0.0040 and 0.0056 %
   (FEM P1 on the same nodes: 0.011 %).
 
-A boundary node is a corner where its normal is more than :data:`CORNER_ANGLE`
+The corners are the node set's own (``NodeSet.corners``: the domain's
+vertices, which :func:`sspheat.scattered_nodes` and the grids mark) where it
+has them. A regular 36- to 64-gon with a tag per edge, whose 170-178 degree
+vertices the geometric rule below misses, gave 1.2-3.3 % on a quadratic with
+that rule and is exact with the known corners. Without them (``corners=None``,
+such as :func:`sspheat.mesh_nodes`), the documented geometric rule decides: a
+boundary node is a corner where its normal is more than :data:`CORNER_ANGLE`
 away from perpendicular to both chords to its two nearest boundary nodes (a
 vertex of interior angle below 120 degrees keeps the bisector; a circle needs
-at least 7 nodes not to look like a polygon); its edge's normal is the
-perpendicular of the chord to its nearest boundary node of the same tag. Not
+at least 7 nodes not to look like a polygon), or more than
+:data:`TAG_CORNER_ANGLE` where the tag changes. Either way, a corner's edge
+normal is the perpendicular of the chord to its nearest boundary node of the same tag. Not
 handling corners so costs much: on the unit square with mixed edges (see
 :func:`sspheat.solve_poisson`), the bisector and each corner's own tag gave
 Eq. (15) errors of 2.0, 0.76, 0.40, 0.15 % against 0.56, 0.15, 0.037, 0.0087 %.
@@ -91,9 +98,10 @@ EDGE_LIMIT_STEP = 1e-3
 """The data of a flux corner within one tag are taken along its edge, at this fraction and
 twice it of the chord to the next node of that edge (see :func:`_edge_limit`)."""
 TAG_CORNER_ANGLE = np.radians(5.0)
-"""Where the tag changes, a node is a corner already at this angle (an interior angle below
-170 degrees): the vertices of regular polygons with up to about 36 sides, while a circle
-split into two tags needs nodes at most 0.17 of its radius apart not to look like one."""
+"""Without known corners (``NodeSet.corners`` None), where the tag changes a node is a corner
+already at this angle (an interior angle below 170 degrees): the vertices of regular polygons
+with up to about 30 sides, while a circle split into two tags needs nodes at most 0.17 of its
+radius apart not to look like one."""
 GHOST_DISTANCE = 0.5
 """A ghost node sits this many spacings Delta outside its boundary node, along the normal."""
 GHOST_MIN_DISTANCE = 0.5
@@ -175,8 +183,10 @@ def boundary_parts(nodes, boundary):
     normals = nodes.normals[edge].copy()
     # the nodes' own normals first: the corner rule builds on them
     check_normal_directions(nodes, edge[flux & ~np.isnan(normals).any(axis=1)])
+    known = None if nodes.corners is None else nodes.corners[edge]
     corners, edge_normals, dirichlet_neighbour, along = _corners(nodes.points[edge], tags,
-                                                                 normals, kind == "dirichlet")
+                                                                 normals, kind == "dirichlet",
+                                                                 known)
     normals[corners] = edge_normals
     # a flux corner next to a Dirichlet part takes that part's condition
     owner = tags.astype(object)
@@ -201,8 +211,11 @@ def boundary_parts(nodes, boundary):
                          values[flux], edge[corners])
 
 
-def _corners(points, tags, normals, is_dirichlet):
+def _corners(points, tags, normals, is_dirichlet, known=None):
     """Corners among the boundary nodes and the normals of their rows.
+
+    The corners are ``known`` (a mask over ``points``, the node set's own
+    ``corners``) where given, else those of the geometric rule (the module's notes).
 
     Returns the corners' positions in ``points``; their row normals (the
     own edge's normal at a corner between tags, the normalised sum of both
@@ -224,8 +237,11 @@ def _corners(points, tags, normals, is_dirichlet):
     # gave 4.5-7.3 % on a quadratic (Neumann on all edges but one), exact with the rule
     own = tags[near] == tags[:, None]
     tag_change = own.any(axis=1) & ~own.all(axis=1)
-    corners = np.flatnonzero((off > np.sin(CORNER_ANGLE))
-                             | (tag_change & (off > np.sin(TAG_CORNER_ANGLE))))
+    if known is None:
+        corners = np.flatnonzero((off > np.sin(CORNER_ANGLE))
+                                 | (tag_change & (off > np.sin(TAG_CORNER_ANGLE))))
+    else:
+        corners = np.flatnonzero(known)
     same = tags[near[corners]] == tags[corners][:, None]
     # the perpendiculars of both chords, on the side of the node's (bisector) normal
     perpendicular = np.stack([chords[corners, :, 1], -chords[corners, :, 0]], axis=-1)
@@ -233,9 +249,18 @@ def _corners(points, tags, normals, is_dirichlet):
                                        normals[corners]))[..., None]
     pick = np.where(same[:, 0] | ~same[:, 1], 0, 1)
     edge_normals = perpendicular[np.arange(corners.size), pick]
-    # where no neighbour shares the tag, the chord is along the other edge: keep the bisector
-    lone = ~same.any(axis=1)
-    edge_normals[lone] = normals[corners[lone]]
+    # where no neighbour shares the tag (its edge holds no other node), the tag's edge is the
+    # one that leaves the corner in the direction of travel, the normal turned
+    # counterclockwise (the convention of sspheat.domains): the bisector with that edge's
+    # data gave 4-8 % on a quadratic on a 40- or 64-gon at one node per edge
+    lone = np.flatnonzero(~same.any(axis=1))
+    ahead = np.einsum("nkd,nd->nk", chords[corners[lone]],
+                      np.stack([-normals[corners[lone], 1], normals[corners[lone], 0]], axis=-1))
+    forward = np.argmax(ahead, axis=1)
+    edge_normals[lone] = perpendicular[lone, forward]
+    # two nodes ahead of the bisector is no vertex with an edge each way: keep the bisector
+    unclear = (ahead > 0).all(axis=1) | (ahead < 0).all(axis=1)
+    edge_normals[lone[unclear]] = normals[corners[lone[unclear]]]
     within = same.all(axis=1)
     both = perpendicular[within].sum(axis=1)
     edge_normals[within] = both / np.linalg.norm(both, axis=1, keepdims=True)

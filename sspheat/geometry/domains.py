@@ -66,6 +66,7 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 
 from .._validation import as_points, check_finite, positive_number, real_array
 from .nodes import EXTENT_RANGE
@@ -361,6 +362,11 @@ class PolygonLoop:
         """``(xmin, ymin, xmax, ymax)``."""
         return (*map(float, self.vertices.min(axis=0)), *map(float, self.vertices.max(axis=0)))
 
+    @property
+    def corners(self):
+        """The vertices that are corners (see :data:`CORNER_ANGLE`), shape (K, 2)."""
+        return self.vertices[_corner_vertices(self.vertices, np.asarray(self.tags))]
+
     @cached_property
     def _shape(self):
         shape = shapely.Polygon(self.vertices)
@@ -387,11 +393,8 @@ class PolygonLoop:
         edges = np.roll(vertices, -1, axis=0) - vertices
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         edge_normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / lengths[:, None]
-        before = np.roll(edges, 1, axis=0)
-        turn = np.arctan2(before[:, 0] * edges[:, 1] - before[:, 1] * edges[:, 0],
-                          np.einsum("ij,ij->i", before, edges))
         tags = np.asarray(tags)
-        corner = (np.abs(turn) >= CORNER_ANGLE) | (tags != np.roll(tags, 1))
+        corner = _corner_vertices(vertices, tags)
         corner[0] |= not corner.any()
         # edges in order from the first corner; chain c runs from corner c to corner c + 1
         edge = np.roll(np.arange(len(edges)), -int(np.argmax(corner)))
@@ -415,6 +418,16 @@ class PolygonLoop:
         at_corner = t == 0.0
         normals[at_corner] = corner_normals(edge_normals)[edge[first_edge[piece[at_corner]]]]
         return points, tags[on_edge], normals
+
+
+def _corner_vertices(vertices, tags):
+    """Which vertices of a loop (vertex k starts edge k, of tag ``tags[k]``) are corners:
+    the boundary turns there by :data:`CORNER_ANGLE` or more, or the tag changes."""
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    before = np.roll(edges, 1, axis=0)
+    turn = np.arctan2(before[:, 0] * edges[:, 1] - before[:, 1] * edges[:, 0],
+                      np.einsum("ij,ij->i", before, edges))
+    return (np.abs(turn) >= CORNER_ANGLE) | (tags != np.roll(tags, 1))
 
 
 def _reversed_loop(vertices, tags):
@@ -446,6 +459,11 @@ class CircleLoop:
     def tags(self):
         """The loop's one tag, as a tuple like :attr:`PolygonLoop.tags`."""
         return (self.tag,)
+
+    @property
+    def corners(self):
+        """A circle has none: an empty array of shape (0, 2)."""
+        return np.zeros((0, 2))
 
     @property
     def area(self):
@@ -590,6 +608,39 @@ class Domain:
     def tags(self):
         """The boundary tags, each once, outer loop first."""
         return tuple(dict.fromkeys(tag for loop in self.loops for tag in loop.tags))
+
+    @property
+    def corners(self):
+        """The corners of all loops, shape (K, 2): the polygon vertices where the boundary
+        turns by :data:`CORNER_ANGLE` or more or the tag changes (circles have none). Every
+        corner is a node of :meth:`boundary_nodes`."""
+        return np.concatenate([loop.corners for loop in self.loops])
+
+    def corner_mask(self, points, tolerance=1e-12):
+        """Which of ``points`` are corners of the domain, for :class:`sspheat.NodeSet`'s ``corners``.
+
+        Parameters
+        ----------
+        points : array_like, shape (K, 2)
+        tolerance : float
+            A point within this fraction of the domain's size of a corner is at it.
+
+        Returns
+        -------
+        ndarray of bool, shape (K,)
+
+        Examples
+        --------
+        >>> from sspheat import domains
+        >>> domains.rectangle().corner_mask([[0, 0], [0.5, 0], [1, 1]]).tolist()
+        [True, False, True]
+        """
+        points = as_points(points, "points")
+        corners = self.corners
+        if len(corners) == 0:
+            return np.zeros(len(points), dtype=bool)
+        distance, _ = cKDTree(corners).query(points)
+        return distance <= positive_number(tolerance, "tolerance") * self._size
 
     @property
     def area(self):

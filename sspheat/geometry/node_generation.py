@@ -75,7 +75,8 @@ def scattered_nodes(domain, spacing, seed=0):
     -------
     NodeSet
         The boundary nodes of :meth:`Domain.boundary_nodes` first (tags and
-        outward normals from it), then the interior nodes (tag ``""``, normal NaN).
+        outward normals from it, ``corners`` at the domain's corners), then the
+        interior nodes (tag ``""``, normal NaN).
 
     Notes
     -----
@@ -156,7 +157,9 @@ def scattered_nodes(domain, spacing, seed=0):
     return NodeSet(np.concatenate([boundary.points, interior]),
                    np.arange(n_b + n_i) < n_b,
                    np.concatenate([boundary.tags, np.full(n_i, "")]),
-                   np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]))
+                   np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]),
+                   corners=np.concatenate([domain.corner_mask(boundary.points),
+                                           np.zeros(n_i, dtype=bool)]))
 
 
 def _check_resolution(domain, smallest):

@@ -94,6 +94,14 @@ class NodeSet:
         that needs a triangulation of the nodes (the FEM reference, error
         quadrature) then uses this mesh instead of making one. Default None:
         the node set is not a mesh's.
+    corners : array_like of bool, shape (M,), optional, keyword-only
+        True at the boundary particles that are corners of the domain (polygon
+        vertices; :meth:`sspheat.domains.Domain.corner_mask` tells them).
+        :func:`sspheat.scattered_nodes`, :func:`uniform_grid` and
+        :func:`perturbed_grid` fill it in. The flux rows treat exactly these
+        nodes as corners (:mod:`sspheat.equations.boundary_rows`); with the
+        default None they find corners from the nodes' geometry instead, which
+        misses the obtuse vertices of polygons with more than about 30 sides.
 
     Attributes
     ----------
@@ -129,6 +137,7 @@ class NodeSet:
     normals: np.ndarray = None
     spacing_rule: str = field(default="neighbours", kw_only=True)
     cells: np.ndarray = field(default=None, kw_only=True, repr=False)
+    corners: np.ndarray = field(default=None, kw_only=True, repr=False)
     spacing: np.ndarray = field(init=False, repr=False)
     nearest_distance: np.ndarray = field(init=False, repr=False)
     origin: np.ndarray = field(init=False, repr=False)
@@ -142,6 +151,7 @@ class NodeSet:
         tags, normals = _tags_and_normals(self.tags, self.normals, boundary)
         one_of(self.spacing_rule, SPACING_RULES, "spacing_rule")
         cells = _triangles(self.cells, points.shape[0])
+        corners = _corner_mask(self.corners, boundary)
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
         origin, scale = _normalisation(points)
@@ -155,9 +165,10 @@ class NodeSet:
                           ("nearest_distance", nearest), ("origin", origin)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        if cells is not None:
-            cells.setflags(write=False)
-        object.__setattr__(self, "cells", cells)
+        for name, arr in (("cells", cells), ("corners", corners)):
+            if arr is not None:
+                arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
         object.__setattr__(self, "scale", scale)
         object.__setattr__(self, "search", search)
 
@@ -189,6 +200,23 @@ def _boundary_mask(boundary, n):
             raise ValueError("boundary must be a boolean mask (True on boundary nodes)")
         boundary = boundary.astype(bool)
     return boundary.copy()
+
+
+def _corner_mask(corners, boundary):
+    """The validated corner mask (a new bool array, True only on boundary nodes), or None."""
+    if corners is None:
+        return None
+    refuse_masked(corners, "corners")
+    corners = np.asarray(corners)
+    if corners.shape != boundary.shape or corners.dtype != bool:
+        raise ValueError(f"corners must be a boolean mask with one entry per point, shape "
+                         f"{boundary.shape} (True at the boundary nodes that are corners of "
+                         f"the domain), got {corners.dtype} values of shape {corners.shape}")
+    off = np.flatnonzero(corners & ~boundary)
+    if off.size:
+        raise ValueError(f"corners marks node {int(off[0])}, which is not a boundary node "
+                         f"({off.size} such node(s)); corners are boundary nodes")
+    return corners.copy()
 
 
 def _normalisation(points):
@@ -358,8 +386,9 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     tags = np.full((ny, nx), "", dtype="<U6")
     tags[:, 0], tags[:, -1], tags[-1, :], tags[0, :] = "left", "right", "top", "bottom"
     tags[0, -1], tags[-1, 0] = "right", "left"
+    corners = ((i == 0) | (i == nx - 1)) & ((j == 0) | (j == ny - 1))
     return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(), tags.ravel(),
-                   normals, spacing_rule="nearest")
+                   normals, spacing_rule="nearest", corners=corners.ravel())
 
 
 def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="neighbours"):
@@ -392,4 +421,5 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="nei
     rng = np.random.default_rng(seed)
     offsets = rng.uniform(-fraction, fraction, size=grid.points.shape) * step
     points = grid.points + np.where(grid.boundary[:, None], 0.0, offsets)
-    return NodeSet(points, grid.boundary, grid.tags, grid.normals, spacing_rule=spacing_rule)
+    return NodeSet(points, grid.boundary, grid.tags, grid.normals, spacing_rule=spacing_rule,
+                   corners=grid.corners)
