@@ -145,10 +145,11 @@ def test_poles_between_samples_and_huge_powers_are_refused(text, domain, why):
 
 STEEP = [   # smooth on their domains, some steep or nearly singular just outside them
     ("exp(10*x)", None), ("exp(x*y)*sin(y)", None), ("1/(1+25*x**2)", None),
-    ("tanh(50*(x-0.5))", None), ("log(x+0.01)", None), ("sqrt(x+0.01)", None),
-    ("atan(100*(x-0.5))", None), ("1/(x+0.001)", None), ("x**100", None),
-    ("sqrt((x+0.5)**2)", None), ("exp(-100*((x-0.5)**2+(y-0.5)**2))", None),
-    ("1/(x**2+y**2+1e-6)", domains.disc(1.0)), ("log(x*x+y*y)", domains.annulus(0.5, 1.0)),
+    ("tanh(50*(x-0.5))", None), ("sqrt((x+0.5)**2)", None),
+    ("exp(-100*((x-0.5)**2+(y-0.5)**2))", None), ("log(x*x+y*y)", domains.annulus(0.5, 1.0)),
+    ("exp(20*x)", None), ("x**20", None), ("x**50", None), ("1/(x+1.1)", domains.disc(1.0)),
+    ("exp(10*x)", domains.disc(1.0)), ("exp(x*y)*sin(y)", domains.annulus(0.5, 1.0)),
+    ("(x**5+y**5)/20", None), ("exp(x)+exp(y)", None), ("sin(10*x)*sin(10*y)", None),
 ]
 
 
@@ -157,6 +158,42 @@ def test_steep_smooth_formulas_are_accepted(text, domain):
     p = manufactured(text, domain=domain)
     x, y = np.array([0.3, 0.7]), np.array([0.6, 0.2])
     assert np.all(np.isfinite(p.source(x, y)))
+
+
+def _expanded_reciprocal(product):
+    import sympy
+    x, y = sympy.symbols("x y")
+    return "1/(" + str(sympy.expand(eval(product, {"x": x, "y": y, "sin": sympy.sin}))) + ")"
+
+
+NEAR_SINGULAR = [   # issue 13, N4 and N6: nothing vanishes, but a factor is near zero
+    (_expanded_reciprocal("((x-.75)**2+(y-.1)**2)*(x**2+y**2-.25+1e-6)"),
+     domains.annulus(0.5, 1.0)),                                     # 153 % before
+    (_expanded_reciprocal("((x-.3)**2+(y-.2)**2)*(1.000001-x**2-y**2)"), domains.disc(1.0)),
+    (_expanded_reciprocal("((x-.31234)**2+(y-1.1234)**2)*(sin(20*x)**2+1e-6)"), None),
+    ("1/(x+1+1e-9)", domains.disc(1.0)), ("log(1.0000001-x**2-y**2)", domains.disc(1.0)),
+    ("1/(x**2+y**2-0.25+1e-3)", domains.annulus(0.5, 1.0)),
+    # accepted before as steep; they vary on scales of 1e-3 to 1e-2 of the domain
+    ("log(x+0.01)", None), ("sqrt(x+0.01)", None), ("atan(100*(x-0.5))", None),
+    ("1/(x+0.001)", None), ("x**100", None), ("1/(x**2+y**2+1e-6)", domains.disc(1.0)),
+]
+
+
+@pytest.mark.parametrize("text, domain", NEAR_SINGULAR, ids=range(len(NEAR_SINGULAR)))
+def test_formulas_that_vary_below_the_sample_scale_are_refused(text, domain):
+    # measured root-mean-square changes between the two sample levels: 0.22-0.97 (at most
+    # 0.10 for the accepted STEEP ones)
+    with pytest.raises(ValueError, match="is not resolvable on the domain: the root mean "
+                                         "square of its .* varies on a scale below about"):
+        manufactured(text, domain=domain)
+
+
+def test_a_variation_at_the_round_off_of_the_values_is_named():
+    square = domains.polygon(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) + 1e15)
+    with pytest.raises(ValueError, match="at the round-off of its values.*translate the domain"):
+        manufactured("x", domain=square)
+    with pytest.raises(ValueError, match="constant on the domain"):
+        manufactured("sin(x)**2 + cos(x)**2", domain=square)
 
 
 def test_log_is_fine_on_a_domain_away_from_its_singularity():

@@ -70,6 +70,19 @@ magnitude counts as constant."""
 MAX_EXPONENT = 100
 """Largest magnitude of a constant power of x and y (``x**100``): ``x**10**10`` is 0 on the
 domain but for a layer at x = 1 that no node set resolves."""
+RESOLUTION_SAMPLES = 2 * SAMPLES - 1
+"""Grid points per side of the finer sample set of the resolution check (its grid holds that of
+:data:`SAMPLES`)."""
+RESOLUTION_TOLERANCE = 0.15
+"""Largest relative change of the root mean square of the solution or the source over the
+domain between the sample sets of :data:`SAMPLES` and :data:`RESOLUTION_SAMPLES` points a side
+(see :func:`_check_resolved`). Measured changes (the larger of T's and p's): at most 0.023 for
+exp(10*x), exp(20*x), x**20, exp(x*y)*sin(y), the grid problems' solutions, a Gaussian of
+width 0.1 and sin(10x)sin(10y); 0.077 for 1/(x+1.1) and 0.10 for x**50 (accepted); 0.22 for
+x**100, 0.26 for 1/(x+1.01) on the unit disc, 0.23-0.97 for near-zero factors of 1e-9 to 3e-2
+along the disc's or the annulus's circles or at a point of them, and 0.29-0.35 for the
+issue's expanded products (refused). A narrow valley that the samples straddle alike on
+both levels can still pass (1/(sin(23x)**2 + 1e-3) on [0, 1] x [0, 2]: 0.089)."""
 ZERO_TOLERANCE = 1e-10
 """A guard (a denominator, the argument of a log, sqrt, Abs, the cosine under a tan) whose
 magnitude, minimised around its smallest sample, falls to this fraction of its largest sample
@@ -312,21 +325,85 @@ def _field(expression, symbols):
     return evaluate
 
 
-def _sample_points(domain):
+def _sample_points(domain, samples=SAMPLES):
     """Points of the domain and of its boundary at which a formula must be finite.
 
     Returns
     -------
     points : ndarray, shape (K, 2)
+        The points of a grid of ``samples`` a side of the bounding box that lie
+        in the domain, then boundary nodes at ``1 / samples`` of its size.
     spacing : float
         The spacing of the grid of interior points.
     """
     x0, y0, x1, y1 = domain.bounding_box
-    gx, gy = np.meshgrid(np.linspace(x0, x1, SAMPLES), np.linspace(y0, y1, SAMPLES))
+    gx, gy = np.meshgrid(np.linspace(x0, x1, samples), np.linspace(y0, y1, samples))
     grid = np.column_stack([gx.ravel(), gy.ravel()])
-    spacing = min(max(x1 - x0, y1 - y0) / SAMPLES, domain.inradius)
+    spacing = min(max(x1 - x0, y1 - y0) / samples, domain.inradius)
     points = np.vstack([grid[domain.contains(grid)], domain.boundary_nodes(spacing).points])
-    return points, max(x1 - x0, y1 - y0) / (SAMPLES - 1)
+    return points, max(x1 - x0, y1 - y0) / (samples - 1)
+
+
+def _vertex_weights(points, domain):
+    """Quadrature weights of ``points`` over the domain, summing to 1.
+
+    The vertex rule (each point weighs a third of the area of its triangles)
+    on the Delaunay triangulation of the points, in coordinates normalised by the
+    domain's size, without the triangles whose centroid lies outside the domain:
+    second order for a smooth field, boundary included.
+    """
+    from scipy.spatial import Delaunay
+
+    x0, y0, x1, y1 = domain.bounding_box
+    unit = (points - [x0, y0]) / max(x1 - x0, y1 - y0)
+    # qhull is several times slower on a grid's cocircular points: triangulate them moved by
+    # round-off-sized offsets (any triangulation of the points serves the rule)
+    shaken = unit + np.random.default_rng(0).uniform(-1e-9, 1e-9, unit.shape)
+    triangles = Delaunay(shaken).simplices
+    triangles = triangles[domain.contains(points[triangles].mean(axis=1))]
+    a, b, c = (unit[triangles[:, k]] for k in range(3))
+    area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                        - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    weight = np.bincount(triangles.ravel(), np.repeat(area / 3.0, 3), minlength=len(points))
+    return weight / weight.sum()
+
+
+def _rms(values, weights):
+    """The root mean square of ``values`` with quadrature ``weights``, scaled by the largest
+    magnitude so that neither squares nor sums overflow."""
+    largest = float(np.max(np.abs(values)))
+    return 0.0 if largest == 0.0 else largest * float(np.sqrt(weights @ (values / largest) ** 2))
+
+
+def _check_resolved(text, fields, domain, points):
+    """Raise unless the root mean squares of the solution and the source over the domain
+    agree on the sample points and on those of :data:`RESOLUTION_SAMPLES` a side.
+
+    A formula with a near-zero factor along a curve or at a point (a pole just
+    outside the domain, ``1/(x + 1 + 1e-9)`` on the unit disc) passes the guards
+    (nothing vanishes) but varies on a scale below any sample spacing: its norms
+    then depend on where the samples fall, and the measured errors of a solver
+    on it mean nothing.
+    """
+    fine, _ = _sample_points(domain, RESOLUTION_SAMPLES)
+    x0, y0, x1, y1 = domain.bounding_box
+    scale = max(x1 - x0, y1 - y0) / (RESOLUTION_SAMPLES - 1)
+    levels = [(p, _vertex_weights(p, domain)) for p in (points, fine)]
+    rms = {name: [_rms(fields[name](*p.T), w) for p, w in levels]
+           for name in ("solution", "Laplacian (the source)")}
+    for name, (coarse, finer) in rms.items():
+        change = abs(finer - coarse) / max(finer, coarse, np.finfo(float).tiny)
+        # a source at round-off (a harmonic T whose Laplacian sympy did not cancel) is 0
+        negligible = max(finer, coarse) <= FLAT_TOLERANCE * rms["solution"][1] / scale ** 2
+        if change > RESOLUTION_TOLERANCE and not negligible:
+            raise ValueError(f"{text!r} is not resolvable on the domain: the root mean square "
+                             f"of its {name} is {coarse:.3g} on a grid of {SAMPLES} points a "
+                             f"side and {finer:.3g} on one of {RESOLUTION_SAMPLES} (a change of "
+                             f"{change:.0%}, at most {RESOLUTION_TOLERANCE:.0%} allowed): it "
+                             f"varies on a scale below about {scale:.3g}, as near a pole or "
+                             "a near-zero factor just outside the domain or along a curve in "
+                             "it, so its measured errors would be wrong without a warning; "
+                             "choose a formula that is smooth on the scale of the domain")
 
 
 def _guards(expressions):
@@ -462,8 +539,20 @@ def _check_on_domain(text, fields, guards, domain):
     values = fields["solution"](*points.T)
     largest = float(np.max(np.abs(values)))
     if not np.ptp(values) > FLAT_TOLERANCE * largest:
-        raise ValueError(f"{text!r} is constant on the domain (it does not depend on x and y "
-                         "there): a manufactured solution must vary")
+        # a varying T changes by about its gradient times the domain's size; the round-off
+        # of a constant (sin(x)**2 + cos(x)**2) has no gradient
+        x0, y0, x1, y1 = domain.bounding_box
+        slope = np.hypot(fields["x-derivative"](*points.T), fields["y-derivative"](*points.T))
+        if not float(np.max(slope)) * max(x1 - x0, y1 - y0) > 0.5 * np.ptp(values):
+            raise ValueError(f"{text!r} is constant on the domain (it does not depend on x and "
+                             "y there): a manufactured solution must vary")
+        raise ValueError(f"{text!r} varies on the domain by {np.ptp(values):.3g}, only "
+                         f"{np.ptp(values) / largest:.1e} of its magnitude ({largest:.3g}), "
+                         f"at most {FLAT_TOLERANCE:g} of it: that variation is at the "
+                         "round-off of its values, so no solver's error relative to it can "
+                         "be measured; translate the domain toward the origin or subtract "
+                         "the constant part from the formula")
+    _check_resolved(text, fields, domain, points)
 
 
 def _boundary_kinds(boundary, tags):
@@ -524,7 +613,9 @@ def manufactured(expression, domain=None, boundary=None, a=1.0, b=2.0):
         on a grid of :data:`SAMPLES` points a side and on boundary nodes), has
         a pole, branch point or kink between those points (a denominator, the
         argument of a log, sqrt or Abs, or the cosine under a tan that
-        vanishes in the domain: see :func:`_guards`), or is constant there; a tag the domain lacks; a
+        vanishes in the domain: see :func:`_guards`), varies on a scale the samples do not
+        resolve (a near-zero factor: see :func:`_check_resolved`), or is constant there
+        (or varies only at the round-off of its values); a tag the domain lacks; a
         condition that is none of the three kinds; no condition that fixes
         the temperature level (all Neumann).
     """
