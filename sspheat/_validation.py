@@ -101,7 +101,10 @@ def evaluate_field(function, x, y, name):
     if not callable(function):
         raise TypeError(f"{name} must be a callable f(x, y), got {type(function).__name__}")
     values = function(x, y)
-    if _dtype_kind(values) == "b":
+    kind = _dtype_kind(values)
+    if kind == "O":   # an object array of bools converts to numbers without a word
+        kind = "b" if any(isinstance(v, (bool, np.bool_)) for v in np.ravel(values)) else "O"
+    if kind == "b":
         raise TypeError(f"{name}(x, y) returned booleans (a mask?); return numbers, such as "
                         "np.where(mask, 1.0, 0.0)")
     return field_values(values, x.size, f"{name}(x, y)")
@@ -166,8 +169,15 @@ def refuse_booleans(values, name):
     Traceback (most recent call last):
     ...
     TypeError: numerical values must be numbers, got booleans (a mask?); pass the values themselves
+    >>> refuse_booleans(np.array([[True, False]], dtype=object), "xy")
+    Traceback (most recent call last):
+    ...
+    TypeError: xy must be numbers, got booleans (a mask?); pass the values themselves
     """
-    if _dtype_kind(values) == "b":
+    kind = _dtype_kind(values)
+    if kind == "O":   # an object array of bools converts to numbers without a word
+        kind = "b" if any(isinstance(v, (bool, np.bool_)) for v in np.ravel(values)) else "O"
+    if kind == "b":
         raise TypeError(f"{name} must be numbers, got booleans (a mask?); pass the values "
                         "themselves")
 

@@ -240,3 +240,34 @@ def test_boolean_points_are_refused_where_a_field_is_evaluated():
     sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet)
     with pytest.raises(TypeError, match="got booleans"):
         sol.evaluate(np.array([[True, False]]))
+
+
+def _disc_solution(with_domain=True):
+    nodes = sspheat.scattered_nodes(sspheat.domains.disc(1.0), 0.1, seed=0)
+    if not with_domain:
+        nodes = sspheat.NodeSet(nodes.points, nodes.boundary, nodes.tags, nodes.normals)
+    return sspheat.solve_poisson(nodes, lambda x, y: 0 * x, lambda x, y: x)
+
+
+def test_evaluating_outside_the_node_sets_domain_is_refused():
+    # W22: (0.8, 0.8) is inside the bounding box, 0.13 outside the disc: extrapolated before
+    sol = _disc_solution()
+    with pytest.raises(ValueError, match="outside the node set's domain"):
+        sol.evaluate([[0.8, 0.8]])
+    assert sol.evaluate([[0.3, 0.2], [1.0, 0.0]]).shape == (2,)   # inside, on the boundary
+
+
+def test_evaluating_far_from_a_node_set_without_domain_is_refused():
+    # (0.9, 0.9) is 0.27 from the nearest node, whose 8th neighbour is 0.20 away
+    sol = _disc_solution(with_domain=False)
+    with pytest.raises(ValueError, match="farther than that node's 8th neighbour"):
+        sol.evaluate([[0.9, 0.9]], stencil_policy="grow")
+
+
+def test_object_arrays_of_booleans_and_boolean_normals_are_refused():
+    sol = _disc_solution()
+    with pytest.raises(TypeError, match="got booleans"):
+        sol.evaluate(np.array([[True, False]], dtype=object))
+    grid = sspheat.uniform_grid(4, 4)
+    with pytest.raises(TypeError, match="normals must be numbers, got booleans"):
+        sspheat.NodeSet(grid.points, grid.boundary, grid.tags, np.zeros((16, 2), dtype=bool))

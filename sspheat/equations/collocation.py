@@ -161,16 +161,58 @@ class Solution:
             raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies outside "
                              f"the node set's bounding box ({outside.size} point(s) in all): "
                              "SSPH would extrapolate there")
+        if self.nodes.domain is not None:
+            outside = np.flatnonzero(~self.nodes.domain.covers(points))
+            if outside.size:
+                i = int(outside[0])
+                raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies "
+                                 f"outside the node set's domain ({outside.size} point(s) in "
+                                 "all): SSPH would extrapolate there; evaluate inside the domain")
+        self._refuse_far_from_nodes(points, unit)
         points, spacing = _evaluation_points(self.nodes, points, None)
         return _operators(self.nodes, points, spacing,
                           _resolve_derivatives(derivatives, settings.order), settings, "points")
+
+    def _refuse_far_from_nodes(self, points, unit):
+        """Raise if a point is farther from its nearest node than that node is from its
+        :data:`~sspheat.geometry.nodes.NEIGHBOUR_RANK`-th nearest other node.
+
+        Inside the node cloud a point is within about one spacing of a node (at
+        most 1.6 times the nearest-neighbour distance at the centre of a 1:3 grid
+        cell, 3.2 times it to the 8th neighbour); farther out it lies outside the
+        region the nodes fill (outside a disc, in a corner of its bounding box),
+        where SSPH would extrapolate.
+        """
+        from scipy.spatial import cKDTree
+
+        from ..geometry.nodes import NEIGHBOUR_RANK
+
+        tree = cKDTree(self.nodes.search.points)
+        distance, nearest = tree.query(unit)
+        rank = min(NEIGHBOUR_RANK, len(self.nodes) - 1)
+        reach = tree.query(self.nodes.search.points[nearest], k=rank + 1)[0][:, rank]
+        far = np.flatnonzero(distance > reach)
+        if far.size:
+            i = int(far[0])
+            raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) is "
+                             f"{distance[i] * self.nodes.scale:.3g} from its nearest node, "
+                             f"farther than that node's {rank}th neighbour "
+                             f"({reach[i] * self.nodes.scale:.3g}; {far.size} point(s) in all): "
+                             "it lies outside the region the nodes fill, where SSPH would "
+                             "extrapolate; evaluate inside the domain")
 
     def evaluate(self, xy, stencil_policy=None):
         """The SSPH field, the kernel estimate Q1, at arbitrary points ``xy`` of shape (K, 2).
 
         Points on or next to the boundary may have too few particles in their
         support (at d = 2 on a grid edge, all of them lie on two lines); they
-        raise :class:`StencilError` unless ``stencil_policy="grow"``.
+        raise :class:`StencilError` unless ``stencil_policy="grow"``. Points
+        outside the node set's bounding box, or farther from their nearest node
+        than that node's 8th neighbour (outside a disc, in a corner of its
+        bounding box), raise ValueError: SSPH would extrapolate there; so do
+        points outside the node set's ``domain`` where it has one
+        (:func:`sspheat.scattered_nodes`, the grids). Without a domain, points
+        just outside it, closer to a boundary node than that, are evaluated.
         """
         return self.operators(xy, ("value",), stencil_policy)["value"] @ self.temperature
 

@@ -691,6 +691,28 @@ class Domain:
             inside &= ~hole.inside(points, closed=True)
         return inside
 
+    def covers(self, points, tolerance=1e-9):
+        """Whether each point lies in the closed domain, up to ``tolerance`` of its size.
+
+        Examples
+        --------
+        >>> from sspheat import domains
+        >>> domains.disc().covers([[0.0, 0.0], [1.0, 0.0], [0.8, 0.8]]).tolist()
+        [True, True, False]
+        """
+        points = as_points(points, "points")
+        distance = np.full(len(points), np.inf)
+        for loop in self.loops:
+            if isinstance(loop, CircleLoop):
+                gap = np.abs(np.hypot(points[:, 0] - loop.center[0],
+                                      points[:, 1] - loop.center[1]) - loop.radius)
+            else:
+                gap = shapely.distance(loop.approximation(False).exterior,
+                                       shapely.points(points))
+            distance = np.minimum(distance, gap)
+        margin = positive_number(tolerance, "tolerance") * self._size
+        return self.contains(points) | (distance <= margin)
+
     def boundary_nodes(self, spacing):
         """Nodes along every boundary loop, corners included, with their tags and normals.
 

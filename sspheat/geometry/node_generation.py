@@ -159,7 +159,7 @@ def scattered_nodes(domain, spacing, seed=0):
                    np.concatenate([boundary.tags, np.full(n_i, "")]),
                    np.concatenate([boundary.normals, np.full((n_i, 2), np.nan)]),
                    corners=np.concatenate([domain.corner_mask(boundary.points),
-                                           np.zeros(n_i, dtype=bool)]))
+                                           np.zeros(n_i, dtype=bool)]), domain=domain)
 
 
 def _check_resolution(domain, smallest):

@@ -94,6 +94,10 @@ class NodeSet:
         that needs a triangulation of the nodes (the FEM reference, error
         quadrature) then uses this mesh instead of making one. Default None:
         the node set is not a mesh's.
+    domain : sspheat.domains.Domain, optional, keyword-only
+        The domain the particles fill, if known (:func:`sspheat.scattered_nodes`
+        and the grids give it): :meth:`sspheat.Solution.evaluate` then refuses
+        points outside it. Default None.
     corners : array_like of bool, shape (M,), optional, keyword-only
         True at the boundary particles that are corners of the domain (polygon
         vertices; :meth:`sspheat.domains.Domain.corner_mask` tells them).
@@ -138,6 +142,7 @@ class NodeSet:
     spacing_rule: str = field(default="neighbours", kw_only=True)
     cells: np.ndarray = field(default=None, kw_only=True, repr=False)
     corners: np.ndarray = field(default=None, kw_only=True, repr=False)
+    domain: object = field(default=None, kw_only=True, repr=False)
     spacing: np.ndarray = field(init=False, repr=False)
     nearest_distance: np.ndarray = field(init=False, repr=False)
     origin: np.ndarray = field(init=False, repr=False)
@@ -152,6 +157,7 @@ class NodeSet:
         one_of(self.spacing_rule, SPACING_RULES, "spacing_rule")
         cells = _triangles(self.cells, points.shape[0])
         corners = _corner_mask(self.corners, boundary)
+        _check_domain(self.domain)
         if points.shape[0] < 2:
             raise ValueError("a NodeSet needs at least two points to define a spacing")
         origin, scale = _normalisation(points)
@@ -200,6 +206,14 @@ def _boundary_mask(boundary, n):
             raise ValueError("boundary must be a boolean mask (True on boundary nodes)")
         boundary = boundary.astype(bool)
     return boundary.copy()
+
+
+def _check_domain(domain):
+    from .domains import Domain
+
+    if domain is not None and not isinstance(domain, Domain):
+        raise TypeError(f"domain must be a sspheat.domains.Domain or None, got "
+                        f"{type(domain).__name__}")
 
 
 def _corner_mask(corners, boundary):
@@ -265,6 +279,7 @@ def _tags_and_normals(tags, normals, boundary):
         tags = tags.copy()
     if normals is None:
         return tags, np.full((m, 2), np.nan)
+    refuse_booleans(normals, "normals")
     normals = np.array(normals, dtype=float)
     if normals.shape != (m, 2):
         raise ValueError(f"normals must have shape ({m}, 2), one vector per point, "
@@ -387,8 +402,11 @@ def uniform_grid(nx, ny, a=1.0, b=1.0):
     tags[:, 0], tags[:, -1], tags[-1, :], tags[0, :] = "left", "right", "top", "bottom"
     tags[0, -1], tags[-1, 0] = "right", "left"
     corners = ((i == 0) | (i == nx - 1)) & ((j == 0) | (j == ny - 1))
+    from .domains import rectangle
+
     return NodeSet(np.column_stack([x.ravel(), y.ravel()]), boundary.ravel(), tags.ravel(),
-                   normals, spacing_rule="nearest", corners=corners.ravel())
+                   normals, spacing_rule="nearest", corners=corners.ravel(),
+                   domain=rectangle(a, b))
 
 
 def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="neighbours"):
@@ -422,4 +440,4 @@ def perturbed_grid(nx, ny, a=1.0, b=1.0, fraction=0.1, seed=0, spacing_rule="nei
     offsets = rng.uniform(-fraction, fraction, size=grid.points.shape) * step
     points = grid.points + np.where(grid.boundary[:, None], 0.0, offsets)
     return NodeSet(points, grid.boundary, grid.tags, grid.normals, spacing_rule=spacing_rule,
-                   corners=grid.corners)
+                   corners=grid.corners, domain=grid.domain)
