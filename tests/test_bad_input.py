@@ -252,7 +252,7 @@ def _disc_solution(with_domain=True):
 def test_evaluating_outside_the_node_sets_domain_is_refused():
     # W22: (0.8, 0.8) is inside the bounding box, 0.13 outside the disc: extrapolated before
     sol = _disc_solution()
-    with pytest.raises(ValueError, match="outside the node set's domain"):
+    with pytest.raises(ValueError, match="outside the node set.s domain by more than half a spacing"):
         sol.evaluate([[0.8, 0.8]])
     assert sol.evaluate([[0.3, 0.2], [1.0, 0.0]]).shape == (2,)   # inside, on the boundary
 

@@ -270,3 +270,18 @@ def test_the_corners_of_a_node_set_are_validated():
                         corners=np.arange(16) == 5)
     with pytest.raises(ValueError, match="boolean mask with one entry per point"):
         sspheat.NodeSet(grid.points, grid.boundary, corners=[0, 3])
+
+
+@pytest.mark.parametrize("degrees", [0.3, 1.0, 1.9])
+def test_normals_off_the_domains_are_refused_where_the_node_set_knows_its_domain(degrees):
+    # on the disc the chord test allows half the bend between nodes (1.9 degrees at spacing
+    # 0.05): 1-1.9 degrees cost 2.3-4.2 times the correct normals' error, silently
+    disc = domains.disc(1.0)
+    nodes = sspheat.scattered_nodes(disc, 0.05, seed=0)
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    tilted = sspheat.NodeSet(nodes.points, nodes.boundary, nodes.tags,
+                             nodes.normals @ np.array([[c, s], [-s, c]]), domain=disc)
+    p = problems.manufactured("exp(x*y)", domain=disc, boundary={"circle": ("robin", 1.0)})
+    with pytest.raises(ValueError, match="from the outward normal of the node set's domain"):
+        _error(tilted, p)
+    assert _error(nodes, p) < 0.12   # measured 0.1165 %

@@ -94,6 +94,14 @@ degrees on a Neumann edge of the square 24 to 85 times the error, and 1-1.9 degr
 14-28 times FEM P1's), hence a small bound on straight boundaries; where the boundary bends
 between the two chords, half the bend is allowed on top (:func:`check_normal_directions`),
 which covers the circles' uneven spacing and polygon vertices without a node."""
+MAX_DOMAIN_NORMAL_TILT = np.radians(0.2)
+"""Largest angle between a flux node's normal and the outward normal of the node set's
+``domain`` there, where the node set has one (corners aside). The generated normals are
+exact to rounding; the chord test above must allow half the bend between nodes, so on the
+disc at spacing 0.05 it accepted normals rotated by up to 1.9 degrees, which cost 1.2, 1.5,
+1.8, 2.3, 3.3 and 4.2 times the correct normals' error (Robin, exp(x*y), 0.117 %) at 0.3, 0.5,
+0.7, 1, 1.5 and 1.9 degrees; on the square's Neumann top, 0.3 and 0.5 degrees cost 1.5 and
+3.1 times (0.031 %)."""
 EDGE_LIMIT_STEP = 1e-3
 """The data of a flux corner within one tag are taken along its edge, at this fraction and
 twice it of the chord to the next node of that edge (see :func:`_edge_limit`)."""
@@ -323,6 +331,8 @@ def check_normal_directions(nodes, flux):
       angle of at least :data:`SMOOTH_CHORD_ANGLE` (not a corner), the normal
       must be within :data:`MAX_NORMAL_TILT` of perpendicular to their
       difference (the boundary's direction there);
+    - domain: where the node set has a ``domain``, the normal must be within
+      :data:`MAX_DOMAIN_NORMAL_TILT` of the domain's outward normal (corners aside);
     - outward: the mean of the unit offsets to the :data:`SIDE_NEIGHBOURS`
       nearest nodes must not have a component along the normal above
       :data:`MAX_OUTWARD_SIDE` (the neighbours lie on the inner side).
@@ -363,6 +373,8 @@ def check_normal_directions(nodes, flux):
             f"boundary nodes (at most {np.degrees(MAX_NORMAL_TILT):g} allowed away from "
             "corners, plus half the boundary's bend there): give outward unit normals, "
             "perpendicular to the boundary")
+    if nodes.domain is not None:
+        _check_against_domain(nodes, flux)
     k = min(SIDE_NEIGHBOURS + 1, len(nodes))
     _, near = cKDTree(unit).query(unit[flux], k=k)
     offsets = unit[near[:, 1:]] - unit[flux][:, None, :]
@@ -371,6 +383,25 @@ def check_normal_directions(nodes, flux):
     _refuse(nodes, flux, side > MAX_OUTWARD_SIDE, side, "points into the domain: the mean "
             "direction to its nearest nodes has a component of {:.2f} along it (at most "
             f"{MAX_OUTWARD_SIDE:g} with outward normals); flip the normals")
+
+
+def _check_against_domain(nodes, flux):
+    """Raise unless the normals of the flux nodes off the corners are within
+    :data:`MAX_DOMAIN_NORMAL_TILT` of the outward normals of the node set's domain."""
+    from ..geometry._boundary_pieces import BoundaryPieces
+
+    corner = (nodes.domain.corner_mask(nodes.points[flux]) if nodes.corners is None
+              else nodes.corners[flux])
+    at = flux[~corner]
+    if at.size == 0:
+        return
+    exact = BoundaryPieces(nodes.domain).outward_normals(nodes.points[at])
+    cosine = np.einsum("nd,nd->n", exact, nodes.normals[at])
+    tilt = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    _refuse(nodes, at, tilt > np.degrees(MAX_DOMAIN_NORMAL_TILT), tilt,
+            "is {:.2f} degrees from the outward normal of the node set's domain there (at most "
+            f"{np.degrees(MAX_DOMAIN_NORMAL_TILT):g} allowed): give the domain's outward unit "
+            "normals")
 
 
 def _refuse(nodes, flux, bad, measure, what):

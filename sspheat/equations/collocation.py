@@ -161,27 +161,21 @@ class Solution:
             raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies outside "
                              f"the node set's bounding box ({outside.size} point(s) in all): "
                              "SSPH would extrapolate there")
-        if self.nodes.domain is not None:
-            outside = np.flatnonzero(~self.nodes.domain.covers(points))
-            if outside.size:
-                i = int(outside[0])
-                raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies "
-                                 f"outside the node set's domain ({outside.size} point(s) in "
-                                 "all): SSPH would extrapolate there; evaluate inside the domain")
-        self._refuse_far_from_nodes(points, unit)
+        self._refuse_outside(points, unit)
         points, spacing = _evaluation_points(self.nodes, points, None)
         return _operators(self.nodes, points, spacing,
                           _resolve_derivatives(derivatives, settings.order), settings, "points")
 
-    def _refuse_far_from_nodes(self, points, unit):
-        """Raise if a point is farther from its nearest node than that node is from its
-        :data:`~sspheat.geometry.nodes.NEIGHBOUR_RANK`-th nearest other node.
+    def _refuse_outside(self, points, unit):
+        """Raise if a point lies outside the node set's domain by more than half the spacing
+        of its nearest node, or, without a domain, farther from its nearest node than that
+        node's :data:`~sspheat.geometry.nodes.NEIGHBOUR_RANK`-th nearest other node.
 
-        Inside the node cloud a point is within about one spacing of a node (at
-        most 1.6 times the nearest-neighbour distance at the centre of a 1:3 grid
-        cell, 3.2 times it to the 8th neighbour); farther out it lies outside the
-        region the nodes fill (outside a disc, in a corner of its bounding box),
-        where SSPH would extrapolate.
+        Half a spacing admits the quadrature points of a mesh on the nodes, whose chords
+        cut into a hole or outside a circle by about spacing^2 / (8 radius). Inside the
+        node cloud a point is within about one spacing of a node (at most 1.6 times the
+        nearest-neighbour distance at the centre of a 1:3 grid cell, 3.2 times it to the
+        8th neighbour); farther out it lies outside the region the nodes fill.
         """
         from scipy.spatial import cKDTree
 
@@ -189,6 +183,16 @@ class Solution:
 
         tree = cKDTree(self.nodes.search.points)
         distance, nearest = tree.query(unit)
+        if self.nodes.domain is not None:
+            margin = 0.5 * self.nodes.spacing[nearest]
+            outside = np.flatnonzero(~self.nodes.domain.covers(points, margin))
+            if outside.size:
+                i = int(outside[0])
+                raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies "
+                                 f"outside the node set's domain by more than half a spacing "
+                                 f"({margin[i]:.3g}; {outside.size} point(s) in all): SSPH "
+                                 "would extrapolate there; evaluate inside the domain")
+            return
         rank = min(NEIGHBOUR_RANK, len(self.nodes) - 1)
         reach = tree.query(self.nodes.search.points[nearest], k=rank + 1)[0][:, rank]
         far = np.flatnonzero(distance > reach)
@@ -209,10 +213,11 @@ class Solution:
         raise :class:`StencilError` unless ``stencil_policy="grow"``. Points
         outside the node set's bounding box, or farther from their nearest node
         than that node's 8th neighbour (outside a disc, in a corner of its
-        bounding box), raise ValueError: SSPH would extrapolate there; so do
-        points outside the node set's ``domain`` where it has one
-        (:func:`sspheat.scattered_nodes`, the grids). Without a domain, points
-        just outside it, closer to a boundary node than that, are evaluated.
+        bounding box), raise ValueError: SSPH would extrapolate there. Where the
+        node set has a ``domain`` (:func:`sspheat.scattered_nodes`, the grids),
+        points outside it by more than half a spacing raise instead; without
+        one, points just outside, closer to a boundary node than that, are
+        evaluated.
         """
         return self.operators(xy, ("value",), stencil_policy)["value"] @ self.temperature
 

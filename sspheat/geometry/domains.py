@@ -691,8 +691,15 @@ class Domain:
             inside &= ~hole.inside(points, closed=True)
         return inside
 
-    def covers(self, points, tolerance=1e-9):
-        """Whether each point lies in the closed domain, up to ``tolerance`` of its size.
+    def covers(self, points, margin=None):
+        """Whether each point lies in the closed domain or within ``margin`` of it.
+
+        Parameters
+        ----------
+        points : array_like, shape (K, 2)
+        margin : float or array_like of shape (K,), optional
+            Distances (in the points' units) by which a point may lie outside.
+            Default: 1e-9 of the domain's size (rounding).
 
         Examples
         --------
@@ -710,7 +717,7 @@ class Domain:
                 gap = shapely.distance(loop.approximation(False).exterior,
                                        shapely.points(points))
             distance = np.minimum(distance, gap)
-        margin = positive_number(tolerance, "tolerance") * self._size
+        margin = 1e-9 * self._size if margin is None else np.asarray(margin, dtype=float)
         return self.contains(points) | (distance <= margin)
 
     def boundary_nodes(self, spacing):
