@@ -150,6 +150,9 @@ STEEP = [   # smooth on their domains, some steep or nearly singular just outsid
     ("exp(20*x)", None), ("x**20", None), ("x**50", None), ("1/(x+1.1)", domains.disc(1.0)),
     ("exp(10*x)", domains.disc(1.0)), ("exp(x*y)*sin(y)", domains.annulus(0.5, 1.0)),
     ("(x**5+y**5)/20", None), ("exp(x)+exp(y)", None), ("sin(10*x)*sin(10*y)", None),
+    # vary on scales of about 1/200 of the domain: resolvable (root-mean-square changes 0.001-0.123)
+    ("log(x+0.01)", None), ("sqrt(x+0.01)", None), ("atan(100*(x-0.5))", None), ("x**100", None),
+    ("1/(sin(23*x)**2+1e-3)", None), ("1/(x**2+y**2-0.25+3e-2)", domains.annulus(0.5, 1.0)),
 ]
 
 
@@ -173,16 +176,15 @@ NEAR_SINGULAR = [   # issue 13, N4 and N6: nothing vanishes, but a factor is nea
     (_expanded_reciprocal("((x-.31234)**2+(y-1.1234)**2)*(sin(20*x)**2+1e-6)"), None),
     ("1/(x+1+1e-9)", domains.disc(1.0)), ("log(1.0000001-x**2-y**2)", domains.disc(1.0)),
     ("1/(x**2+y**2-0.25+1e-3)", domains.annulus(0.5, 1.0)),
-    # accepted before as steep; they vary on scales of 1e-3 to 1e-2 of the domain
-    ("log(x+0.01)", None), ("sqrt(x+0.01)", None), ("atan(100*(x-0.5))", None),
-    ("1/(x+0.001)", None), ("x**100", None), ("1/(x**2+y**2+1e-6)", domains.disc(1.0)),
+    # vary on scales of 1e-3 of the domain and below
+    ("1/(x+0.001)", None), ("1/(x**2+y**2+1e-6)", domains.disc(1.0)),
 ]
 
 
 @pytest.mark.parametrize("text, domain", NEAR_SINGULAR, ids=range(len(NEAR_SINGULAR)))
 def test_formulas_that_vary_below_the_sample_scale_are_refused(text, domain):
-    # measured root-mean-square changes between the two sample levels: 0.22-0.97 (at most
-    # 0.10 for the accepted STEEP ones)
+    # measured root-mean-square changes between the two sample levels: 0.24-1.0 (at most
+    # 0.123 for the accepted STEEP ones)
     with pytest.raises(ValueError, match="is not resolvable on the domain: the root mean "
                                          "square of its .* varies on a scale below about"):
         manufactured(text, domain=domain)

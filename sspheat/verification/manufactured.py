@@ -70,19 +70,20 @@ magnitude counts as constant."""
 MAX_EXPONENT = 100
 """Largest magnitude of a constant power of x and y (``x**100``): ``x**10**10`` is 0 on the
 domain but for a layer at x = 1 that no node set resolves."""
-RESOLUTION_SAMPLES = 2 * SAMPLES - 1
-"""Grid points per side of the finer sample set of the resolution check (its grid holds that of
-:data:`SAMPLES`)."""
+RESOLUTION_COARSE = 256
+"""Grid points per side of the coarser sample set of the resolution check; the finer one has
+``2 RESOLUTION_COARSE - 1`` (its grid holds the coarser one). A formula that varies on a
+scale below about 1/500 of the domain is refused: no study resolves it."""
 RESOLUTION_TOLERANCE = 0.15
 """Largest relative change of the root mean square of the solution or the source over the
-domain between the sample sets of :data:`SAMPLES` and :data:`RESOLUTION_SAMPLES` points a side
-(see :func:`_check_resolved`). Measured changes (the larger of T's and p's): at most 0.023 for
-exp(10*x), exp(20*x), x**20, exp(x*y)*sin(y), the grid problems' solutions, a Gaussian of
-width 0.1 and sin(10x)sin(10y); 0.077 for 1/(x+1.1) and 0.10 for x**50 (accepted); 0.22 for
-x**100, 0.26 for 1/(x+1.01) on the unit disc, 0.23-0.97 for near-zero factors of 1e-9 to 3e-2
-along the disc's or the annulus's circles or at a point of them, and 0.29-0.35 for the
-issue's expanded products (refused). A narrow valley that the samples straddle alike on
-both levels can still pass (1/(sin(23x)**2 + 1e-3) on [0, 1] x [0, 2]: 0.089)."""
+domain between the two sample sets of the resolution check (see :func:`_check_resolved`).
+Measured changes (the larger of T's and p's), on [0, 1] x [0, 2] unless named: at most 0.02
+for exp(10x), exp(20x), x**20, exp(xy) sin y, a Gaussian of width 0.1, sin(10x) sin(10y),
+1/(x+1.1) and atan(100(x-0.5)); 0.045 for x**50, 0.085 for x**100, 0.089 for sqrt(x+0.01),
+0.106 for 1/(sin(23x)**2+1e-3), 0.123 for log(x+0.01) and 0.085 for 1/(r**2-0.25+0.03) on
+the annulus (accepted); 0.15 for 1/(x+1.01) on the unit disc, 0.29 for 1/(x+0.001),
+0.29 for log(1.0000001-r**2) and 1.0 for 1/(x+1+1e-9) on the disc, 0.29 for
+1/(r**2-0.25+1e-4) on the annulus, and 0.29 for the issue's expanded products (refused)."""
 ZERO_TOLERANCE = 1e-10
 """A guard (a denominator, the argument of a log, sqrt, Abs, the cosine under a tan) whose
 magnitude, minimised around its smallest sample, falls to this fraction of its largest sample
@@ -336,36 +337,28 @@ def _sample_points(domain, samples=SAMPLES):
     spacing : float
         The spacing of the grid of interior points.
     """
+    points, _ = _sample_set(domain, samples)
     x0, y0, x1, y1 = domain.bounding_box
-    gx, gy = np.meshgrid(np.linspace(x0, x1, samples), np.linspace(y0, y1, samples))
-    grid = np.column_stack([gx.ravel(), gy.ravel()])
-    spacing = min(max(x1 - x0, y1 - y0) / samples, domain.inradius)
-    points = np.vstack([grid[domain.contains(grid)], domain.boundary_nodes(spacing).points])
     return points, max(x1 - x0, y1 - y0) / (samples - 1)
 
 
-def _vertex_weights(points, domain):
-    """Quadrature weights of ``points`` over the domain, summing to 1.
+def _sample_set(domain, samples):
+    """The sample points of :func:`_sample_points` and quadrature weights summing to 1.
 
-    The vertex rule (each point weighs a third of the area of its triangles)
-    on the Delaunay triangulation of the points, in coordinates normalised by the
-    domain's size, without the triangles whose centroid lies outside the domain:
-    second order for a smooth field, boundary included.
+    A grid point weighs its cell's area; a boundary node the strip of half a grid
+    spacing along its share of the boundary (the cells the grid loses at the
+    boundary, to first order): enough to compare norms between two levels, and O(K).
     """
-    from scipy.spatial import Delaunay
-
     x0, y0, x1, y1 = domain.bounding_box
-    unit = (points - [x0, y0]) / max(x1 - x0, y1 - y0)
-    # qhull is several times slower on a grid's cocircular points: triangulate them moved by
-    # round-off-sized offsets (any triangulation of the points serves the rule)
-    shaken = unit + np.random.default_rng(0).uniform(-1e-9, 1e-9, unit.shape)
-    triangles = Delaunay(shaken).simplices
-    triangles = triangles[domain.contains(points[triangles].mean(axis=1))]
-    a, b, c = (unit[triangles[:, k]] for k in range(3))
-    area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-                        - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
-    weight = np.bincount(triangles.ravel(), np.repeat(area / 3.0, 3), minlength=len(points))
-    return weight / weight.sum()
+    gx, gy = np.meshgrid(np.linspace(x0, x1, samples), np.linspace(y0, y1, samples))
+    grid = np.column_stack([gx.ravel(), gy.ravel()])
+    grid = grid[domain.contains(grid)]
+    spacing = min(max(x1 - x0, y1 - y0) / samples, domain.inradius)
+    boundary = domain.boundary_nodes(spacing).points
+    cell = (x1 - x0) / (samples - 1) * (y1 - y0) / (samples - 1)
+    strip = spacing * 0.5 * max(x1 - x0, y1 - y0) / (samples - 1)    # nodes ~spacing apart
+    weights = np.concatenate([np.full(len(grid), cell), np.full(len(boundary), strip)])
+    return np.vstack([grid, boundary]), weights / weights.sum()
 
 
 def _rms(values, weights):
@@ -375,9 +368,10 @@ def _rms(values, weights):
     return 0.0 if largest == 0.0 else largest * float(np.sqrt(weights @ (values / largest) ** 2))
 
 
-def _check_resolved(text, fields, domain, points):
+def _check_resolved(text, fields, domain):
     """Raise unless the root mean squares of the solution and the source over the domain
-    agree on the sample points and on those of :data:`RESOLUTION_SAMPLES` a side.
+    agree on the sample sets of :data:`RESOLUTION_COARSE` and ``2 RESOLUTION_COARSE - 1``
+    points a side.
 
     A formula with a near-zero factor along a curve or at a point (a pole just
     outside the domain, ``1/(x + 1 + 1e-9)`` on the unit disc) passes the guards
@@ -385,10 +379,10 @@ def _check_resolved(text, fields, domain, points):
     then depend on where the samples fall, and the measured errors of a solver
     on it mean nothing.
     """
-    fine, _ = _sample_points(domain, RESOLUTION_SAMPLES)
+    coarse_samples, fine_samples = RESOLUTION_COARSE, 2 * RESOLUTION_COARSE - 1
     x0, y0, x1, y1 = domain.bounding_box
-    scale = max(x1 - x0, y1 - y0) / (RESOLUTION_SAMPLES - 1)
-    levels = [(p, _vertex_weights(p, domain)) for p in (points, fine)]
+    scale = max(x1 - x0, y1 - y0) / (fine_samples - 1)
+    levels = [_sample_set(domain, n) for n in (coarse_samples, fine_samples)]
     rms = {name: [_rms(fields[name](*p.T), w) for p, w in levels]
            for name in ("solution", "Laplacian (the source)")}
     for name, (coarse, finer) in rms.items():
@@ -397,8 +391,8 @@ def _check_resolved(text, fields, domain, points):
         negligible = max(finer, coarse) <= FLAT_TOLERANCE * rms["solution"][1] / scale ** 2
         if change > RESOLUTION_TOLERANCE and not negligible:
             raise ValueError(f"{text!r} is not resolvable on the domain: the root mean square "
-                             f"of its {name} is {coarse:.3g} on a grid of {SAMPLES} points a "
-                             f"side and {finer:.3g} on one of {RESOLUTION_SAMPLES} (a change of "
+                             f"of its {name} is {coarse:.3g} on a grid of {coarse_samples} points a "
+                             f"side and {finer:.3g} on one of {fine_samples} (a change of "
                              f"{change:.0%}, at most {RESOLUTION_TOLERANCE:.0%} allowed): it "
                              f"varies on a scale below about {scale:.3g}, as near a pole or "
                              "a near-zero factor just outside the domain or along a curve in "
@@ -552,7 +546,7 @@ def _check_on_domain(text, fields, guards, domain):
                          "round-off of its values, so no solver's error relative to it can "
                          "be measured; translate the domain toward the origin or subtract "
                          "the constant part from the formula")
-    _check_resolved(text, fields, domain, points)
+    _check_resolved(text, fields, domain)
 
 
 def _boundary_kinds(boundary, tags):
