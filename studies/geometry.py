@@ -281,8 +281,7 @@ def rule_case(case):
     exact = problem.exact(*base.points.T)
     rows = []
     for rule in sspheat.geometry.nodes.SPACING_RULES:
-        nodes = sspheat.NodeSet(base.points, base.boundary, base.tags, base.normals,
-                                spacing_rule=rule)
+        nodes = base.replace(spacing_rule=rule)
         # the interior stencils that fail (and are grown), counted apart from any solve
         grown = sspheat.ssph_operators(nodes, at_nodes=nodes.interior,
                                        derivatives=("laplacian",), kernel="rsgf",

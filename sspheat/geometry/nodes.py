@@ -17,6 +17,7 @@ Examples
 """
 
 import numbers
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -185,6 +186,17 @@ class NodeSet:
     def interior(self):
         """Indices of the particles that are not on the boundary."""
         return np.flatnonzero(~self.boundary)
+
+    def replace(self, **changes):
+        """A new node set with the parameters in ``changes`` and the others of this one.
+
+        Examples
+        --------
+        >>> g = uniform_grid(5, 5)
+        >>> g.replace(spacing_rule="neighbours").spacing_rule, g.spacing_rule
+        ('neighbours', 'nearest')
+        """
+        return dataclasses.replace(self, **changes)
 
     def to_unit(self, points):
         """``points`` (K, 2) in the node set's normalised coordinates."""
