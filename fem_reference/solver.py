@@ -4,8 +4,17 @@ The weak form is ``int grad T . grad v = -int p v`` for all v vanishing on the
 Dirichlet boundary, plus the Neumann and Robin facet terms of
 ``problem.boundary`` (:mod:`fem_reference.boundary`, which also states the
 corner rules); Dirichlet values are interpolated at every Dirichlet DOF
-(``basis.doflocs``, so P2/Q2 edge midpoints get their own values), then
-``condense`` and ``solve``.
+(``basis.doflocs``, so P2/Q2 edge midpoints and the two edge points and the
+centroid of P3 get their own values), then ``condense`` and ``solve``.
+
+P3 has two DOFs on each edge, at 1/3 and 2/3 of it, and a triangle's DOFs are
+numbered along its edges from its lower-numbered vertex: two triangles that share
+an edge agree on which DOF lies where only if each triangle lists its vertices
+in increasing order (``MeshTri`` sorts them). Otherwise the P3 space is not
+conforming and Dirichlet values land on the wrong points, silently (a mesh with
+shuffled vertex orders put edge DOFs up to 1/12 of the cell off their points),
+so every solve checks that each cell's DOF locations are the global ones
+(:func:`_check_dof_locations`).
 
 Nothing is returned that was not checked: the problem's source and Dirichlet
 data (shape, realness, finiteness), the linear solve (its relative residual,
@@ -31,8 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse.linalg as spla
-from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2, LinearForm,
-                   asm, condense, solve)
+from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2, ElementTriP3,
+                   LinearForm, asm, condense, solve)
 from skfem.models.poisson import laplace
 
 import sspheat
@@ -47,6 +56,7 @@ from .mesh import node_mesh, tensor_mesh
 ELEMENTS = {
     "P1": ("tri", ElementTriP1, 1),
     "P2": ("tri", ElementTriP2, 2),
+    "P3": ("tri", ElementTriP3, 3),
     "Q1": ("quad", ElementQuad1, 1),
     "Q2": ("quad", ElementQuad2, 2),
 }
@@ -73,8 +83,15 @@ def default_rtol(degree):
     1e-8); P2 needs 1e-12 (at 1.2x10^6 DOFs its Eq. (15) error was 1.1e-7 %
     with 1e-10 against 6.3e-10 % with 1e-12). Degree 3 and above get
     :data:`RTOL_FLOOR`, which CG reaches reliably (50 to 100 times above the
-    round-off level); whether it limits a degree-3 error on very fine meshes
-    has not been measured (no element here has degree 3).
+    round-off level). P3 needs it: on exp(xy) sin y with Dirichlet edges, at
+    129x257 (3x10^5 DOFs), AMG to 1e-10 gave an L2 error of 1.18e-9 and to
+    1e-11 2.31e-10, against 1.227e-10 with 1e-12 (49, 54 and 60 iterations).
+    With Neumann and Robin edges the round-off level of P3 systems is higher:
+    a direct solve left 7.5e-13 at 7x10^4 DOFs (6e-15 with Dirichlet edges),
+    and CG stalled at 1.5e-12 at 3x10^5 DOFs, which raises (use
+    ``solver="direct"`` there, or a looser rtol, checked against a direct solve:
+    1e-10 and 1e-11 left the L2 error at 7x10^4 DOFs, 1.928e-9, unchanged to 4
+    digits).
 
     Examples
     --------
@@ -262,7 +279,7 @@ def solve_poisson(problem, nx, ny, element="P1", solver="auto", rtol=None, error
         ``problem.domain``, which must be the rectangle [0, a] x [0, b].
     nx, ny : int
         Grid vertices along x and y (>= 2), the same as ``sspheat.uniform_grid``.
-    element : {"P1", "P2", "Q1", "Q2"}
+    element : {"P1", "P2", "P3", "Q1", "Q2"}
     solver : {"direct", "amg", "auto"}
         SuperLU, pyamg smoothed-aggregation preconditioned CG to relative
         residual ``rtol``, or direct up to ``AUTO_DIRECT_LIMIT`` DOFs and AMG above.
@@ -305,7 +322,7 @@ def solve_on_nodes(problem, nodes, element="P1", solver="auto", rtol=None, error
         On any domain (``problem.domain``).
     nodes : sspheat.NodeSet
         Its boundary nodes must be the vertices on the triangulation's boundary.
-    element : {"P1", "P2"}
+    element : {"P1", "P2", "P3"}
     solver, rtol, errors, intorder
         As in :func:`solve_poisson`.
 
@@ -341,10 +358,30 @@ def _options(problem, element, solver, rtol, errors, intorder):
     return solver, rtol, bool(errors), order
 
 
+def _check_dof_locations(basis, element):
+    """Raise unless every cell's DOFs lie where the global DOFs it shares say they do.
+
+    For elements with several DOFs per edge (P3) this fails on a mesh whose cells do
+    not list their vertices in increasing order, where neighbouring cells would
+    disagree on which edge DOF is which (see the module's notes).
+    """
+    local = basis.mapping.F(basis.elem.doflocs.T)                         # (2, cells, dofs)
+    shared = basis.doflocs[:, basis.element_dofs].transpose(0, 2, 1)     # (2, cells, dofs)
+    extent = float(np.ptp(basis.mesh.p, axis=1).max())
+    offset = float(np.abs(local - shared).max())
+    if not offset <= 1e-9 * extent:
+        raise ValueError(f"the mesh's cells disagree on where their shared {element} DOFs lie "
+                         f"(by up to {offset:.3g}): its triangles do not list their vertices "
+                         "in increasing order, so the element would not be conforming; build "
+                         "the mesh with skfem.MeshTri (which sorts them) or sort mesh.t by column")
+
+
 def _solve_on_mesh(problem, mesh, element, mesh_seconds, solver, rtol, errors, order):
     _, element_type, degree = ELEMENTS[element]
     t1 = time.perf_counter()
     basis = Basis(mesh, element_type())
+    if element_type.facet_dofs > 1:
+        _check_dof_locations(basis, element)
     t2 = time.perf_counter()
     A, b, x, boundary = _assemble(problem, basis)
     t3 = time.perf_counter()

@@ -236,7 +236,7 @@ def _diagnosis(nodes, laplacian, interior, grown, parts, flux_rows):
     return ("Suspect: " + "; ".join(parts_named) + ".") if parts_named else ""
 
 
-def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
+def _check_enclosed(nodes, interior, laplacian, settings):
     """Raise if an interior node lies on the edge of the node cloud or borders an empty region.
 
     From the largest angular gap between the stencil neighbours of each interior node:
@@ -248,12 +248,15 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
       nodes, such as a hole whose edge nodes are not marked as boundary nodes.
 
     Either way the Dirichlet problem is not the one meant (an unmarked hole
-    gave a 1.4 % error instead of 0.0025 %, silently). Grown supports are left
-    out, and so are node sets with the paper's 'nearest' spacing rule: there a
-    particle close to another gets a tiny support, which can be one-sided well
-    inside the domain (gaps of up to 210 degrees were measured on perturbed
-    grids); the solve's own checks judge those. The gaps come from the stencils
-    already built: the check costs one pass over the Laplacian's entries.
+    gave a 1.4 % error instead of 0.0025 %, silently). Grown supports are
+    checked too: growing a support only adds neighbours, so it can only shrink
+    the gap (left out, a grid with an unmarked edge was solved at order 4, whose
+    default grows the supports next to a grid's edges). Node sets with the
+    paper's 'nearest' spacing rule are left out: there a particle close to
+    another gets a tiny support, which can be one-sided well inside the domain
+    (gaps of up to 210 degrees were measured on perturbed grids); the solve's
+    own checks judge those. The gaps come from the stencils already built: the
+    check costs one pass over the Laplacian's entries.
     """
     if nodes.spacing_rule == "nearest":
         return
@@ -261,7 +264,6 @@ def _check_enclosed(nodes, interior, laplacian, grown_rows, settings):
 
     gaps = largest_angular_gaps(laplacian.indptr, laplacian.indices, nodes.search.points,
                                 nodes.search.points[interior])
-    gaps[grown_rows] = 0.0
     exposed = np.flatnonzero(gaps >= np.pi * (1.0 - EXPOSED_TOLERANCE))
     if exposed.size:
         i = int(interior[exposed[0]])
@@ -509,9 +511,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
 
     at_interior = np.searchsorted(pde, interior) if with_ghost.size else slice(None)
     L_interior = L[at_interior] if with_ghost.size else L
-    grown_rows = np.flatnonzero(np.isin(pde[laplacian.grown], interior))
-    _check_enclosed(particles, interior, L_interior,
-                    np.searchsorted(interior, pde[laplacian.grown][grown_rows]), settings)
+    _check_enclosed(particles, interior, L_interior, settings)
     if boundary_rows == "ssph":
         _warn_if_weak(nodes, fixed, V)
     matrix, rhs, unknowns = _assemble(nodes, particles, (pde, L, p), blocks, parts,

@@ -32,13 +32,15 @@ from ..kernels import CUTOFF
 from .errors import StencilError
 from .growth import GROWTH_FACTOR, MAX_GROWTH, MAX_GROWTH_STEPS
 from .operators import SSPHOperators, _evaluation_points, _operators, ssph_operators
-from .settings import DEFAULT_SUPPORT_FACTOR, SSPHSettings, settings_from
+from .settings import (DEFAULT_SUPPORT_FACTOR, DEFAULT_SUPPORT_FACTORS, MAX_ORDER, SSPHSettings,
+                       default_stencil_policy, default_support_factor, settings_from)
 from .taylor import NAMED_DERIVATIVES, _resolve_derivatives, _taylor_terms, taylor_exponents
 
 # every name sspheat.approximation.basis had before it became a package, which the modules of
 # the SSPH
 # equations (collocation, boundary rows) import; the underscored ones are for them only
-__all__ = ["CUTOFF", "DEFAULT_SUPPORT_FACTOR", "GROWTH_FACTOR", "MAX_GROWTH", "MAX_GROWTH_STEPS",
-           "NAMED_DERIVATIVES", "SSPHOperators", "SSPHSettings", "StencilError", "settings_from",
-           "ssph_operators", "taylor_exponents", "_evaluation_points", "_operators",
-           "_resolve_derivatives", "_taylor_terms"]
+__all__ = ["CUTOFF", "DEFAULT_SUPPORT_FACTOR", "DEFAULT_SUPPORT_FACTORS", "GROWTH_FACTOR",
+           "MAX_GROWTH", "MAX_GROWTH_STEPS", "MAX_ORDER", "NAMED_DERIVATIVES", "SSPHOperators",
+           "SSPHSettings", "StencilError", "default_stencil_policy", "default_support_factor",
+           "settings_from", "ssph_operators", "taylor_exponents", "_evaluation_points",
+           "_operators", "_resolve_derivatives", "_taylor_terms"]

@@ -78,7 +78,8 @@ def ssph_operators(nodes, points=None, *, at_nodes=None, derivatives=tuple(NAMED
         Names from :data:`NAMED_DERIVATIVES` and/or exponent pairs (a, b).
     **settings
         The fields of :class:`SSPHSettings`: ``kernel`` ("rsgf"),
-        ``support_factor`` (2.0), ``order`` (2), ``stencil_policy`` ("raise"),
+        ``support_factor`` (the order's, 2.0 at order 2), ``order`` (2),
+        ``stencil_policy`` (the order's: "raise" at order 2, "grow" above),
         ``min_rcond`` (1e-10), ``engine`` ("compiled").
 
     Returns
