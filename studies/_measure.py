@@ -37,6 +37,8 @@ import numpy as np
 import sspheat
 from sspheat._validation import evaluate_field
 
+from sspheat.approximation.basis import default_support_factor
+
 from ._common import SUPPORT_FACTOR
 
 DEFAULT_FLUX_ROWS = inspect.signature(sspheat.solve_poisson).parameters["flux_rows"].default
@@ -249,6 +251,8 @@ class SSPH:
     the problem's boundary conditions (``problem.boundary``). ``flux_rows`` (one of
     ``sspheat.equations.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
     Dirichlet-only problem every entry that differs in it alone gives the same numbers.
+    ``order`` is the Taylor order; the stencil policy is the order's default ("raise" at
+    order 2, "grow" above: see :class:`sspheat.SSPHSettings`).
     """
 
     name: str
@@ -257,23 +261,25 @@ class SSPH:
     boundary_rows: str = "nodal"
     flux_rows: str = DEFAULT_FLUX_ROWS
     solver: str = "auto"
+    order: int = 2
     kind: ClassVar[str] = "ssph"
     any_nodes: ClassVar[bool] = True
 
     @property
     def variant(self):
-        return self.kernel
+        return self.kernel if self.order == 2 else f"{self.kernel}-order{self.order}"
 
     @property
     def label(self):
         rows = "" if self.flux_rows == DEFAULT_FLUX_ROWS else f", {self.flux_rows} flux rows"
-        return f"SSPH {self.kernel.upper()}{rows}"
+        order = "" if self.order == 2 else f" order {self.order}"
+        return f"SSPH {self.kernel.upper()}{order}{rows}"
 
     def __call__(self, problem, nodes):
         sol = sspheat.solve_poisson(nodes, problem.source, boundary_data(problem, nodes),
                                     kernel=self.kernel, support_factor=self.support_factor,
                                     boundary_rows=self.boundary_rows, flux_rows=self.flux_rows,
-                                    solver=self.solver)
+                                    solver=self.solver, order=self.order)
         t = sol.timings
         ssph_field = SSPHField(sol)
         info = sol.solve_info
@@ -288,9 +294,11 @@ class SSPH:
 @dataclass(frozen=True)
 class FEM:
     """scikit-fem with ``element`` on a mesh whose vertices are the nodes: ``mesh="nodes"``
-    their triangulation (:func:`fem_reference.solve_on_nodes`, any node set, P1 and P2),
+    their triangulation (:func:`fem_reference.solve_on_nodes`, any node set, P1, P2 and P3),
     ``mesh="tensor"`` the tensor mesh of a uniform grid of the rectangle
-    (:func:`fem_reference.solve_poisson`: P1 and P2 on triangles, Q1 and Q2)."""
+    (:func:`fem_reference.solve_poisson`: P1, P2 and P3 on triangles, Q1 and Q2). P3's
+    continuous errors need a quadrature of degree 8 (``quadrature_on(..., intorder=8)``):
+    :data:`ERROR_INTORDER` is 6."""
 
     name: str
     element: str
@@ -359,19 +367,30 @@ METHODS = {entry.name: entry for entry in (
     FEM("fem-tensor-Q2", "Q2", "tensor"),
     FEM("fem-tensor-P1-direct", "P1", "tensor", "direct"),
     FEM("fem-tensor-P1-amg", "P1", "tensor", "amg"),
+    *(SSPH(f"ssph4-{kernel}", kernel, default_support_factor(4), order=4)
+      for kernel in ("rsgf", "rgf")),
+    FEM("fem-P3", "P3"),
+    FEM("fem-tensor-P3", "P3", "tensor"),
 )}
 """Every method a study can run: name -> its entry, called as ``entry(problem, nodes)``.
 SSPH at the paper's d = 2 with nodal Dirichlet rows and the library's flux rows
 (:data:`DEFAULT_FLUX_ROWS`) unless the entry says otherwise; linear
 solvers ``"auto"`` unless named (see :func:`sspheat.solve_poisson`,
-:func:`fem_reference.solve_poisson`)."""
+:func:`fem_reference.solve_poisson`). The higher-order entries, ``ssph4-<kernel>`` (order 4
+at its default support, :func:`sspheat.approximation.basis.default_support_factor`) and
+``fem-P3``, ``fem-tensor-P3``, are for the studies that ask for them by name."""
+HIGHER_ORDER_METHODS = tuple(name for name, entry in METHODS.items()
+                             if getattr(entry, "order", 2) > 2 or entry.variant == "P3")
+"""The SSPH entries above order 2 and the FEM P3 ones."""
 NODE_SET_METHODS = tuple(name for name, entry in METHODS.items()
                          if entry.any_nodes and entry.solver == "auto"
-                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS)
+                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS
+                         and name not in HIGHER_ORDER_METHODS)
 """The methods that run on any node set (not only on a uniform grid of a rectangle), each
 with the automatic choice of its linear solver and the default flux rows: what a study of
 node sets runs (the entries that name a solver are the performance study's, those that name
-flux rows the boundary-conditions study's ablation)."""
+flux rows the boundary-conditions study's ablation; the :data:`HIGHER_ORDER_METHODS` are
+asked for by name)."""
 FLUX_ROW_METHODS = ("ssph-rsgf", *(f"ssph-rsgf-{rows}" for rows in FLUX_ROW_ABLATION))
 """The SSPH entries that differ only in their flux rows, the default's first."""
 

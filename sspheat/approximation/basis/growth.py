@@ -53,7 +53,9 @@ def _sound_entries(points, radius, spacing, scale, settings, n_terms, weights_of
         raise StencilError(
             i, tuple(float(v) for v in points[i]), 0, None,
             f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold "
-            f"({pending.size} point(s) in all); check for collinear or isolated particles near it")
+            f"({pending.size} point(s) in all); check for collinear or isolated particles near "
+            f"it. An order-{settings.order} fit also needs {settings.order + 1} distinct "
+            "coordinates along each axis: a grid needs that many nodes a side, or a lower order")
     return rows, counts, cols, vals, grown
 
 

@@ -158,8 +158,9 @@ def check_order(order):
                         f"the SSPH fit), got {order!r}")
     if not 1 <= order <= MAX_ORDER:
         raise ValueError(f"order must be from 1 to {MAX_ORDER}, got {order}: "
-                         + ("at order 8 the nodes next to the boundary had no sound stencil at "
-                            "any support (C too ill-conditioned)" if order > MAX_ORDER else
+                         + (f"orders above {MAX_ORDER} are not offered (at order 8 the nodes "
+                            "next to the boundary had no sound stencil at any support, C being "
+                            "too ill-conditioned)" if order > MAX_ORDER else
                             "it is the Taylor order of the SSPH fit (2 in the paper)"))
     return int(order)
 
