@@ -49,7 +49,8 @@ DEFAULT_FLUX_ROWS = inspect.signature(sspheat.solve_poisson).parameters["flux_ro
 
 ERROR_INTORDER = 6
 """Degree of the quadrature rule of the continuous errors, the same for every method: at
-least 2 p + 2 for FEM of degree p <= 2 (see :func:`fem_reference.solve_poisson`)."""
+least 2 p + 2 for FEM of degree p <= 2 (see :func:`fem_reference.solve_poisson`). P3 needs 8
+(:func:`error_intorder`): with 6 its L2 error on a 5x9 grid of exp_xy came out 14 % low."""
 ERROR_COLUMNS = ("l2_nodal_percent", "max_error", "l2_continuous", "h1_seminorm")
 """Eq. (15) in percent, max |T_h - T| at the nodes, ||T_h - T||_L2, ||grad(T_h - T)||_L2."""
 TIMING_COLUMNS = ("setup_seconds", "solve_seconds", "total_seconds")
@@ -437,12 +438,24 @@ def quadrature_on(nodes, domain, intorder=ERROR_INTORDER):
     return ErrorQuadrature(triangulation(nodes, domain), intorder)
 
 
+def error_intorder(method):
+    """The least quadrature degree that measures ``method``'s errors: 2 p + 2 for FEM of
+    degree p (lower rules misstate the norms, see :func:`fem_reference.solve_poisson`), 1
+    for the others (whose fields are not piecewise polynomials: any rule is an estimate)."""
+    from fem_reference import ELEMENTS
+
+    entry = METHODS.get(method)
+    return 2 * ELEMENTS[entry.element][2] + 2 if isinstance(entry, FEM) else 1
+
+
 def quadrature_of(result, nodes, domain, intorder=ERROR_INTORDER):
     """The quadrature a result is measured on by itself: its own mesh if it has one (a FEM
     field is piecewise polynomial there, so the rule integrates it cell by cell), else
-    :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes)."""
+    :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes). Its
+    degree is at least :func:`error_intorder` of the result's method (8 for P3)."""
     from sspheat.verification.quadrature import ErrorQuadrature
 
+    intorder = max(intorder, error_intorder(result.method))
     if result.mesh is None:
         return quadrature_on(nodes, domain, intorder)
     return ErrorQuadrature(result.mesh, intorder)
@@ -467,6 +480,10 @@ def measure(problem, nodes, result, quadrature):
     if problem.exact is None:
         raise ValueError(f"problem {problem.name!r} has no exact solution: there is no error "
                          "to measure")
+    if quadrature is not None and quadrature.intorder < error_intorder(result.method):
+        raise ValueError(f"{result.method} needs an error quadrature of degree at least "
+                         f"{error_intorder(result.method)}, got {quadrature.intorder}: lower "
+                         "rules misstate its norms; pass intorder to quadrature_on")
     temperature = np.asarray(result.temperature, float)
     if temperature.shape != (len(nodes),):
         raise ValueError(f"{result.method} gave {temperature.shape} nodal temperatures for "

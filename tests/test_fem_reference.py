@@ -165,7 +165,7 @@ def test_export_to_a_path_without_write_permission_says_so(tmp_path, monkeypatch
 
 
 @pytest.mark.parametrize("kw, error, match", [
-    (dict(element="P3"), ValueError, "unknown element 'P3'"),
+    (dict(element="P4"), ValueError, "unknown element 'P4'"),
     (dict(nx=1), ValueError, "nx must be at least 2"),
     (dict(ny=0), ValueError, "ny must be at least 2"),
     (dict(nx=5.0), TypeError, "nx must be an integer"),

@@ -77,8 +77,11 @@ def test_fem_measured_by_the_common_step_agrees_with_its_own_errors(disc, elemen
 
 def test_bad_input_to_the_measuring_step_is_named(disc):
     problem, nodes, quad = disc
-    with pytest.raises(ValueError, match="unknown method 'fem-P3'"):
-        _measure.solve("fem-P3", problem, nodes)
+    with pytest.raises(ValueError, match="unknown method 'fem-P4'"):
+        _measure.solve("fem-P4", problem, nodes)
+    p3 = _measure.solve("fem-P3", problem, nodes)
+    with pytest.raises(ValueError, match="fem-P3 needs an error quadrature of degree at least 8"):
+        _measure.measure(problem, nodes, p3, quad)
     short = _measure.MethodResult("short", np.zeros(3), None, None, {}, {})
     with pytest.raises(ValueError, match="one per node"):
         _measure.measure(problem, nodes, short, quad)

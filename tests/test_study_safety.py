@@ -444,8 +444,9 @@ def test_every_grid_method_returns_one_shape_and_is_measured_on_its_own_mesh(met
     assert set(result.timings) == set(_measure.TIMING_COLUMNS)
     assert set(result.steps) <= set(_measure.STEP_COLUMNS) and result.steps
     row = _measure.measure(problem, nodes, result, quad)
-    # measured on this 5x9 grid: 0.0012 (FEM Q2) to 0.080 (FEM P1)
-    assert sorted(row) == sorted(_measure.ROW_COLUMNS) and 1e-3 < row["l2_continuous"] < 0.1
+    # measured on this 5x9 grid: 0.0012 (FEM Q2) to 0.080 (FEM P1); FEM P3 1.8e-4 and 2.0e-4
+    low = 1e-4 if _measure.METHODS[method].variant == "P3" else 1e-3
+    assert sorted(row) == sorted(_measure.ROW_COLUMNS) and low < row["l2_continuous"] < 0.1
 
 
 def test_the_tensor_mesh_needs_the_grid_and_settings_must_exist():
