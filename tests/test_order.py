@@ -19,6 +19,7 @@ from sspheat.approximation.basis import (DEFAULT_SUPPORT_FACTORS, MAX_ORDER, SSP
                                          default_stencil_policy, default_support_factor,
                                          taylor_exponents)
 from sspheat.equations.boundary_rows import boundary_parts, constrained_gradient
+from sspheat.equations.collocation import HIGH_ORDER_RTOL, default_rtol
 
 QUARTIC = ("x**4 - 2*x**3*y + 0.5*x**2*y**2 + 3*x*y**3 - y**4 + x**3 - y**3 + 2*x*y + x - y "
            "+ 1")
@@ -171,6 +172,22 @@ def test_each_order_uses_its_default_support_and_stencil_policy_when_none_is_giv
     # a setting at the old order's default follows a new order; a chosen one stays
     assert SSPHSettings().replace(order=4).support_factor == 2.5
     assert SSPHSettings(support_factor=3.0).replace(order=4).support_factor == 3.0
+
+
+def test_order4_amg_solves_to_its_tighter_default_tolerance():
+    p = problems.manufactured("exp(x*y)*sin(y)")
+    nodes = sspheat.uniform_grid(33, 65, 1.0, 2.0)
+    exact = p.exact(*nodes.points.T)
+    amg, direct = (sspheat.solve_poisson(nodes, p.source, p.dirichlet, order=4, solver=s)
+                   for s in ("amg", "direct"))
+    assert (default_rtol(2), default_rtol(4)) == (1e-10, HIGH_ORDER_RTOL)
+    assert amg.solve_info.solver.startswith("amg")
+    # measured 6.6e-13 (9 iterations); rtol=1e-10 stopped at 4.6e-11, and at 129x257 left
+    # 2.3 times the direct solver's error
+    assert amg.solve_info.residual <= 10 * HIGH_ORDER_RTOL
+    # measured: the direct solver's Eq. (15) error to 2e-6 relative
+    errors = [sspheat.l2_error_percent(s.temperature, exact) for s in (amg, direct)]
+    assert abs(errors[0] / errors[1] - 1.0) < 0.01
 
 
 def test_order4_with_raise_names_the_support_that_suffices():

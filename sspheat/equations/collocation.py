@@ -88,6 +88,23 @@ unchanged error of 0.0118 % from alpha L = 1e3 to 1e12) approaches :data:`MAX_CO
 condition is a Dirichlet one, T = g / alpha."""
 MAXITER = 200
 """Largest number of AMG-preconditioned BiCGStab iterations of a solve."""
+DEFAULT_RTOL = 1e-10
+"""AMG tolerance of a solve up to order 3 (whose errors fall as h^2)."""
+HIGH_ORDER_RTOL = 1e-12
+"""AMG tolerance of a solve at order 4 and above. Measured at order 4 on T = e^(xy) sin y
+(Eq. (15) %, against SuperLU's): 129x257 grid, 1.47e-8 direct, AMG to 1e-10 3.39e-8, 1e-11
+1.457e-8, 1e-12 1.462e-8 (12, 13, 14 iterations); scattered nodes of spacing 0.00625 (51,329
+nodes), 2.75e-8 direct, 1.30e-7, 2.95e-8, 2.69e-8 (14, 17, 18 iterations). Not measured
+at orders 5 and 6."""
+
+
+def default_rtol(order):
+    """The AMG tolerance of ``solve_poisson`` at Taylor ``order`` when none is given.
+
+    >>> default_rtol(2), default_rtol(4)
+    (1e-10, 1e-12)
+    """
+    return DEFAULT_RTOL if order <= 3 else HIGH_ORDER_RTOL
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,7 +379,7 @@ def _check_separation(nodes):
 
 
 def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
-                  flux_rows="constrained", solver="auto", rtol=1e-10, dirichlet=None, **settings):
+                  flux_rows="constrained", solver="auto", rtol=None, dirichlet=None, **settings):
     """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
     Parameters
@@ -410,7 +427,7 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
           20,000 nodes. Best at the finest levels, but erratic: a sawtooth of
           ghost values is nearly invisible to the rows (at ghost distance
           0.6 Delta, seed 1: 11.5 % at spacing 0.05, condition 5e8).
-        - ``"plain"``: the gradient of the order-2 SSPH fit on the one-sided
+        - ``"plain"``: the gradient of the SSPH fit on the one-sided
           support. Pipe 3.0e-1, 6.9e-2, 2.4e-2, 1.2e-2 (1.59); annulus
           7.0e-2, 1.6e-2, 1.2e-2, 7.7e-3 (1.03, stalling); square 5.6e-1,
           8.7e-2, 1.4e-1, 3.6e-3 (not monotone); disc 6.2e-1, 1.2e-1,
@@ -419,15 +436,21 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         Also measured, not offered: supports of d = 3 at the flux nodes (pipe
         1.1e-2 plain, 5.0e-3 constrained at the finest level) and order 3 with
         d = 3 (plain: 1.64 % at spacing 0.025 on the square; constrained:
-        annulus 4.4e-4 but the square's rate 1.71).
+        annulus 4.4e-4 but the square's rate 1.71). Every kind of row honours
+        ``order``; at order 4 the constrained rows converge at about fourth
+        order and the ghost and plain ones defeat AMG on the disc at 20,000
+        nodes (docs/orders.md).
     solver : {"auto", "direct", "amg"}
-        See :func:`sspheat.equations.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
+        See :func:`sspheat.equations.solvers.solve_linear`; ``rtol`` is the AMG
+        tolerance, by default that of the order (:func:`default_rtol`).
     dirichlet : callable, optional
         The former name of ``boundary``, still accepted as a keyword (with a
         DeprecationWarning).
     **settings
         The fields of :class:`SSPHSettings` (kernel, support_factor, order,
         stencil_policy, min_rcond, engine); see :func:`sspheat.ssph_operators`.
+        ``order=4`` converges at about fourth order with its default support
+        (d = 2.5, grown where a node needs more: docs/orders.md).
 
     Returns
     -------
@@ -476,7 +499,8 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
     settings = settings_from(settings)
     one_of(boundary_rows, BOUNDARY_ROWS, "boundary_rows")
     one_of(flux_rows, FLUX_ROWS, "flux_rows")
-    solver, rtol, maxiter = check_solver_options(solver, rtol, MAXITER)
+    solver, rtol, maxiter = check_solver_options(
+        solver, default_rtol(settings.order) if rtol is None else rtol, MAXITER)
     check_dirichlet_problem(nodes)
     _check_separation(nodes)
     parts = boundary_parts(nodes, boundary)
