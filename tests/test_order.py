@@ -251,9 +251,10 @@ def test_p3_solves_cubics_exactly_on_the_tensor_mesh_and_on_nodes():
     cubic = "x**3 - 2*x**2*y + x*y**2 + 0.5*y**3 + x*y - x + 1"
     p = problems.manufactured(cubic, boundary={"left": "neumann", "top": ("robin", 1.5)})
     res = fem_reference.solve_poisson(p, 5, 9, element="P3")
-    assert res.max_nodal_error < 1e-12 and res.l2_error < 1e-12   # measured 1e-14
+    assert res.max_nodal_error < 1e-12 and res.l2_error < 1e-12   # measured 1.1e-13, 8.7e-14
     q = problems.manufactured(cubic, domain=domains.l_shape())
     nodes = sspheat.scattered_nodes(q.domain, 0.2, seed=0)
+    # measured 4.7e-15
     assert fem_reference.solve_on_nodes(q, nodes, element="P3").max_nodal_error < 1e-12
 
 

@@ -25,9 +25,9 @@ DEFAULT_SUPPORT_FACTOR = 2.0
 MAX_ORDER = 6
 """Highest Taylor order offered. Order 6 (28 terms) converges but erratically (condition
 numbers up to 7e7 on scattered nodes); at order 8 (45 terms) nodes next to the boundary
-had no sound stencil at any support, with 69-109 positive weights C's estimated reciprocal
-condition stayed below ``min_rcond`` (grids and scattered nodes of the rectangle, disc and
-L-shape, d = 1.5 to 8 and grown 10-fold; see docs/orders.md)."""
+had no sound stencil, C's estimated reciprocal condition staying below ``min_rcond`` with
+69-109 positive weights (from d = 1.5 grown 10-fold on grids and scattered nodes of the
+rectangle, disc and L-shape; d = 4 to 8 grown 10-fold on the rectangle; docs/orders.md)."""
 DEFAULT_SUPPORT_FACTORS = {1: 2.0, 2: DEFAULT_SUPPORT_FACTOR, 3: 2.0, 4: 2.5, 5: 3.0, 6: 3.5}
 """The support factor d of each order when none is given. Above order 2 it is about the
 smallest d at which the stencils of scattered nodes are sound, and the default
