@@ -37,6 +37,8 @@ import numpy as np
 import sspheat
 from sspheat._validation import evaluate_field
 
+from sspheat.approximation.basis import default_support_factor
+
 from ._common import SUPPORT_FACTOR
 
 DEFAULT_FLUX_ROWS = inspect.signature(sspheat.solve_poisson).parameters["flux_rows"].default
@@ -47,7 +49,8 @@ DEFAULT_FLUX_ROWS = inspect.signature(sspheat.solve_poisson).parameters["flux_ro
 
 ERROR_INTORDER = 6
 """Degree of the quadrature rule of the continuous errors, the same for every method: at
-least 2 p + 2 for FEM of degree p <= 2 (see :func:`fem_reference.solve_poisson`)."""
+least 2 p + 2 for FEM of degree p <= 2 (see :func:`fem_reference.solve_poisson`). P3 needs 8
+(:func:`error_intorder`): with 6 its L2 error on a 5x9 grid of exp_xy came out 14 % low."""
 ERROR_COLUMNS = ("l2_nodal_percent", "max_error", "l2_continuous", "h1_seminorm")
 """Eq. (15) in percent, max |T_h - T| at the nodes, ||T_h - T||_L2, ||grad(T_h - T)||_L2."""
 TIMING_COLUMNS = ("setup_seconds", "solve_seconds", "total_seconds")
@@ -249,6 +252,8 @@ class SSPH:
     the problem's boundary conditions (``problem.boundary``). ``flux_rows`` (one of
     ``sspheat.equations.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
     Dirichlet-only problem every entry that differs in it alone gives the same numbers.
+    ``order`` is the Taylor order; the stencil policy is the order's default ("raise" at
+    order 2, "grow" above: see :class:`sspheat.SSPHSettings`).
     """
 
     name: str
@@ -257,23 +262,25 @@ class SSPH:
     boundary_rows: str = "nodal"
     flux_rows: str = DEFAULT_FLUX_ROWS
     solver: str = "auto"
+    order: int = 2
     kind: ClassVar[str] = "ssph"
     any_nodes: ClassVar[bool] = True
 
     @property
     def variant(self):
-        return self.kernel
+        return self.kernel if self.order == 2 else f"{self.kernel}-order{self.order}"
 
     @property
     def label(self):
         rows = "" if self.flux_rows == DEFAULT_FLUX_ROWS else f", {self.flux_rows} flux rows"
-        return f"SSPH {self.kernel.upper()}{rows}"
+        order = "" if self.order == 2 else f" order {self.order}"
+        return f"SSPH {self.kernel.upper()}{order}{rows}"
 
     def __call__(self, problem, nodes):
         sol = sspheat.solve_poisson(nodes, problem.source, boundary_data(problem, nodes),
                                     kernel=self.kernel, support_factor=self.support_factor,
                                     boundary_rows=self.boundary_rows, flux_rows=self.flux_rows,
-                                    solver=self.solver)
+                                    solver=self.solver, order=self.order)
         t = sol.timings
         ssph_field = SSPHField(sol)
         info = sol.solve_info
@@ -288,9 +295,11 @@ class SSPH:
 @dataclass(frozen=True)
 class FEM:
     """scikit-fem with ``element`` on a mesh whose vertices are the nodes: ``mesh="nodes"``
-    their triangulation (:func:`fem_reference.solve_on_nodes`, any node set, P1 and P2),
+    their triangulation (:func:`fem_reference.solve_on_nodes`, any node set, P1, P2 and P3),
     ``mesh="tensor"`` the tensor mesh of a uniform grid of the rectangle
-    (:func:`fem_reference.solve_poisson`: P1 and P2 on triangles, Q1 and Q2)."""
+    (:func:`fem_reference.solve_poisson`: P1, P2 and P3 on triangles, Q1 and Q2). P3's
+    continuous errors need a quadrature of degree 8 (``quadrature_on(..., intorder=8)``):
+    :data:`ERROR_INTORDER` is 6."""
 
     name: str
     element: str
@@ -359,19 +368,30 @@ METHODS = {entry.name: entry for entry in (
     FEM("fem-tensor-Q2", "Q2", "tensor"),
     FEM("fem-tensor-P1-direct", "P1", "tensor", "direct"),
     FEM("fem-tensor-P1-amg", "P1", "tensor", "amg"),
+    *(SSPH(f"ssph4-{kernel}", kernel, default_support_factor(4), order=4)
+      for kernel in ("rsgf", "rgf")),
+    FEM("fem-P3", "P3"),
+    FEM("fem-tensor-P3", "P3", "tensor"),
 )}
 """Every method a study can run: name -> its entry, called as ``entry(problem, nodes)``.
 SSPH at the paper's d = 2 with nodal Dirichlet rows and the library's flux rows
 (:data:`DEFAULT_FLUX_ROWS`) unless the entry says otherwise; linear
 solvers ``"auto"`` unless named (see :func:`sspheat.solve_poisson`,
-:func:`fem_reference.solve_poisson`)."""
+:func:`fem_reference.solve_poisson`). The higher-order entries, ``ssph4-<kernel>`` (order 4
+at its default support, :func:`sspheat.approximation.basis.default_support_factor`) and
+``fem-P3``, ``fem-tensor-P3``, are for the studies that ask for them by name."""
+HIGHER_ORDER_METHODS = tuple(name for name, entry in METHODS.items()
+                             if getattr(entry, "order", 2) > 2 or entry.variant == "P3")
+"""The SSPH entries above order 2 and the FEM P3 ones."""
 NODE_SET_METHODS = tuple(name for name, entry in METHODS.items()
                          if entry.any_nodes and entry.solver == "auto"
-                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS)
+                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS
+                         and name not in HIGHER_ORDER_METHODS)
 """The methods that run on any node set (not only on a uniform grid of a rectangle), each
 with the automatic choice of its linear solver and the default flux rows: what a study of
 node sets runs (the entries that name a solver are the performance study's, those that name
-flux rows the boundary-conditions study's ablation)."""
+flux rows the boundary-conditions study's ablation; the :data:`HIGHER_ORDER_METHODS` are
+asked for by name)."""
 FLUX_ROW_METHODS = ("ssph-rsgf", *(f"ssph-rsgf-{rows}" for rows in FLUX_ROW_ABLATION))
 """The SSPH entries that differ only in their flux rows, the default's first."""
 
@@ -418,12 +438,24 @@ def quadrature_on(nodes, domain, intorder=ERROR_INTORDER):
     return ErrorQuadrature(triangulation(nodes, domain), intorder)
 
 
+def error_intorder(method):
+    """The least quadrature degree that measures ``method``'s errors: 2 p + 2 for FEM of
+    degree p (lower rules misstate the norms, see :func:`fem_reference.solve_poisson`), 1
+    for the others (whose fields are not piecewise polynomials: any rule is an estimate)."""
+    from fem_reference import ELEMENTS
+
+    entry = METHODS.get(method)
+    return 2 * ELEMENTS[entry.element][2] + 2 if isinstance(entry, FEM) else 1
+
+
 def quadrature_of(result, nodes, domain, intorder=ERROR_INTORDER):
     """The quadrature a result is measured on by itself: its own mesh if it has one (a FEM
     field is piecewise polynomial there, so the rule integrates it cell by cell), else
-    :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes)."""
+    :func:`quadrature_on` its nodes (on the FEM P1/P2 methods' mesh of these nodes). Its
+    degree is at least :func:`error_intorder` of the result's method (8 for P3)."""
     from sspheat.verification.quadrature import ErrorQuadrature
 
+    intorder = max(intorder, error_intorder(result.method))
     if result.mesh is None:
         return quadrature_on(nodes, domain, intorder)
     return ErrorQuadrature(result.mesh, intorder)
@@ -448,6 +480,10 @@ def measure(problem, nodes, result, quadrature):
     if problem.exact is None:
         raise ValueError(f"problem {problem.name!r} has no exact solution: there is no error "
                          "to measure")
+    if quadrature is not None and quadrature.intorder < error_intorder(result.method):
+        raise ValueError(f"{result.method} needs an error quadrature of degree at least "
+                         f"{error_intorder(result.method)}, got {quadrature.intorder}: lower "
+                         "rules misstate its norms; pass intorder to quadrature_on")
     temperature = np.asarray(result.temperature, float)
     if temperature.shape != (len(nodes),):
         raise ValueError(f"{result.method} gave {temperature.shape} nodal temperatures for "
