@@ -1,6 +1,7 @@
 """What every study shares: arguments, the run's output folder, failure rows, rates, reports."""
 
 import argparse
+import asyncio
 import contextlib
 import datetime
 import fcntl
@@ -9,13 +10,16 @@ import itertools
 import multiprocessing
 import os
 import platform
+import queue
 import re
 import shlex
 import shutil
 import subprocess
 import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,14 +41,45 @@ LOCK_NAME = ".study.lock"
 """The lock file in ``--out``, held by the study run that writes there."""
 STAGING_PREFIX = ".staging-"
 """Folders in ``--out`` where a run writes its files before they are published."""
+CONNECT_TIMEOUT = 10.0
+"""Seconds a Dask scheduler (``--scheduler``) has to answer: when a study starts (else it exits
+2), when a run connects or reconnects to it, and for each question a run asks it."""
+WORKER_WAIT = 60.0
+"""Seconds a study waits while its Dask scheduler has no worker: at the start (then it exits 2),
+or during the run, after every worker has left or died (then its cases that did not come back
+become failure rows)."""
+POLL_SECONDS = 2.0
+"""While no result comes back, how often a run on a Dask cluster asks whether it has workers."""
+DASK_INSTALL = "pip install 'sspheat[dask]'"
+"""How a user gets ``distributed``, which ``--scheduler`` needs."""
+
+
+@dataclass(frozen=True)
+class DaskScheduler:
+    """Where :func:`run_cases` sends the cases instead of local processes: a running
+    ``dask.distributed`` scheduler and its workers.
+
+    ``address`` is as ``dask scheduler`` prints it, e.g. ``tcp://10.0.0.5:8786``. The option
+    ``--scheduler`` makes one after checking that the scheduler answers and has a worker (see
+    :func:`reach_scheduler`); in Python, pass ``jobs=DaskScheduler(address)`` to a study's
+    ``run_study``. The workers need this project installed, as the machine that runs the study.
+    """
+
+    address: str
 
 
 class StudyArgumentParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr and exit status 2.
 
-    If the parser has a ``--jobs`` option, its value is checked too: from 1 to the machine's
-    cores (``os.cpu_count()``). More processes than cores would only compete for them, so a
-    larger value is refused rather than silently capped.
+    If the parser has the options ``--jobs`` and ``--scheduler``, the parsed ``jobs`` says
+    where the cases run, as :func:`run_cases` takes it:
+
+    - ``--jobs N``: N local processes, from 1 to the machine's cores (``os.cpu_count()``).
+      More processes than cores would only compete for them, so a larger value is refused
+      rather than silently capped. Without either option, 1.
+    - ``--scheduler ADDRESS``: a :class:`DaskScheduler`, once :func:`reach_scheduler` has
+      found the scheduler answering with a worker. Given with ``--jobs`` it is refused: the
+      cluster's workers, not ``--jobs``, decide how many cases run at a time.
     """
 
     def error(self, message):
@@ -52,27 +87,130 @@ class StudyArgumentParser(argparse.ArgumentParser):
 
     def parse_args(self, args=None, namespace=None):
         parsed = super().parse_args(args, namespace)
-        jobs = getattr(parsed, "jobs", None)
+        if hasattr(parsed, "jobs"):
+            parsed.jobs = self._where_cases_run(parsed.jobs, parsed.scheduler)
+        return parsed
+
+    def _where_cases_run(self, jobs, scheduler):
+        if scheduler is not None:
+            if jobs is not None:
+                self.error("give --jobs or --scheduler, not both: on a Dask cluster the "
+                           "workers' threads decide how many cases run at a time")
+            return reach_scheduler(self, scheduler)
+        jobs = 1 if jobs is None else jobs
         cores = os.cpu_count() or 1
-        if jobs is not None and jobs < 1:
+        if jobs < 1:
             self.error(f"--jobs must be at least 1, got {jobs}")
-        if jobs is not None and jobs > cores:
+        if jobs > cores:
             self.error(f"--jobs {jobs} is more than the {cores} cores of this machine "
                        f"(os.cpu_count()); use at most {cores}")
-        return parsed
+        return jobs
 
 
 def study_parser(name, description, writes_reports=True, jobs=False):
-    """The argument parser of ``python -m studies.<name>``, with ``--out`` and ``--jobs``."""
+    """The argument parser of ``python -m studies.<name>``, with ``--out``, and ``--jobs``
+    and ``--scheduler`` if ``jobs`` (see :class:`StudyArgumentParser`)."""
     parser = StudyArgumentParser(prog=f"python -m studies.{name}", description=description)
     if writes_reports:
         parser.add_argument("--out", default=str(DEFAULT_OUT),
                             help="folder for the reports (default: reports/ of the repository)")
     if jobs:
-        parser.add_argument("--jobs", type=int, default=1,
+        parser.add_argument("--jobs", type=int,
                             help=f"parallel processes, from 1 to the {os.cpu_count() or 1} "
                                  "cores of this machine (default 1)")
+        parser.add_argument("--scheduler", metavar="ADDRESS",
+                            help="run the cases on the workers of the running Dask scheduler "
+                                 "at ADDRESS (as `dask scheduler` prints it, e.g. "
+                                 "tcp://10.0.0.5:8786) instead of local processes; not with "
+                                 f"--jobs; needs {DASK_INSTALL}")
     return parser
+
+
+def reach_scheduler(parser, address):
+    """A :class:`DaskScheduler` at ``address``, or exit 2 saying what is wrong: ``distributed``
+    is not installed (:data:`DASK_INSTALL`), or :func:`scheduler_workers` finds no scheduler
+    there, or one without a worker.
+
+    >>> reach_scheduler(study_parser("x", ""), "tcp://localhost:99999")
+    Traceback (most recent call last):
+    ...
+    SystemExit: 2
+    """
+    try:
+        import distributed  # noqa: F401  (what --scheduler needs, checked before any work)
+    except ImportError:
+        parser.error(f"--scheduler needs the package distributed, which is not installed: "
+                     f"{DASK_INSTALL} (or pip install distributed)")
+    try:
+        workers = scheduler_workers(address)
+    except ValueError as exc:
+        parser.error(f"--scheduler {address!r} is not a scheduler address ({exc}); give "
+                     "HOST:PORT or tcp://HOST:PORT, as `dask scheduler` prints it")
+    except OSError as exc:
+        parser.error(f"{exc}; start one with `dask scheduler` and give the address it prints")
+    except Exception as exc:   # noqa: BLE001  (whatever else answered there, say what it did)
+        parser.error(f"cannot use {address} as a Dask scheduler: {describe_failure(exc)}")
+    if not workers:
+        parser.error(f"the Dask scheduler at {address} has no worker (waited "
+                     f"{WORKER_WAIT:g} s); start some with `dask worker {address}`")
+    return DaskScheduler(address)
+
+
+def scheduler_workers(address):
+    """How many workers the Dask scheduler at ``address`` has, after waiting up to
+    :data:`WORKER_WAIT` seconds for the first (a line on stderr says so).
+
+    ValueError if ``address`` is not one; OSError if nothing there answers as a Dask
+    scheduler within :data:`CONNECT_TIMEOUT` seconds (a server of another kind can accept
+    the connection and never answer: that is bounded too). The client runs in a thread of
+    its own, so that this works where an event loop is already running (e.g. Jupyter).
+    """
+    _check_address(address)
+    with ThreadPoolExecutor(1) as thread:
+        return thread.submit(asyncio.run, _worker_count(address)).result()
+
+
+def _check_address(address):
+    """ValueError unless ``address`` has a scheme Dask knows and, where the scheme has ports,
+    a port from 1 to 65535: checked before a client is made, as a client fails on these only
+    slowly (a port out of range) or with warnings at exit (a scheme it does not know)."""
+    from distributed.comm import get_address_host_port, parse_address
+    from distributed.comm.registry import get_backend
+
+    scheme = parse_address(address)[0]
+    get_backend(scheme)
+    if scheme in ("tcp", "tls", "ws", "wss"):
+        port = get_address_host_port(address)[1]
+        if not 0 < port < 65536:
+            raise ValueError(f"port {port} is not from 1 to 65535")
+
+
+async def _worker_count(address):
+    """:func:`scheduler_workers` in an event loop: an asynchronous client, closed before it
+    returns (one that failed to connect leaves nothing that fails again at exit)."""
+    from distributed import Client
+
+    client = Client(address, asynchronous=True, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    try:
+        try:
+            # a little longer than the client's own timeout, so that its message comes first
+            # where it has one (nothing listening, a host that cannot be reached)
+            await asyncio.wait_for(client, CONNECT_TIMEOUT + 2)
+            workers = await asyncio.wait_for(client.nthreads(), CONNECT_TIMEOUT)
+        except (OSError, asyncio.TimeoutError) as exc:
+            detail = " ".join(str(exc).split()) or "it accepted the connection but did not answer"
+            raise OSError(f"no Dask scheduler answered at {address} within "
+                          f"{CONNECT_TIMEOUT:g} s ({detail})") from None
+        if not workers:
+            print(f"waiting up to {WORKER_WAIT:g} s for a worker to join the Dask scheduler at "
+                  f"{address}", file=sys.stderr)
+            with contextlib.suppress(asyncio.TimeoutError):
+                await client.wait_for_workers(1, timeout=WORKER_WAIT)
+            workers = await asyncio.wait_for(client.nthreads(), CONNECT_TIMEOUT)
+        return len(workers)
+    finally:
+        with contextlib.suppress(asyncio.TimeoutError):
+            await asyncio.wait_for(client.close(), CONNECT_TIMEOUT)
 
 
 def _items(text, option):
@@ -567,14 +705,18 @@ def failure_lines(frame, columns, cells):
 
 
 def run_cases(function, cases, jobs, description):
-    """``[attempt(function, c) for c in cases]`` with a progress bar, in ``jobs`` processes.
+    """``[attempt(function, c) for c in cases]`` with a progress bar, in ``jobs`` processes,
+    or as tasks on a Dask cluster if ``jobs`` is a :class:`DaskScheduler`.
 
-    Results come back in the order of ``cases`` whatever ``jobs`` is; a case that raised
-    comes back as ``{"failure": ...}`` (see :func:`attempt`).
+    Results come back in the order of ``cases`` wherever they ran; a case that raised comes
+    back as ``{"failure": ...}`` (see :func:`attempt`), and on a cluster so does a case that
+    was lost (see :func:`_run_on_cluster`).
     """
     from tqdm import tqdm
 
     bar = dict(total=len(cases), desc=description, disable=None, leave=False)
+    if isinstance(jobs, DaskScheduler):
+        return _run_on_cluster(function, cases, jobs.address, bar)
     guarded = functools.partial(attempt, function)
     if jobs == 1:
         warm_up()
@@ -586,11 +728,135 @@ def run_cases(function, cases, jobs, description):
         return list(tqdm(pool.map(guarded, cases), **bar))
 
 
+def _run_on_cluster(function, cases, address, bar):
+    """:func:`run_cases` on the Dask scheduler at ``address``: one task per case, results
+    shown by the progress bar as they come back.
+
+    A case's task runs :func:`attempt` on a worker, so a case that raises is recorded as in
+    local processes. A case that comes back otherwise is a failure row too, saying why:
+
+    - its task raised outside :func:`attempt` (e.g. the worker could not import this
+      project): that exception, as :func:`describe_failure` words it;
+    - its worker died each time Dask ran it (Dask's ``KilledWorker``, after the scheduler's
+      ``allowed-failures`` plus one deaths);
+    - Dask cancelled it: the connection to the scheduler was lost (Dask then cancels every
+      case still out at once), or the scheduler was restarted;
+    - the scheduler had no worker for :data:`WORKER_WAIT` seconds: every case still out.
+
+    ConnectionError, before any case is sent, if :func:`scheduler_workers` finds no scheduler
+    at ``address``, or one without a worker.
+    """
+    from distributed import Client
+    from tqdm import tqdm
+
+    try:
+        if not scheduler_workers(address):
+            raise OSError(f"the Dask scheduler at {address} has no worker (waited "
+                          f"{WORKER_WAIT:g} s)")
+        client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except OSError as exc:
+        raise ConnectionError(str(exc)) from exc
+    with client, tqdm(**bar) as progress:
+        futures = client.map(functools.partial(_on_worker, function), cases, pure=False)
+        results = _as_they_return(client, futures, address, progress)
+        _settle(client)   # closing the client then releases the tasks of cases still out
+    return results
+
+
+def _as_they_return(client, futures, address, progress):
+    """The outcome of each future, in their order, gathered as they finish (``progress``
+    counts them); when no worker has been there for :data:`WORKER_WAIT` seconds, every case
+    still out is a failure row saying so."""
+    returned = queue.SimpleQueue()   # indices of the finished futures, in that order
+    for index, future in enumerate(futures):
+        future.add_done_callback(lambda _, index=index: returned.put(index))
+    results = [None] * len(futures)
+    out = set(range(len(futures)))
+    seen = time.monotonic()   # when a worker was last known to be there
+    # ends once every case is back, or when no worker has been there for WORKER_WAIT s;
+    # a case's own work is bounded by the study's limits, as in local processes
+    while out:
+        try:
+            index = returned.get(timeout=POLL_SECONDS)
+        except queue.Empty:
+            if _has_workers(client):
+                seen = time.monotonic()
+            elif time.monotonic() - seen > WORKER_WAIT:
+                break
+            continue
+        seen = time.monotonic()
+        results[index] = _outcome(futures[index], address)
+        out.discard(index)
+        progress.update()
+    for index in out:
+        results[index] = {"failure": f"lost: the Dask scheduler at {address} had no worker for "
+                                     f"{WORKER_WAIT:g} s (every worker had left or died) before "
+                                     "this case came back"}
+    return results
+
+
+def _settle(client):
+    """Wait until a client that lost its scheduler has reconnected or given up (at most
+    :data:`CONNECT_TIMEOUT` seconds): closing it meanwhile makes Dask log a traceback."""
+    deadline = time.monotonic() + CONNECT_TIMEOUT + POLL_SECONDS
+    while client.status == "connecting" and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def _has_workers(client):
+    """Whether the client's scheduler answers within :data:`CONNECT_TIMEOUT` with a worker."""
+    if client.status != "running":
+        return False
+    try:
+        return bool(client.nthreads(callback_timeout=CONNECT_TIMEOUT))
+    except (OSError, RuntimeError):   # the connection was lost, or is being re-made
+        return False
+
+
+def _outcome(future, address):
+    """The result of a case's finished task: what the case returned, or its failure row."""
+    from distributed import KilledWorker
+
+    if future.status in ("finished", "lost"):   # lost: its worker died; Dask computes it again
+        try:
+            return future.result(timeout=CONNECT_TIMEOUT)
+        except Exception as exc:   # noqa: BLE001  (a result that cannot be fetched is lost)
+            return {"failure": f"lost: its result could not be fetched from the Dask cluster "
+                               f"({describe_failure(exc)})"}
+    if future.status == "error":
+        exc = future.exception()
+        if isinstance(exc, KilledWorker):
+            runs = exc.allowed_failures + 1   # Dask gives up once a case killed one more
+            ran = "the one time" if runs == 1 else f"each of the {runs} times"
+            # Dask counts a death against every case its worker held, not only the one running
+            return {"failure": f"its process died (most likely killed for running out of "
+                               f"memory) {ran} Dask ran it; another case on the same worker "
+                               "may have been the cause"}
+        return {"failure": describe_failure(exc)}
+    return {"failure": f"lost: Dask cancelled it before it came back (the connection to the "
+                       f"scheduler at {address} was lost, or the scheduler restarted)"}
+
+
+def _on_worker(function, case):
+    """:func:`attempt` ``(function, case)`` in a Dask worker, set up as a local process is."""
+    _one_thread_per_process()
+    return attempt(function, case)
+
+
 def _one_thread_per_process():
-    """Parallel cases already use the cores: keep each worker's kernel single-threaded."""
+    """Parallel cases already use the cores: keep each worker's kernel single-threaded.
+
+    ``numba.set_num_threads`` holds for the calling thread only, so a Dask worker calls this
+    in every task; the warm-up is once per process.
+    """
     import numba
 
     numba.set_num_threads(1)
+    _warm_up_once()
+
+
+@functools.cache
+def _warm_up_once():
     warm_up()
 
 

@@ -569,4 +569,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the main of studies.boundary_conditions as imported, not of this copy named __main__: the cases it
+    # sends to Dask workers (--scheduler) then name functions and classes they can import
+    import studies.boundary_conditions
+
+    sys.exit(studies.boundary_conditions.main())

@@ -337,4 +337,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the main of studies.convergence as imported, not of this copy named __main__: the cases it
+    # sends to Dask workers (--scheduler) then name functions and classes they can import
+    import studies.convergence
+
+    sys.exit(studies.convergence.main())

@@ -324,4 +324,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the main of studies.support_sweep as imported, not of this copy named __main__: the cases it
+    # sends to Dask workers (--scheduler) then name functions and classes they can import
+    import studies.support_sweep
+
+    sys.exit(studies.support_sweep.main())
