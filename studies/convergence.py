@@ -337,7 +337,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    # the main of studies.convergence as imported, not of this copy named __main__: the cases it
+    # the main of the module as imported, not of this copy named __main__: the cases it
     # sends to Dask workers (--scheduler) then name functions and classes they can import
     import studies.convergence
 

@@ -26,7 +26,7 @@ STUDY_ARGS = ["--problems", "insulated_pipe", "--spacings", "0.1", "--seeds", "1
 STUDY_MAINS = [convergence.main, support_sweep.main, geometry.main, boundary_conditions.main,
                thresholds.main]
 """Every study that runs cases: each takes --scheduler beside --jobs."""
-QUICK_CLOSE = {"distributed.comm.timeouts.connect": "2s"}
+QUICK_CLOSE = {"distributed.comm.timeouts.connect": "1s"}
 
 
 @pytest.fixture(scope="module")
