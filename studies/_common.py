@@ -736,7 +736,8 @@ def _run_on_cluster(function, cases, address, bar):
     local processes. A case that comes back otherwise is a failure row too, saying why:
 
     - its task raised outside :func:`attempt` (e.g. the worker could not import this
-      project): that exception, as :func:`describe_failure` words it;
+      project, or runs other code of it: see :func:`code_fingerprint`): that exception, as
+      :func:`describe_failure` words it;
     - its worker died each time Dask ran it (Dask's ``KilledWorker``, after the scheduler's
       ``allowed-failures`` plus one deaths);
     - Dask cancelled it: the connection to the scheduler was lost (Dask then cancels every
@@ -757,7 +758,8 @@ def _run_on_cluster(function, cases, address, bar):
     except OSError as exc:
         raise ConnectionError(str(exc)) from exc
     with client, tqdm(**bar) as progress:
-        futures = client.map(functools.partial(_on_worker, function), cases, pure=False)
+        task = functools.partial(_on_worker, function, code_fingerprint())
+        futures = client.map(task, cases, pure=False)
         results = _as_they_return(client, futures, address, progress)
         _settle(client)   # closing the client then releases the tasks of cases still out
     return results
@@ -837,10 +839,36 @@ def _outcome(future, address):
                        f"scheduler at {address} was lost, or the scheduler restarted)"}
 
 
-def _on_worker(function, case):
-    """:func:`attempt` ``(function, case)`` in a Dask worker, set up as a local process is."""
+def _on_worker(function, fingerprint, case):
+    """:func:`attempt` ``(function, case)`` in a Dask worker, set up as a local process is;
+    RuntimeError if the worker's :func:`code_fingerprint` is not ``fingerprint``, the study's:
+    its rows would silently come from other code."""
+    here = code_fingerprint()
+    if here != fingerprint:
+        raise RuntimeError(f"this Dask worker runs other code of the project (sources "
+                           f"{here}) than the machine that runs the study ({fingerprint}): "
+                           "install the same version on every worker")
     _one_thread_per_process()
     return attempt(function, case)
+
+
+@functools.cache
+def code_fingerprint():
+    """A short hash of the Python sources of sspheat, fem_reference and studies as this
+    process imports them (paths and contents): two processes that print the same one run the
+    same code of the project."""
+    import hashlib
+
+    import fem_reference
+    import sspheat
+
+    digest = hashlib.sha1()
+    for package in (sspheat, fem_reference, sys.modules[__package__]):
+        root = Path(package.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root.parent).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 def _one_thread_per_process():

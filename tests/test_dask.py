@@ -138,6 +138,17 @@ def test_a_case_that_raises_is_the_failure_row_of_jobs_1(cluster):
     assert remote[1] == {"failure": "ValueError: case 1 is odd"}
 
 
+def test_a_worker_that_runs_other_code_gives_failure_rows(cluster, monkeypatch):
+    monkeypatch.setattr(_common, "code_fingerprint", lambda: "0123456789ab")   # here only
+    results = run_cases(odd_fails_and_4_kills, [0, 2], DaskScheduler(cluster.scheduler_address),
+                        "test")
+    assert len(results) == 2 and all(set(r) == {"failure"} for r in results)
+    assert results[0]["failure"].startswith("RuntimeError: this Dask worker runs other code of "
+                                            "the project (sources ")
+    assert results[0]["failure"].endswith("than the machine that runs the study (0123456789ab): "
+                                          "install the same version on every worker")
+
+
 def test_a_study_cli_run_with_scheduler_writes_the_csv_of_jobs_1(cluster, tmp_path):
     result = subprocess.run([sys.executable, "-m", "studies.boundary_conditions", *STUDY_ARGS,
                              "--scheduler", cluster.scheduler_address,
