@@ -35,8 +35,7 @@ def cluster():
     a worker holds one case at a time (by default Dask sends it a second one to queue, which
     would die with it). The last test closes its scheduler: closing the cluster then asks the
     closed scheduler to close the workers, hence a short connect timeout."""
-    with dask.config.set(QUICK_CLOSE), \
-            dask.config.set({"distributed.scheduler.worker-saturation": 1.0}), \
+    with dask.config.set({**QUICK_CLOSE, "distributed.scheduler.worker-saturation": 1.0}), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                          dashboard_address="127.0.0.1:0",
                          scheduler_kwargs={"allowed_failures": 0}) as c:
@@ -47,7 +46,7 @@ def cluster():
 def bare_scheduler():
     """A scheduler with no worker."""
     with LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
-                         dashboard_address="127.0.0.1:0") as c:
+                      dashboard_address="127.0.0.1:0") as c:
         yield c
 
 
@@ -55,9 +54,12 @@ def bare_scheduler():
 def lone_worker(bare_scheduler):
     """The scheduler of ``bare_scheduler`` with one worker process of its own (no nanny to
     start it again when it is killed): (cluster, the worker's process)."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(TESTS)]))
-    worker = subprocess.Popen(["dask", "worker", bare_scheduler.scheduler_address, "--no-nanny",
-                               "--nthreads", "1", "--no-dashboard"], cwd=REPO, env=env,
+    # the tests' case functions are this module's: the worker imports it from TESTS
+    path = [str(REPO), str(TESTS), *filter(None, [os.environ.get("PYTHONPATH")])]
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                               bare_scheduler.scheduler_address, "--no-nanny", "--nthreads", "1",
+                               "--no-dashboard"], cwd=REPO,
+                              env=dict(os.environ, PYTHONPATH=os.pathsep.join(path)),
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         bare_scheduler.wait_for_workers(1, timeout=60)
