@@ -7,6 +7,7 @@ import pytest
 
 import sspheat
 from sspheat import domains, problems
+from sspheat.verification import manufactured as manufactured_module
 from sspheat.verification.manufactured import (FUNCTIONS, MAX_DEPTH, check_expression,
                                                manufactured, to_sympy)
 
@@ -171,23 +172,60 @@ def _expanded_reciprocal(product):
 
 NEAR_SINGULAR = [   # issue 13, N4 and N6: nothing vanishes, but a factor is near zero
     (_expanded_reciprocal("((x-.75)**2+(y-.1)**2)*(x**2+y**2-.25+1e-6)"),
-     domains.annulus(0.5, 1.0)),                                     # 153 % before
-    (_expanded_reciprocal("((x-.3)**2+(y-.2)**2)*(1.000001-x**2-y**2)"), domains.disc(1.0)),
-    (_expanded_reciprocal("((x-.31234)**2+(y-1.1234)**2)*(sin(20*x)**2+1e-6)"), None),
-    ("1/(x+1+1e-9)", domains.disc(1.0)), ("log(1.0000001-x**2-y**2)", domains.disc(1.0)),
-    ("1/(x**2+y**2-0.25+1e-3)", domains.annulus(0.5, 1.0)),
+     domains.annulus(0.5, 1.0), "steep"),                            # 153 % before
+    (_expanded_reciprocal("((x-.3)**2+(y-.2)**2)*(1.000001-x**2-y**2)"), domains.disc(1.0),
+     "steep"),
+    (_expanded_reciprocal("((x-.31234)**2+(y-1.1234)**2)*(sin(20*x)**2+1e-6)"), None, "steep"),
+    ("1/(x+1+1e-9)", domains.disc(1.0), "rms"), ("log(1.0000001-x**2-y**2)", domains.disc(1.0),
+                                                 "steep"),
+    ("1/(x**2+y**2-0.25+1e-3)", domains.annulus(0.5, 1.0), "rms"),
     # vary on scales of 1e-3 of the domain and below
-    ("1/(x+0.001)", None), ("1/(x**2+y**2+1e-6)", domains.disc(1.0)),
+    ("1/(x+0.001)", None, "rms"), ("1/(x**2+y**2+1e-6)", domains.disc(1.0), "rms"),
+    # re-probe 4, NB1: a spike midway between two lines of nested sample sets (2e7 % before)
+    ("x**2+1e-6/((x-0.499019607843)**2+1e-9)", None, "steep"),
 ]
+REFUSALS = {
+    # measured root-mean-square changes between the sample levels: 0.26-1.0 (at most 0.123 for
+    # the accepted STEEP ones)
+    "rms": "is not resolvable on the domain: the root mean square of its .* varies on a scale "
+           "below about",
+    # measured growth of a guard within the resolution scale of its minimum: 3.8e3-7.8e4 (at
+    # most 9.1 for the accepted STEEP ones)
+    "steep": r"is near-singular in the domain: .* has a minimum near \(.*\) and grows by a "
+             r"factor of .* within 0.00\d+ of it \(at most 20 allowed\)",
+}
 
 
-@pytest.mark.parametrize("text, domain", NEAR_SINGULAR, ids=range(len(NEAR_SINGULAR)))
-def test_formulas_that_vary_below_the_sample_scale_are_refused(text, domain):
-    # measured root-mean-square changes between the two sample levels: 0.24-1.0 (at most
-    # 0.123 for the accepted STEEP ones)
-    with pytest.raises(ValueError, match="is not resolvable on the domain: the root mean "
-                                         "square of its .* varies on a scale below about"):
+@pytest.mark.parametrize("text, domain, how", NEAR_SINGULAR, ids=range(len(NEAR_SINGULAR)))
+def test_formulas_that_vary_below_the_sample_scale_are_refused(text, domain, how):
+    with pytest.raises(ValueError, match=REFUSALS[how]):
         manufactured(text, domain=domain)
+
+
+def test_the_shifted_sample_set_sees_a_spike_the_nested_ones_see_alike(monkeypatch):
+    # NB1 without the guard's steepness test: the nested sets of 256 and 511 points a side see
+    # the spike at x0 = 127/255 + 1/1020 alike (root mean squares within 0.1 %); the set
+    # shifted by an irrational fraction of its spacing does not (a change of 100 %)
+    monkeypatch.setattr(manufactured_module, "GUARD_STEEPNESS", np.inf)
+    with pytest.raises(ValueError, match=r"is not resolvable .* on one of 511, shifted by"):
+        manufactured("x**2+1e-6/((x-0.499019607843)**2+1e-9)")
+
+
+def test_the_nested_sample_set_sees_a_spike_on_a_round_coordinate():
+    # no guard, width 3e-5 at x = 0.3, where an 11 x 21 grid has nodes (SSPH 3e9 %): the finer
+    # set that holds the coarser one has samples on x = 0.3, the shifted one has none
+    with pytest.raises(ValueError, match=r"is not resolvable .* on one of 511 \("):
+        manufactured("x**2+exp(-1e9*(x-0.3)**2)")
+
+
+def test_a_guardless_spike_between_all_samples_is_accepted_as_documented():
+    # documented limit of sampling: no sample lies within the width of the spike (3e-5), so
+    # the nodes of an 11 x 21 grid miss it as well and SSPH is at round-off on it
+    p = manufactured("x**2+exp(-1e9*(x-0.05)**2)")
+    g = sspheat.uniform_grid(11, 21, 1.0, 2.0)
+    error = sspheat.l2_error_percent(sspheat.solve_poisson(g, p.source, p.boundary).temperature,
+                                     p.exact(*g.points.T))
+    assert error < 1e-9
 
 
 def test_a_variation_at_the_round_off_of_the_values_is_named():

@@ -71,9 +71,10 @@ MAX_EXPONENT = 100
 """Largest magnitude of a constant power of x and y (``x**100``): ``x**10**10`` is 0 on the
 domain but for a layer at x = 1 that no node set resolves."""
 RESOLUTION_COARSE = 256
-"""Grid points per side of the coarser sample set of the resolution check; the finer one has
-``2 RESOLUTION_COARSE - 1`` (its grid holds the coarser one). A formula that varies on a
-scale below about 1/500 of the domain is refused: no study resolves it."""
+"""Grid points per side of the coarser sample set of the resolution check; the two finer ones
+have ``2 RESOLUTION_COARSE - 1`` (one holds the coarser grid, the other is shifted by
+:data:`FINE_SHIFT` of its spacing). A formula that varies on a scale below about 1/500 of the
+domain is refused: no study resolves it."""
 RESOLUTION_TOLERANCE = 0.15
 """Largest relative change of the root mean square of the solution or the source over the
 domain between the two sample sets of the resolution check (see :func:`_check_resolved`).
@@ -83,7 +84,26 @@ for exp(10x), exp(20x), x**20, exp(xy) sin y, a Gaussian of width 0.1, sin(10x) 
 0.106 for 1/(sin(23x)**2+1e-3), 0.123 for log(x+0.01) and 0.085 for 1/(r**2-0.25+0.03) on
 the annulus (accepted); 0.15 for 1/(x+1.01) on the unit disc, 0.29 for 1/(x+0.001),
 0.29 for log(1.0000001-r**2) and 1.0 for 1/(x+1+1e-9) on the disc, 0.29 for
-1/(r**2-0.25+1e-4) on the annulus, and 0.29 for the issue's expanded products (refused)."""
+1/(r**2-0.25+1e-4) on the annulus, and 0.29 for the issue's expanded products (refused).
+These are against the finer set that holds the coarser one; against the shifted one the
+accepted formulas change by at most 0.09 and the refused ones above by 0.21-1.0 (one of the
+expanded products by 0.14: the guard's steepness refuses it, see :data:`GUARD_STEEPNESS`)."""
+FINE_SHIFT = (np.sqrt(2.0) - 1.0, (np.sqrt(5.0) - 1.0) / 2.0)
+"""Fractions of its spacing by which the finer sample set of the resolution check is shifted
+in x and y. Irrational, so that the two sets are not nested: a spike cannot sit at the same
+place relative to the samples of both (midway between two lines of each, for example)."""
+GUARD_STEEPNESS = 20.0
+"""Largest factor by which a guard's magnitude may grow from a minimum within the resolution
+scale (the finer sample spacing, about 1/500 of the domain) of it (see :func:`_steep_minimum`).
+Measured factors, on [0, 1] x [0, 2] unless named: at most 1.4 for log(x+0.01), sqrt(x+0.01),
+atan(100(x-0.5)), 1/(x+1.1) and 1/(x+1.01) on the unit disc and 1/(r**2-0.25+0.03) on the
+annulus, 9.1 for 1/(sin(23x)**2+1e-3) (accepted: the bound is twice the largest); 16-19 for
+1/(r**2+1e-6) and 1/(x+1+1e-9) on the disc (refused by the resolution check), 3.9e3-7.8e3 for
+the issue's expanded products, 7.8e4 for log(1.0000001-r**2) on the disc and 1.5e4 for
+x**2+1e-6/((x-0.499019607843)**2+1e-9), a spike placed midway between two sample lines of
+nested sample sets (refused)."""
+STEEPNESS_DIRECTIONS = 16
+"""Points around a guard's minimum at which its growth is measured."""
 ZERO_TOLERANCE = 1e-10
 """A guard (a denominator, the argument of a log, sqrt, Abs, the cosine under a tan) whose
 magnitude, minimised around its smallest sample, falls to this fraction of its largest sample
@@ -342,15 +362,19 @@ def _sample_points(domain, samples=SAMPLES):
     return points, max(x1 - x0, y1 - y0) / (samples - 1)
 
 
-def _sample_set(domain, samples):
+def _sample_set(domain, samples, shift=(0.0, 0.0)):
     """The sample points of :func:`_sample_points` and quadrature weights summing to 1.
 
     A grid point weighs its cell's area; a boundary node the strip of half a grid
     spacing along its share of the boundary (the cells the grid loses at the
     boundary, to first order): enough to compare norms between two levels, and O(K).
+    ``shift`` moves the grid by these fractions of its spacing in x and y (its
+    points outside the domain are dropped).
     """
     x0, y0, x1, y1 = domain.bounding_box
-    gx, gy = np.meshgrid(np.linspace(x0, x1, samples), np.linspace(y0, y1, samples))
+    dx, dy = (x1 - x0) / (samples - 1), (y1 - y0) / (samples - 1)
+    gx, gy = np.meshgrid(np.linspace(x0, x1, samples) + shift[0] * dx,
+                         np.linspace(y0, y1, samples) + shift[1] * dy)
     grid = np.column_stack([gx.ravel(), gy.ravel()])
     grid = grid[domain.contains(grid)]
     spacing = min(max(x1 - x0, y1 - y0) / samples, domain.inradius)
@@ -368,36 +392,58 @@ def _rms(values, weights):
     return 0.0 if largest == 0.0 else largest * float(np.sqrt(weights @ (values / largest) ** 2))
 
 
+def _resolution_scale(domain):
+    """The spacing of the finer sample set of :func:`_check_resolved`: about 1/500 of the
+    domain's size, the smallest scale on which a formula may vary."""
+    x0, y0, x1, y1 = domain.bounding_box
+    return max(x1 - x0, y1 - y0) / (2 * RESOLUTION_COARSE - 2)
+
+
 def _check_resolved(text, fields, domain):
     """Raise unless the root mean squares of the solution and the source over the domain
-    agree on the sample sets of :data:`RESOLUTION_COARSE` and ``2 RESOLUTION_COARSE - 1``
-    points a side.
+    agree between the sample set of :data:`RESOLUTION_COARSE` points a side and each of two of
+    ``2 RESOLUTION_COARSE - 1``: one that holds the coarser set, one shifted by
+    :data:`FINE_SHIFT` of its spacing.
 
     A formula with a near-zero factor along a curve or at a point (a pole just
     outside the domain, ``1/(x + 1 + 1e-9)`` on the unit disc) passes the guards
     (nothing vanishes) but varies on a scale below any sample spacing: its norms
     then depend on where the samples fall, and the measured errors of a solver
-    on it mean nothing.
+    on it mean nothing. The shifted set sees a spike that sits at the same place
+    relative to both nested sets (midway between two of their lines); the nested
+    one sees a spike on a line of round coordinates (x = 0.3), where node sets
+    put nodes too.
+
+    What sampling cannot see: a spike with no guard (nothing that vanishes nearly)
+    narrower than the samples' spacing and away from every sample, such as
+    ``x**2 + exp(-1e9*(x - 0.05)**2)`` (width 3e-5) on [0, 1] x [0, 2]. It is
+    accepted. Node sets that have no node within its width give the errors of
+    ``x**2`` alone, since neither the solvers nor the measurement sample the
+    spike; a node set with a node on it (a 21 x 41 grid, with x = 0.05) gives
+    errors of 4.2e8 % (SSPH) and 41 % (FEM P1) there (measured).
     """
     coarse_samples, fine_samples = RESOLUTION_COARSE, 2 * RESOLUTION_COARSE - 1
-    x0, y0, x1, y1 = domain.bounding_box
-    scale = max(x1 - x0, y1 - y0) / (fine_samples - 1)
-    levels = [_sample_set(domain, n) for n in (coarse_samples, fine_samples)]
-    rms = {name: [_rms(fields[name](*p.T), w) for p, w in levels]
+    scale = _resolution_scale(domain)
+    sets = [_sample_set(domain, coarse_samples), _sample_set(domain, fine_samples),
+            _sample_set(domain, fine_samples, shift=FINE_SHIFT)]
+    labels = ["", f", shifted by ({FINE_SHIFT[0]:.3f}, {FINE_SHIFT[1]:.3f}) of its spacing"]
+    rms = {name: [_rms(fields[name](*p.T), w) for p, w in sets]
            for name in ("solution", "Laplacian (the source)")}
-    for name, (coarse, finer) in rms.items():
-        change = abs(finer - coarse) / max(finer, coarse, np.finfo(float).tiny)
-        # a source at round-off (a harmonic T whose Laplacian sympy did not cancel) is 0
-        negligible = max(finer, coarse) <= FLAT_TOLERANCE * rms["solution"][1] / scale ** 2
-        if change > RESOLUTION_TOLERANCE and not negligible:
-            raise ValueError(f"{text!r} is not resolvable on the domain: the root mean square "
-                             f"of its {name} is {coarse:.3g} on a grid of {coarse_samples} points a "
-                             f"side and {finer:.3g} on one of {fine_samples} (a change of "
-                             f"{change:.0%}, at most {RESOLUTION_TOLERANCE:.0%} allowed): it "
-                             f"varies on a scale below about {scale:.3g}, as near a pole or "
-                             "a near-zero factor just outside the domain or along a curve in "
-                             "it, so its measured errors would be wrong without a warning; "
-                             "choose a formula that is smooth on the scale of the domain")
+    for name, (coarse, *finer) in rms.items():
+        for fine, label in zip(finer, labels):
+            change = abs(fine - coarse) / max(fine, coarse, np.finfo(float).tiny)
+            # a source at round-off (a harmonic T whose Laplacian sympy did not cancel) is 0
+            negligible = max(fine, coarse) <= FLAT_TOLERANCE * rms["solution"][1] / scale ** 2
+            if change > RESOLUTION_TOLERANCE and not negligible:
+                raise ValueError(
+                    f"{text!r} is not resolvable on the domain: the root mean square of its "
+                    f"{name} is {coarse:.3g} on a grid of {coarse_samples} points a side and "
+                    f"{fine:.3g} on one of {fine_samples}{label} (a change of {change:.0%}, at "
+                    f"most {RESOLUTION_TOLERANCE:.0%} allowed): it varies on a scale below "
+                    f"about {scale:.3g}, as near a pole or a near-zero factor just outside the "
+                    "domain or along a curve in it, so its measured errors would be wrong "
+                    "without a warning; choose a formula that is smooth on the scale of the "
+                    "domain")
 
 
 def _guards(expressions):
@@ -424,25 +470,70 @@ def _guards(expressions):
     return sorted(guards, key=sympy.default_sort_key)
 
 
-def _vanishing_point(guard, values, points, domain, spacing):
-    """A point of the domain at which ``guard`` (a function, ``values`` at ``points``) is 0, or None.
+def _guard_minima(guard, values, points, domain, spacing):
+    """The refined local minima of ``|guard|`` (a function, ``values`` at ``points``).
+
+    Each of the :data:`ZOOM_STARTS` smallest local minima among the samples is
+    refined in :data:`ZOOM_LEVELS` shrinking windows inside the domain, which
+    finds a double zero such as that of ``x**2 + y**2`` at a point between the
+    samples, also where the guard is small elsewhere too (a product of a pole's
+    factor and a small one).
+
+    Returns
+    -------
+    list of (ndarray of shape (2,), float)
+        Each minimum's point and ``|guard|`` there (0 where the guard itself is
+        not finite), best start first.
+    """
+    magnitude = np.abs(values)
+    threshold = ZERO_TOLERANCE * magnitude.max()
+    return [_zoom(guard, points[start], magnitude[start], threshold, domain, spacing)
+            for start in _local_minima(magnitude, points, spacing)]
+
+
+def _vanishing_point(guard, values, minima, domain):
+    """A point of the domain at which ``guard`` (``values`` at the samples) is 0, or None.
 
     A change of sign between samples (the domain is connected) finds a simple
-    zero; otherwise each of the :data:`ZOOM_STARTS` smallest local minima among
-    the samples is refined in :data:`ZOOM_LEVELS` shrinking windows inside the
-    domain, which finds a double zero such as that of ``x**2 + y**2`` at a
-    point between the samples, also where the guard is small elsewhere too
-    (a product of a pole's factor and a small one).
+    zero; otherwise a refined minimum (:func:`_guard_minima`) at most
+    :data:`ZERO_TOLERANCE` of the largest sample, or a zero on the boundary.
     """
     magnitude = np.abs(values)
     threshold = ZERO_TOLERANCE * magnitude.max()
     if (values > 0).any() and (values < 0).any():
-        return points[np.argmin(magnitude)]
-    for start in _local_minima(magnitude, points, spacing):
-        where = _zoom(guard, points[start], magnitude[start], threshold, domain, spacing)
-        if where is not None:
+        return minima[0][0]
+    for where, smallest in minima:
+        if smallest <= threshold:
             return where
     return _boundary_zero(guard, domain, threshold)
+
+
+def _steep_minimum(guard, minima, domain, scale):
+    """A refined minimum of ``guard`` near which it grows by over :data:`GUARD_STEEPNESS`, or None.
+
+    ``|guard|`` is compared between the minimum and :data:`STEEPNESS_DIRECTIONS`
+    points of the closed domain at distance ``scale`` (the resolution scale of
+    :func:`_check_resolved`) from it. A guard that grows that fast from a
+    minimum that is not 0 is a pole or branch point just off the domain's plane
+    or between samples (``1/((x - x0)**2 + 1e-9)``): a spike whose width is
+    below the scale that any sample set, and any node set of a study, resolves.
+
+    Returns
+    -------
+    (ndarray of shape (2,), float) or None
+        The minimum's point and the factor of growth.
+    """
+    angles = np.linspace(0.0, 2.0 * np.pi, STEEPNESS_DIRECTIONS, endpoint=False)
+    ring = scale * np.column_stack([np.cos(angles), np.sin(angles)])
+    for where, smallest in minima:
+        around = where + ring
+        around = around[domain.covers(around)]
+        if smallest == 0.0 or len(around) == 0:
+            continue
+        factor = float(np.max(np.abs(guard(*around.T)))) / smallest
+        if factor > GUARD_STEEPNESS:
+            return where, factor
+    return None
 
 
 def _boundary_zero(guard, domain, threshold):
@@ -492,21 +583,21 @@ def _local_minima(magnitude, points, spacing):
 
 
 def _zoom(guard, centre, smallest, threshold, domain, spacing):
-    """The refinement of one start (see :func:`_vanishing_point`)."""
+    """The refinement of one start (see :func:`_guard_minima`): ``(point, |guard| there)``."""
     offsets, width = np.linspace(-1.0, 1.0, ZOOM_POINTS), spacing
     for _ in range(ZOOM_LEVELS):
         if smallest <= threshold:
-            return centre
+            break
         wx, wy = np.meshgrid(centre[0] + width * offsets, centre[1] + width * offsets)
         window = np.column_stack([wx.ravel(), wy.ravel()])
         window = window[domain.contains(window)]
         near = np.abs(guard(*window.T))
         if not np.isfinite(near).all():    # the guard itself is singular there
-            return window[np.argmin(np.isfinite(near))]
+            return window[np.argmin(np.isfinite(near))], 0.0
         if near.size and near.min() < smallest:
-            centre, smallest = window[np.argmin(near)], near.min()
+            centre, smallest = window[np.argmin(near)], float(near.min())
         width /= 4.0
-    return centre if smallest <= threshold else None
+    return centre, float(smallest)
 
 
 def _check_on_domain(text, fields, guards, domain):
@@ -522,7 +613,9 @@ def _check_on_domain(text, fields, guards, domain):
                              "formula that is smooth on the whole domain, boundary included")
     for guard in guards:
         function = _field(guard, _symbols())
-        where = _vanishing_point(function, function(*points.T), points, domain, spacing)
+        values = function(*points.T)
+        minima = _guard_minima(function, values, points, domain, spacing)
+        where = _vanishing_point(function, values, minima, domain)
         if where is not None:
             raise ValueError(f"{text!r} is singular or not smooth in the domain: {guard} "
                              f"vanishes near ({where[0]:.6g}, {where[1]:.6g}), a pole, branch "
@@ -530,6 +623,16 @@ def _check_on_domain(text, fields, guards, domain):
                              "points a solver samples, so its numbers would be wrong without a "
                              "warning); choose a formula that is smooth on the whole domain, "
                              "boundary included, or a domain away from that point")
+        steep = _steep_minimum(function, minima, domain, _resolution_scale(domain))
+        if steep is not None:
+            (x, y), factor = steep
+            raise ValueError(f"{text!r} is near-singular in the domain: {guard} has a minimum "
+                             f"near ({x:.6g}, {y:.6g}) and grows by a factor of {factor:.3g} "
+                             f"within {_resolution_scale(domain):.3g} of it (at most "
+                             f"{GUARD_STEEPNESS:g} allowed), so the formula has a spike or "
+                             "layer narrower than any node set of a study resolves, and its "
+                             "measured errors would be wrong without a warning; choose a "
+                             "formula that is smooth on the scale of the domain")
     values = fields["solution"](*points.T)
     largest = float(np.max(np.abs(values)))
     if not np.ptp(values) > FLAT_TOLERANCE * largest:
