@@ -15,10 +15,13 @@ interpolated at the DOFs of the Dirichlet facets, then condensed out, as for
 the all-Dirichlet problems (which give the same numbers as before).
 
 Facet tags: :func:`tag_facets` gives every boundary facet of a mesh the tag of
-the domain's piece (polygon edge or circle, :mod:`sspheat.geometry._boundary_pieces`)
-on which both its vertices lie (to 1e-9 of the domain's size) and which is
-nearest to its midpoint; a facet with no such piece (not on the domain's
-boundary, or spanning a change of tag) is an error. The tensor meshes of
+the smooth part of the domain's boundary (a circle, or a chain of polygon edges
+between two corners, see :func:`_chains`) on which both its vertices lie (to
+1e-9 of the domain's size): a facet may span the vertices of a chain, as those
+between the nodes of ``sspheat.scattered_nodes`` do on a many-sided polygon. A
+facet with a vertex off the boundary, one that spans a corner (or a change of
+tag), or one that cuts across the domain (its midpoint farther than
+:data:`MAX_FACET_SAG` of its length from the boundary) is an error that says which. The tensor meshes of
 ``solve_poisson`` are thus tagged ``left``, ``right``, ``bottom``, ``top``,
 and the node meshes of ``solve_on_nodes`` with the domain's tags, checked
 against the nodes' own tags.
@@ -89,29 +92,30 @@ def tag_facets(mesh, domain, nodes=None):
     Raises
     ------
     ValueError
-        A boundary facet that lies on no single piece of the domain's
-        boundary, a tag with no facet, or facet tags that contradict the nodes'.
+        A boundary facet that lies along no smooth part of the domain's
+        boundary (see the module's notes), a tag with no facet, or facet tags
+        that contradict the nodes'.
     """
     facets = mesh.boundary_facets()
     ends = mesh.p[:, mesh.facets[:, facets]]          # (coordinate, end, facet)
     start, end = ends[:, 0].T, ends[:, 1].T
     pieces = BoundaryPieces(domain)
+    chains = _chains(domain)
     tolerance = ON_PIECE_TOLERANCE * pieces.size
     choice = np.empty(len(facets), dtype=int)
     for part in pieces.chunks(len(facets)):
-        on = ((pieces.distances(start[part]) <= tolerance)
-              & (pieces.distances(end[part]) <= tolerance))
-        lost = np.flatnonzero(~on.any(axis=1))
+        at_start = pieces.distances(start[part]) <= tolerance
+        at_end = pieces.distances(end[part]) <= tolerance
+        on = _on_one_chain(at_start, at_end, chains)
+        midpoint = pieces.distances(0.5 * (start[part] + end[part]))
+        sag = np.min(np.where(on, midpoint, np.inf), axis=1)
+        length = np.hypot(*(end[part] - start[part]).T)
+        lost = np.flatnonzero(~(sag <= MAX_FACET_SAG * length))
         if lost.size:
-            i = part.start + int(lost[0])
-            raise ValueError(f"the mesh's boundary facet from ({start[i, 0]:.6g}, "
-                             f"{start[i, 1]:.6g}) to ({end[i, 0]:.6g}, {end[i, 1]:.6g}) does not "
-                             "lie on one piece of "
-                             f"the boundary of domain {domain.name!r} (tags {list(domain.tags)}): "
-                             "mesh that domain, with a vertex at every corner and wherever the "
-                             "tag changes")
-        midpoint_distance = np.where(on, pieces.distances(0.5 * (start[part] + end[part])), np.inf)
-        choice[part] = np.argmin(midpoint_distance, axis=1)
+            k = int(lost[0])
+            raise ValueError(_facet_error(start[part][k], end[part][k], at_start[k], at_end[k],
+                                          domain))
+        choice[part] = np.argmin(np.where(on, midpoint, np.inf), axis=1)
     tags = pieces.tags[choice]
     if nodes is not None:
         _check_against_nodes(mesh, facets, tags, nodes, domain)
@@ -121,6 +125,72 @@ def tag_facets(mesh, domain, nodes=None):
         raise ValueError(f"no boundary facet of the mesh lies on the part(s) {empty} of domain "
                          f"{domain.name!r}: the mesh does not cover that domain")
     return by_tag
+
+
+MAX_FACET_SAG = 0.3
+"""Farthest the midpoint of a boundary facet may lie from the domain's boundary, as a fraction of
+the facet's length: a chord of a circle sags by tan(angle / 4) / 2 of its length (0.29 at the
+3 nodes a circle gets at least), a chord across a vertex of a chain of polygon edges, whose
+turns are each below ``sspheat.domains.CORNER_ANGLE``, by about a quarter of its turn in
+radians. A facet that sags more cuts across the domain."""
+
+
+def _chains(domain):
+    """The smooth part each piece of :class:`BoundaryPieces` belongs to, shape (pieces,).
+
+    A polygon loop's edges between two corners (vertices where the boundary turns
+    by ``sspheat.domains.CORNER_ANGLE`` or more, or the tag changes) are one part,
+    as are all of a loop's edges if it has no corner; a circle is one part. The
+    package's node sets put a node at every corner and space the others along
+    each part, so their boundary facets may span the vertices within a part.
+    """
+    from sspheat.domains import CircleLoop
+
+    chains, circles, count = [], [], 0
+    for loop in domain.loops:
+        if isinstance(loop, CircleLoop):
+            circles.append(-1)
+            continue
+        corner = domain.corner_mask(loop.vertices)
+        # edge k starts at vertex k; the edges before the first corner close the last part
+        chain = np.cumsum(corner) - 1
+        chain[chain < 0] = max(int(corner.sum()) - 1, 0)
+        chains.append(count + chain)
+        count += max(int(corner.sum()), 1)
+    circles = count + np.arange(len(circles))
+    return np.concatenate(chains + [circles]).astype(int)
+
+
+def _on_one_chain(at_start, at_end, chains):
+    """Which pieces (K, pieces) a facet with ends on ``at_start`` and ``at_end`` lies along: the
+    pieces of a part (see :func:`_chains`) that holds a piece of each end (all of its pieces: a
+    facet may span several vertices of a finely divided curve)."""
+    parts = chains.max() + 1
+    hits = np.zeros((len(at_start), parts, 2), dtype=bool)
+    rows, cols = np.nonzero(at_start)
+    hits[rows, chains[cols], 0] = True
+    rows, cols = np.nonzero(at_end)
+    hits[rows, chains[cols], 1] = True
+    shared = hits.all(axis=2)                                   # (K, parts)
+    return shared[:, chains]
+
+
+def _facet_error(start, end, at_start, at_end, domain):
+    """The message for a boundary facet that lies along no smooth part of the domain's boundary."""
+    where = (f"the mesh's boundary facet from ({start[0]:.6g}, {start[1]:.6g}) to "
+             f"({end[0]:.6g}, {end[1]:.6g})")
+    of = f"domain {domain.name!r} (tags {list(domain.tags)})"
+    if not (at_start.any() and at_end.any()):
+        off = start if not at_start.any() else end
+        return (f"{where} has the end ({off[0]:.6g}, {off[1]:.6g}) off the boundary of {of}: "
+                "the mesh's boundary vertices must lie on the domain's boundary; mesh that "
+                "domain (or give the domain of this mesh)")
+    if not (_on_one_chain(at_start[None], at_end[None], _chains(domain))).any():
+        return (f"{where} spans a corner of {of} (a vertex where the boundary turns by "
+                "15 degrees or more, or where the tag changes): mesh that domain with a vertex "
+                "at every corner")
+    return (f"{where} cuts across {of}: its midpoint lies farther than {MAX_FACET_SAG:g} of its "
+            "length from the boundary; use a finer mesh of that domain")
 
 
 def _check_against_nodes(mesh, facets, tags, nodes, domain):

@@ -172,7 +172,7 @@ def test_node_mesh_facets_carry_their_nodes_tags():
 
 def test_a_mesh_of_another_domain_is_refused():
     p = problems.manufactured("x + y", domain=domains.disc(0.5, center=(0.5, 0.5)))
-    with pytest.raises(ValueError, match="does not lie on one piece of the boundary of domain 'disc'"):
+    with pytest.raises(ValueError, match=r"has the end \(0, 0\) off the boundary of domain 'disc'"):
         fem_reference.solve_poisson(p, 5, 5)
 
 
@@ -217,3 +217,33 @@ def test_bad_neumann_data_are_named():
     p = _slab(sspheat.Neumann(lambda x, y: np.where(x > 0.5, np.nan, 0.0)))
     with pytest.raises(ValueError, match=r"Neumann g\(x, y\) contains \d+ NaN"):
         fem_reference.solve_poisson(p, 5, 9)
+
+
+def _triangle_mesh(points, triangles):
+    from skfem import MeshTri
+
+    return MeshTri(np.array(points, float).T, np.array(triangles).T)
+
+
+def test_a_mesh_that_misses_a_corner_is_refused_naming_the_corner():
+    # the whole boundary has one tag: its facets all lie on pieces of that tag, but the facet
+    # from (0.5, 0) to (1, 0.5) cuts the corner (1, 0) off
+    square = domains.polygon([(0, 0), (1, 0), (1, 1), (0, 1)], tags=["wall"] * 4)
+    mesh = _triangle_mesh([(0, 0), (0.5, 0), (1, 0.5), (1, 1), (0, 1)],
+                          [(0, 1, 4), (1, 2, 4), (2, 3, 4)])
+    with pytest.raises(ValueError, match=r"from \(0.5, 0\) to \(1, 0.5\) spans a corner of "
+                                         r"domain 'polygon'.*with a vertex at every corner"):
+        tag_facets(mesh, square)
+
+
+def test_a_facet_across_a_finely_divided_curve_is_refused():
+    # a 2000-gon has no corners: one smooth part; a mesh of two triangles across it has a
+    # facet along a diameter, which lies on no boundary
+    angle = np.linspace(0.0, 2 * np.pi, 2001)[:-1]
+    circle = domains.polygon(np.column_stack([np.cos(angle), np.sin(angle)]), tags=["rim"] * 2000)
+    mesh = _triangle_mesh([(1, 0), (0, 1), (-1, 0), (0, -1)], [(0, 1, 2), (0, 2, 3)])
+    assert {t: len(f) for t, f in tag_facets(mesh, circle).items()} == {"rim": 4}
+    half = _triangle_mesh([(1, 0), (0, 1), (-1, 0)], [(0, 1, 2)])
+    with pytest.raises(ValueError, match=r"from \(1, 0\) to \(-1, 0\) cuts across .* its "
+                                         r"midpoint lies farther than 0.3 of its length"):
+        tag_facets(half, circle)

@@ -224,3 +224,20 @@ def test_fem_on_regular_polygon_nodes_converges_at_second_order(sides):
               .l2_nodal_percent for h in (0.1, 0.05, 0.025)]
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(rates > 1.6), (errors, rates)
+
+
+@pytest.mark.parametrize("sides, tags, spacing", [(30, 2, 0.05), (36, 2, 0.05), (40, 2, 0.1),
+                                                   (40, 2, 0.05), (48, 2, 0.05), (2000, 1, 0.1),
+                                                   (2000, 4, 0.05)])
+def test_fem_runs_on_the_packages_own_nodes_whose_facets_span_vertices(sides, tags, spacing):
+    """Re-probe 4, NW2: boundary facets between nodes spaced along a chain of edges span its
+    vertices (within a tag: not corners), refused before as 'not on one piece' of the
+    boundary. Measured nodal errors (exp(x*y)*sin(y), Neumann on 'a' with several tags):
+    0.024-0.22 %; asserted below 0.3 %."""
+    angle = np.linspace(0.0, 2 * np.pi, sides + 1)[:-1]
+    polygon = domains.polygon(np.column_stack([np.cos(angle), np.sin(angle)]),
+                              tags=np.repeat(list("abcd"[:tags]), sides // tags).tolist())
+    p = problems.manufactured("exp(x*y)*sin(y)", domain=polygon,
+                              boundary={"a": "neumann"} if tags > 1 else None)
+    nodes = sspheat.scattered_nodes(polygon, spacing, seed=0)
+    assert fem_reference.solve_on_nodes(p, nodes).l2_nodal_percent < 0.3

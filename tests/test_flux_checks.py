@@ -285,3 +285,41 @@ def test_normals_off_the_domains_are_refused_where_the_node_set_knows_its_domain
     with pytest.raises(ValueError, match="from the outward normal of the node set's domain"):
         _error(tilted, p)
     assert _error(nodes, p) < 0.12   # measured 0.1165 %
+
+
+def _two_tag_polygon(sides):
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    return domains.polygon(np.column_stack([np.cos(t), np.sin(t)]),
+                           tags=["a"] * (sides // 2) + ["b"] * (sides - sides // 2))
+
+
+@pytest.mark.parametrize("sides", [30, 36, 48])
+def test_many_sided_polygons_with_two_flux_tags_solve_and_converge(sides):
+    """Re-probe 4, NW1: a node the spacing puts on a vertex within a tag carried one edge's
+    normal, 3.75-6 degrees from the domain's bisector there: refused as a user's wrong
+    normal. Measured (exp(x*y)*sin(y), Neumann on 'a', h = 0.1, 0.05): SSPH 0.77, 0.25 %
+    (30 sides), 1.08, 0.26 % (36), 1.06, 0.27 % (48); FEM P1 on the 0.05 nodes 0.113, 0.071,
+    0.064 %. Asserted: error ratios above 2.5 (measured 3.0-4.2), below 0.4 % and within 6 x
+    FEM at 0.05 (measured 2.2-4.2 x)."""
+    import fem_reference
+
+    polygon = _two_tag_polygon(sides)
+    p = problems.manufactured("exp(x*y)*sin(y)", domain=polygon, boundary={"a": "neumann"})
+    coarse, fine = (sspheat.scattered_nodes(polygon, h, seed=0) for h in (0.1, 0.05))
+    errors = [_error(coarse, p), _error(fine, p)]
+    fem = fem_reference.solve_on_nodes(p, fine).l2_nodal_percent
+    assert errors[0] / errors[1] > 2.5 and errors[1] < 0.4, errors
+    assert errors[1] < 6 * fem, (errors, fem)
+
+
+def test_a_node_on_a_vertex_within_a_tag_gets_the_domains_bisector():
+    from sspheat.geometry._boundary_pieces import BoundaryPieces
+
+    polygon = _two_tag_polygon(36)
+    nodes = sspheat.scattered_nodes(polygon, 0.05, seed=0)
+    edge = nodes.boundary
+    vertex = np.isclose(np.hypot(*(nodes.points[edge][:, None] - polygon.outer.vertices).T
+                                 ).min(axis=0), 0.0, atol=1e-12)
+    assert vertex.sum() > polygon.corners.shape[0]   # vertices that are not corners got nodes
+    exact = BoundaryPieces(polygon).outward_normals(nodes.points[edge])
+    np.testing.assert_allclose(nodes.normals[edge], exact, atol=1e-12)

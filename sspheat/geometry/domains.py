@@ -71,6 +71,10 @@ from scipy.spatial import cKDTree
 from .._validation import as_points, check_finite, positive_number, real_array
 from .nodes import EXTENT_RANGE
 
+VERTEX_TOLERANCE = 1e-12
+"""A boundary node closer than this fraction of its loop's length to a polygon vertex is at the
+vertex and takes the bisector of the two edges' normals (a chain's nodes land on vertices up to
+rounding, 1e-16)."""
 CORNER_ANGLE = np.pi / 12
 """A polygon vertex where the boundary turns by this (15 degrees) or more, or where the tag
 changes, is a corner: always a boundary node. Nodes run along the chains of edges between
@@ -414,9 +418,16 @@ class PolygonLoop:
         piece, t = _equidistributed(chain_length, lambda p, t: locate(p, t)[0], spacing,
                                     np.ones(len(chain_length)))
         points, on_edge = locate(piece, t)
+        # a node on a vertex (a corner, or one a chain's spacing lands on) takes the bisector,
+        # the outward normal there of the domain's geometry (BoundaryPieces)
+        vertex = np.where(t == 0.0, edge[first_edge[piece]], -1)
+        tolerance = VERTEX_TOLERANCE * float(lengths.sum())
+        for end in (on_edge, (on_edge + 1) % len(vertices)):
+            close = np.hypot(*(points - vertices[end]).T) <= tolerance
+            vertex = np.where((vertex < 0) & close, end, vertex)
         normals = edge_normals[on_edge]
-        at_corner = t == 0.0
-        normals[at_corner] = corner_normals(edge_normals)[edge[first_edge[piece[at_corner]]]]
+        at_vertex = vertex >= 0
+        normals[at_vertex] = corner_normals(edge_normals)[vertex[at_vertex]]
         return points, tags[on_edge], normals
 
 
