@@ -257,6 +257,24 @@ def test_evaluating_outside_the_node_sets_domain_is_refused():
     assert sol.evaluate([[0.3, 0.2], [1.0, 0.0]]).shape == (2,)   # inside, on the boundary
 
 
+@pytest.mark.parametrize("domain", [sspheat.domains.disc(1.0), sspheat.domains.annulus(0.5, 1.0)])
+def test_points_on_and_just_off_a_circle_are_evaluated_alike_at_every_angle(domain):
+    # re-probe 4, NW3: (0, 1), where no node sits, was refused as outside the nodes' bounding
+    # box, as was r = 1.02 at angle 0, while (0.72, 0.72) at r = 1.018 was accepted
+    nodes = sspheat.scattered_nodes(domain, 0.05, seed=0)
+    p = sspheat.problems.manufactured("exp(x*y)*sin(y)", domain=domain)
+    sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    circle = np.column_stack([np.cos(t), np.sin(t)])
+    values = sol.evaluate(circle, stencil_policy="grow")
+    # measured 6.1e-5 on the disc
+    assert np.abs(values - p.exact(*circle.T)).max() < 2e-4
+    assert sol.evaluate(1.02 * circle, stencil_policy="grow").shape == (200,)
+    for point in ([1.1, 0.0], [0.0, 1.1], [0.78, 0.78]):
+        with pytest.raises(ValueError, match="outside the node set.s domain by more than half"):
+            sol.evaluate([point], stencil_policy="grow")
+
+
 def test_evaluating_far_from_a_node_set_without_domain_is_refused():
     # (0.9, 0.9) is 0.27 from the nearest node, whose 8th neighbour is 0.20 away
     sol = _disc_solution(with_domain=False)

@@ -244,10 +244,15 @@ def test_overflowing_data_are_named_as_such():
 
 def test_evaluating_outside_the_node_set_is_refused():
     p = problems.example3()
-    sol = sspheat.solve_poisson(sspheat.uniform_grid(9, 9), p.source, p.dirichlet)
-    with pytest.raises(ValueError, match="outside the node set's bounding box"):
+    grid = sspheat.uniform_grid(9, 9)
+    sol = sspheat.solve_poisson(grid, p.source, p.dirichlet)
+    with pytest.raises(ValueError, match="outside the node set's domain by more than half"):
         sol.evaluate([[1.5, 0.5]], stencil_policy="grow")
     assert sol.evaluate([[1.0, 1.0]], stencil_policy="grow")[0] == pytest.approx(2 * np.e)
+    bare = sspheat.NodeSet(grid.points, grid.boundary, grid.tags, grid.normals)   # no domain
+    sol = sspheat.solve_poisson(bare, p.source, p.dirichlet)
+    with pytest.raises(ValueError, match="outside the node set's bounding box"):
+        sol.evaluate([[1.05, 0.5]], stencil_policy="grow")
 
 
 @pytest.mark.parametrize("derivative", [(1.5, 0), (-1, 0), (1,), ("a", "b")])

@@ -153,23 +153,19 @@ class Solution:
         if stencil_policy is not None:
             settings = settings.replace(stencil_policy=stencil_policy)
         points = as_points(points, "xy")
-        unit = self.nodes.to_unit(points)
-        outside = np.flatnonzero(np.any((unit < -1e-9) | (unit > self.nodes.search.points.max(axis=0)
-                                                          + 1e-9), axis=1))
-        if outside.size:
-            i = int(outside[0])
-            raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies outside "
-                             f"the node set's bounding box ({outside.size} point(s) in all): "
-                             "SSPH would extrapolate there")
-        self._refuse_outside(points, unit)
+        self._refuse_outside(points, self.nodes.to_unit(points))
         points, spacing = _evaluation_points(self.nodes, points, None)
         return _operators(self.nodes, points, spacing,
                           _resolve_derivatives(derivatives, settings.order), settings, "points")
 
     def _refuse_outside(self, points, unit):
         """Raise if a point lies outside the node set's domain by more than half the spacing
-        of its nearest node, or, without a domain, farther from its nearest node than that
-        node's :data:`~sspheat.geometry.nodes.NEIGHBOUR_RANK`-th nearest other node.
+        of its nearest node, or, without a domain, outside the nodes' bounding box or farther
+        from its nearest node than that node's :data:`~sspheat.geometry.nodes.NEIGHBOUR_RANK`-th
+        nearest other node.
+
+        With a domain, its rule alone decides: a point on a circle, where no node need
+        sit, lies outside the nodes' bounding box but in the domain.
 
         Half a spacing admits the quadrature points of a mesh on the nodes, whose chords
         cut into a hole or outside a circle by about spacing^2 / (8 radius). Inside the
@@ -193,6 +189,14 @@ class Solution:
                                  f"({margin[i]:.3g}; {outside.size} point(s) in all): SSPH "
                                  "would extrapolate there; evaluate inside the domain")
             return
+        outside = np.flatnonzero(np.any((unit < -1e-9)
+                                        | (unit > self.nodes.search.points.max(axis=0) + 1e-9),
+                                        axis=1))
+        if outside.size:
+            i = int(outside[0])
+            raise ValueError(f"point {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) lies outside "
+                             f"the node set's bounding box ({outside.size} point(s) in all): "
+                             "SSPH would extrapolate there")
         rank = min(NEIGHBOUR_RANK, len(self.nodes) - 1)
         reach = tree.query(self.nodes.search.points[nearest], k=rank + 1)[0][:, rank]
         far = np.flatnonzero(distance > reach)
@@ -210,14 +214,17 @@ class Solution:
 
         Points on or next to the boundary may have too few particles in their
         support (at d = 2 on a grid edge, all of them lie on two lines); they
-        raise :class:`StencilError` unless ``stencil_policy="grow"``. Points
-        outside the node set's bounding box, or farther from their nearest node
-        than that node's 8th neighbour (outside a disc, in a corner of its
-        bounding box), raise ValueError: SSPH would extrapolate there. Where the
+        raise :class:`StencilError` unless ``stencil_policy="grow"``. Where the
         node set has a ``domain`` (:func:`sspheat.scattered_nodes`, the grids),
-        points outside it by more than half a spacing raise instead; without
-        one, points just outside, closer to a boundary node than that, are
-        evaluated.
+        points outside it by more than half the spacing of their nearest node
+        raise ValueError (SSPH would extrapolate there); points on its boundary
+        or within that of it are evaluated. Without one (:func:`sspheat.mesh_nodes`
+        unless given the mesh's domain, a NodeSet built without ``domain``), the
+        nearest-node rule decides: points outside the nodes' bounding box, or
+        farther from their nearest node than that node's 8th neighbour (outside
+        a disc, in a corner of its bounding box), raise ValueError; points just
+        outside the region the nodes fill, such as in a re-entrant corner's
+        notch, closer to a node than that, are evaluated.
         """
         return self.operators(xy, ("value",), stencil_policy)["value"] @ self.temperature
 
