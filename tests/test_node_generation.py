@@ -327,3 +327,64 @@ def test_a_tiny_disc_gets_its_nodes_without_an_overflow_warning():
         warnings.simplefilter("error")
         nodes = sspheat.scattered_nodes(sspheat.domains.disc(1e-100), 1e-101, seed=0)
     assert len(nodes) > 300 and np.abs(nodes.points).max() <= 1e-100
+
+
+def _grid_with(domain):
+    g = sspheat.uniform_grid(11, 21, 1.0, 2.0)
+    return sspheat.NodeSet(g.points, g.boundary, tags=g.tags, normals=g.normals,
+                           corners=g.corners, domain=domain)
+
+
+@pytest.mark.parametrize("domain", [sspheat.domains.disc(), sspheat.domains.rectangle(1, 1),
+                                    sspheat.domains.rectangle(2, 4), sspheat.domains.l_shape()])
+def test_a_grid_with_a_domain_it_does_not_fill_is_refused(domain):
+    # re-probe 4, NW4: accepted, then a flux solve blamed the problem's boundary data
+    with pytest.raises(ValueError, match=r"node \d+ at \(.*\) is a boundary node .* off the "
+                                         r"boundary of the node set's domain .*give the nodes' "
+                                         r"own domain"):
+        _grid_with(domain)
+
+
+@pytest.mark.parametrize("change", [dict(scale=2.0), dict(shift=0.1), dict(domain=0.9),
+                                    dict(domain="square"), dict(domain="shifted")])
+def test_disc_nodes_with_a_domain_they_do_not_fill_are_refused(change):
+    disc = sspheat.domains.disc()
+    nodes = sspheat.scattered_nodes(disc, 0.1, seed=0)
+    domain = {0.9: sspheat.domains.disc(0.9), "square": sspheat.domains.rectangle(2, 2),
+              "shifted": sspheat.domains.disc(1.0, (0.01, 0.0))}.get(change.get("domain"), disc)
+    points = nodes.points * change.get("scale", 1.0) + change.get("shift", 0.0)
+    with pytest.raises(ValueError, match="off the boundary of the node set's domain"):
+        nodes.replace(points=points, domain=domain)
+
+
+def test_interior_nodes_outside_the_domain_are_refused():
+    # the L-shape's own nodes, with one interior node added in its cut-out
+    shape = sspheat.domains.l_shape()
+    nodes = sspheat.scattered_nodes(shape, 0.1, seed=0)
+    extra = np.vstack([nodes.points, [0.5, -0.5]])
+    with pytest.raises(ValueError, match=rf"node {len(nodes)} at \(0.5, -0.5\) is an interior "
+                                         "node outside the node set's domain"):
+        nodes.replace(points=extra, boundary=np.append(nodes.boundary, False),
+                      tags=np.append(nodes.tags, ""), normals=np.vstack([nodes.normals,
+                                                                         [np.nan, np.nan]]),
+                      corners=np.append(nodes.corners, False))
+
+
+def test_nodes_within_rounding_of_the_domain_are_accepted():
+    nodes = sspheat.scattered_nodes(sspheat.domains.disc(), 0.05, seed=0)
+    nudged = nodes.points * (1 + 1e-9)   # 1e-9 off the circle: 2e-8 of the spacing
+    assert len(nodes.replace(points=nudged)) == len(nodes)
+
+
+def test_a_corner_mask_that_disagrees_with_the_domain_is_refused():
+    # re-probe 4, NW5: all False gave 3.70 % against FEM 0.090 % (41 x), silently
+    g = sspheat.uniform_grid(21, 41, 1.0, 2.0)
+    with pytest.raises(ValueError, match=r"node 0 at \(0, 0\) is a corner of the node set's "
+                                         r"domain, but corners does not mark it \(4 node"):
+        g.replace(corners=np.zeros(len(g), bool))
+    wrong = g.corners.copy()
+    wrong[1] = True
+    with pytest.raises(ValueError, match=r"node 1 at \(0.05, 0\) is marked in corners, but is "
+                                         "not a corner"):
+        g.replace(corners=wrong)
+    assert g.replace(corners=None).corners is None   # the geometric rule, by choice

@@ -719,6 +719,19 @@ class Domain:
         [True, True, False]
         """
         points = as_points(points, "points")
+        margin = 1e-9 * self._size if margin is None else np.asarray(margin, dtype=float)
+        return self.contains(points) | (self.boundary_distance(points) <= margin)
+
+    def boundary_distance(self, points):
+        """The distance from each point to the domain's boundary (to the nearest loop).
+
+        Examples
+        --------
+        >>> from sspheat import domains
+        >>> domains.annulus(0.5, 1.0).boundary_distance([[0.0, 0.7], [2.0, 0.0]]).round(12).tolist()
+        [0.2, 1.0]
+        """
+        points = as_points(points, "points")
         distance = np.full(len(points), np.inf)
         for loop in self.loops:
             if isinstance(loop, CircleLoop):
@@ -728,8 +741,7 @@ class Domain:
                 gap = shapely.distance(loop.approximation(False).exterior,
                                        shapely.points(points))
             distance = np.minimum(distance, gap)
-        margin = 1e-9 * self._size if margin is None else np.asarray(margin, dtype=float)
-        return self.contains(points) | (distance <= margin)
+        return distance
 
     def boundary_nodes(self, spacing):
         """Nodes along every boundary loop, corners included, with their tags and normals.

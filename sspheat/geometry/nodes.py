@@ -98,7 +98,10 @@ class NodeSet:
     domain : sspheat.domains.Domain, optional, keyword-only
         The domain the particles fill, if known (:func:`sspheat.scattered_nodes`
         and the grids give it): :meth:`sspheat.Solution.evaluate` then refuses
-        points outside it. Default None.
+        points outside it, and the flux rows check the normals against it.
+        The boundary particles must lie on its boundary and the others in it,
+        within :data:`DOMAIN_TOLERANCE` of their spacing (about 0.15 s for 10^6
+        particles on a rectangle). Default None.
     corners : array_like of bool, shape (M,), optional, keyword-only
         True at the boundary particles that are corners of the domain (polygon
         vertices; :meth:`sspheat.domains.Domain.corner_mask` tells them).
@@ -107,6 +110,8 @@ class NodeSet:
         nodes as corners (:mod:`sspheat.equations.boundary_rows`); with the
         default None they find corners from the nodes' geometry instead, which
         misses the obtuse vertices of polygons with more than about 30 sides.
+        With a ``domain``, the mask must mark exactly the boundary particles at
+        its corners.
 
     Attributes
     ----------
@@ -132,8 +137,10 @@ class NodeSet:
         :data:`DUPLICATE_TOLERANCE` of the extent), an extent outside
         :data:`EXTENT_RANGE`, tags that are empty on a boundary particle or not
         empty on another, normals that are not of unit length on boundary
-        particles or not NaN elsewhere, or cells that are not triangles of
-        integer indices of the points.
+        particles or not NaN elsewhere, cells that are not triangles of
+        integer indices of the points, particles that are not on (boundary) or
+        in (the others) the given ``domain``, or ``corners`` that are not the
+        domain's.
     """
 
     points: np.ndarray
@@ -167,6 +174,9 @@ class NodeSet:
         search = neighbour_search(unit)
         nearest, spacing = (scale * d for d in _unit_spacing(search, unit, points,
                                                              self.spacing_rule))
+        if self.domain is not None:
+            _check_in_domain(self.domain, points, boundary, spacing)
+            _check_corners(self.domain, corners, points, boundary, spacing)
         for name, arr in (("points", points), ("boundary", boundary), ("tags", tags),
                           ("normals", normals), ("spacing", spacing),
                           ("nearest_distance", nearest), ("origin", origin)):
@@ -226,6 +236,63 @@ def _check_domain(domain):
     if domain is not None and not isinstance(domain, Domain):
         raise TypeError(f"domain must be a sspheat.domains.Domain or None, got "
                         f"{type(domain).__name__}")
+
+
+DOMAIN_TOLERANCE = 1e-6
+"""Farthest a boundary node may lie from its domain's boundary, an interior node outside the
+domain, or a node marked as a corner from the domain's corner, in units of the node's spacing
+(the package's node sets are on their domain to rounding, 1e-16 of its size), plus 16 units in
+the last place of the largest coordinate."""
+
+
+def _describe(points, index, what):
+    """``node i at (x, y) <what> (n node(s) in all)`` for the first of the nodes ``index``."""
+    i = int(index[0])
+    return (f"node {i} at ({points[i, 0]:.6g}, {points[i, 1]:.6g}) {what} ({index.size} "
+            "node(s) in all)")
+
+
+def _check_in_domain(domain, points, boundary, spacing):
+    """Raise unless the boundary nodes lie on the domain's boundary and the others in it,
+    within :data:`DOMAIN_TOLERANCE` of their spacing."""
+    fix = (f"the domain {domain!r} is not the one the nodes fill; give the nodes' own domain "
+           "(or none)")
+    # far from the origin, the coordinates themselves are rounded by more than that
+    tolerance = DOMAIN_TOLERANCE * spacing + 16 * np.spacing(np.max(np.abs(points)))
+    edge = np.flatnonzero(boundary)
+    gap = domain.boundary_distance(points[edge])
+    off = ~(gap <= tolerance[edge])
+    if off.any():
+        raise ValueError(_describe(points, edge[off], f"is a boundary node {gap[off][0]:.3g} off "
+                                                      "the boundary of the node set's domain")
+                         + f": boundary nodes must lie on that boundary; {fix}")
+    inner = np.flatnonzero(~boundary)
+    maybe = inner[~domain.contains(points[inner])] if inner.size else inner
+    # the few outside the open domain: on its boundary, or outside
+    outside = maybe[~domain.covers(points[maybe], tolerance[maybe])] if maybe.size else maybe
+    if outside.size:
+        raise ValueError(_describe(points, outside, "is an interior node outside the node "
+                                                    "set's domain") + f"; {fix}")
+
+
+def _check_corners(domain, corners, points, boundary, spacing):
+    """Raise unless a given corner mask marks exactly the boundary nodes at the domain's corners."""
+    if corners is None:
+        return
+    edge = np.flatnonzero(boundary)
+    x0, y0, x1, y1 = domain.bounding_box
+    tolerance = ((DOMAIN_TOLERANCE * float(spacing[edge].min())
+                  + 16 * np.spacing(np.max(np.abs(points)))) / max(x1 - x0, y1 - y0))
+    expected = domain.corner_mask(points[edge], tolerance)
+    missed, extra = edge[expected & ~corners[edge]], edge[~expected & corners[edge]]
+    if missed.size or extra.size:
+        what = (_describe(points, missed, "is a corner of the node set's domain, but corners "
+                                          "does not mark it") if missed.size
+                else _describe(points, extra, "is marked in corners, but is not a corner of "
+                                              "the node set's domain"))
+        raise ValueError(f"{what}: corners must be True exactly at the boundary nodes at the "
+                         "domain's corners; give corners=domain.corner_mask(points) & boundary, "
+                         "or corners=None to let the flux rows find corners from the nodes")
 
 
 def _corner_mask(corners, boundary):
