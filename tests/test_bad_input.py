@@ -289,3 +289,19 @@ def test_object_arrays_of_booleans_and_boolean_normals_are_refused():
     grid = sspheat.uniform_grid(4, 4)
     with pytest.raises(TypeError, match="normals must be numbers, got booleans"):
         sspheat.NodeSet(grid.points, grid.boundary, grid.tags, np.zeros((16, 2), dtype=bool))
+
+
+def test_a_mesh_node_set_given_its_domain_refuses_points_in_a_notch():
+    # re-probe 4, NW7: mesh_nodes gives no domain, so the nearest-node rule evaluates (0.1, 0.1)
+    # in the L-shape's notch (documented); with the mesh's domain it is refused
+    import skfem
+
+    mesh = skfem.MeshTri.init_lshaped().refined(3)
+    nodes = sspheat.mesh_nodes(mesh)
+    bare = sspheat.solve_poisson(nodes, lambda x, y: 0 * x, lambda x, y: x)
+    assert bare.evaluate([[0.1, 0.1]], stencil_policy="grow")[0] == pytest.approx(0.1)
+    sol = sspheat.solve_poisson(nodes.replace(domain=sspheat.domains.from_mesh(mesh)),
+                                lambda x, y: 0 * x, lambda x, y: x)
+    with pytest.raises(ValueError, match="outside the node set.s domain by more than half"):
+        sol.evaluate([[0.1, 0.1]], stencil_policy="grow")
+    assert sol.evaluate([[-0.5, -0.5]], stencil_policy="grow")[0] == pytest.approx(-0.5)

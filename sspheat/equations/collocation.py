@@ -218,13 +218,16 @@ class Solution:
         node set has a ``domain`` (:func:`sspheat.scattered_nodes`, the grids),
         points outside it by more than half the spacing of their nearest node
         raise ValueError (SSPH would extrapolate there); points on its boundary
-        or within that of it are evaluated. Without one (:func:`sspheat.mesh_nodes`
-        unless given the mesh's domain, a NodeSet built without ``domain``), the
+        or within that of it are evaluated. Without one (the node sets of
+        :func:`sspheat.mesh_nodes`, or a NodeSet built without ``domain``), the
         nearest-node rule decides: points outside the nodes' bounding box, or
         farther from their nearest node than that node's 8th neighbour (outside
         a disc, in a corner of its bounding box), raise ValueError; points just
-        outside the region the nodes fill, such as in a re-entrant corner's
-        notch, closer to a node than that, are evaluated.
+        outside the region the nodes fill, closer to a node than that, are
+        evaluated, such as (0.1, 0.1) in the notch of skfem's
+        ``MeshTri.init_lshaped().refined(3)``. Give a mesh's node set its
+        domain to have them refused:
+        ``nodes.replace(domain=sspheat.domains.from_mesh(mesh))``.
         """
         return self.operators(xy, ("value",), stencil_policy)["value"] @ self.temperature
 
