@@ -257,6 +257,24 @@ def test_evaluating_outside_the_node_sets_domain_is_refused():
     assert sol.evaluate([[0.3, 0.2], [1.0, 0.0]]).shape == (2,)   # inside, on the boundary
 
 
+@pytest.mark.parametrize("domain", [sspheat.domains.disc(1.0), sspheat.domains.annulus(0.5, 1.0)])
+def test_points_on_and_just_off_a_circle_are_evaluated_alike_at_every_angle(domain):
+    # re-probe 4, NW3: (0, 1), where no node sits, was refused as outside the nodes' bounding
+    # box, as was r = 1.02 at angle 0, while (0.72, 0.72) at r = 1.018 was accepted
+    nodes = sspheat.scattered_nodes(domain, 0.05, seed=0)
+    p = sspheat.problems.manufactured("exp(x*y)*sin(y)", domain=domain)
+    sol = sspheat.solve_poisson(nodes, p.source, p.boundary)
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    circle = np.column_stack([np.cos(t), np.sin(t)])
+    values = sol.evaluate(circle, stencil_policy="grow")
+    # measured 6.1e-5 on the disc
+    assert np.abs(values - p.exact(*circle.T)).max() < 2e-4
+    assert sol.evaluate(1.02 * circle, stencil_policy="grow").shape == (200,)
+    for point in ([1.1, 0.0], [0.0, 1.1], [0.78, 0.78]):
+        with pytest.raises(ValueError, match="outside the node set.s domain by more than half"):
+            sol.evaluate([point], stencil_policy="grow")
+
+
 def test_evaluating_far_from_a_node_set_without_domain_is_refused():
     # (0.9, 0.9) is 0.27 from the nearest node, whose 8th neighbour is 0.20 away
     sol = _disc_solution(with_domain=False)
@@ -271,3 +289,19 @@ def test_object_arrays_of_booleans_and_boolean_normals_are_refused():
     grid = sspheat.uniform_grid(4, 4)
     with pytest.raises(TypeError, match="normals must be numbers, got booleans"):
         sspheat.NodeSet(grid.points, grid.boundary, grid.tags, np.zeros((16, 2), dtype=bool))
+
+
+def test_a_mesh_node_set_given_its_domain_refuses_points_in_a_notch():
+    # re-probe 4, NW7: mesh_nodes gives no domain, so the nearest-node rule evaluates (0.1, 0.1)
+    # in the L-shape's notch (documented); with the mesh's domain it is refused
+    import skfem
+
+    mesh = skfem.MeshTri.init_lshaped().refined(3)
+    nodes = sspheat.mesh_nodes(mesh)
+    bare = sspheat.solve_poisson(nodes, lambda x, y: 0 * x, lambda x, y: x)
+    assert bare.evaluate([[0.1, 0.1]], stencil_policy="grow")[0] == pytest.approx(0.1)
+    sol = sspheat.solve_poisson(nodes.replace(domain=sspheat.domains.from_mesh(mesh)),
+                                lambda x, y: 0 * x, lambda x, y: x)
+    with pytest.raises(ValueError, match="outside the node set.s domain by more than half"):
+        sol.evaluate([[0.1, 0.1]], stencil_policy="grow")
+    assert sol.evaluate([[-0.5, -0.5]], stencil_policy="grow")[0] == pytest.approx(-0.5)
