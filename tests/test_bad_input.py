@@ -291,17 +291,17 @@ def test_object_arrays_of_booleans_and_boolean_normals_are_refused():
         sspheat.NodeSet(grid.points, grid.boundary, grid.tags, np.zeros((16, 2), dtype=bool))
 
 
-def test_a_mesh_node_set_given_its_domain_refuses_points_in_a_notch():
-    # re-probe 4, NW7: mesh_nodes gives no domain, so the nearest-node rule evaluates (0.1, 0.1)
-    # in the L-shape's notch (documented); with the mesh's domain it is refused
+def test_a_mesh_node_set_knows_its_domain_and_refuses_points_in_a_notch():
+    # re-probe 4, NW7: without the mesh's domain the nearest-node rule evaluated (0.1, 0.1)
+    # in the L-shape's notch; mesh_nodes gives the domain, so it is refused
     import skfem
 
     mesh = skfem.MeshTri.init_lshaped().refined(3)
     nodes = sspheat.mesh_nodes(mesh)
-    bare = sspheat.solve_poisson(nodes, lambda x, y: 0 * x, lambda x, y: x)
-    assert bare.evaluate([[0.1, 0.1]], stencil_policy="grow")[0] == pytest.approx(0.1)
-    sol = sspheat.solve_poisson(nodes.replace(domain=sspheat.domains.from_mesh(mesh)),
-                                lambda x, y: 0 * x, lambda x, y: x)
+    assert nodes.domain is not None and nodes.domain.area == pytest.approx(3.0)
+    sol = sspheat.solve_poisson(nodes, lambda x, y: 0 * x, lambda x, y: x)
     with pytest.raises(ValueError, match="outside the node set.s domain by more than half"):
         sol.evaluate([[0.1, 0.1]], stencil_policy="grow")
     assert sol.evaluate([[-0.5, -0.5]], stencil_policy="grow")[0] == pytest.approx(-0.5)
+    bare = sspheat.solve_poisson(nodes.replace(domain=None), lambda x, y: 0 * x, lambda x, y: x)
+    assert bare.evaluate([[0.1, 0.1]], stencil_policy="grow")[0] == pytest.approx(0.1)

@@ -926,7 +926,11 @@ def from_mesh(mesh_or_path):
     >>> square.area, sorted(square.tags)
     (1.0, ['bottom', 'left', 'right', 'top'])
     """
-    boundary = mesh_boundary(mesh_or_path)
+    return _mesh_domain(mesh_boundary(mesh_or_path))
+
+
+def _mesh_domain(boundary):
+    """The :class:`Domain` of a :class:`MeshBoundary` (see :func:`from_mesh`)."""
     outer, holes = [], []
     for loop, tags in zip(boundary.loops, boundary.tags):
         vertices = boundary.points[loop]

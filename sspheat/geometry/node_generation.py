@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from ._buckets import sort_into_cells
 from .._validation import integer_at_least
-from .domains import Domain, Spacing, corner_normals, mesh_boundary
+from .domains import Domain, Spacing, _mesh_domain, corner_normals, mesh_boundary
 from .nodes import MIN_SEPARATION, NodeSet
 
 MIN_DISTANCE = 0.85
@@ -487,7 +487,9 @@ def mesh_nodes(mesh):
         the boundary facets; each takes the tag of the boundary facet that
         leaves it with the mesh on the left (tags as in
         :func:`sspheat.domains.from_mesh`), and its normal is the normalised
-        mean of the outward unit normals of its two boundary facets.
+        mean of the outward unit normals of its two boundary facets. Its
+        ``domain`` is the mesh's (:func:`sspheat.domains.from_mesh`), so that
+        :meth:`sspheat.Solution.evaluate` refuses points outside the mesh.
 
     Raises
     ------
@@ -524,7 +526,8 @@ def mesh_nodes(mesh):
         tags[loop] = loop_tags
         normals[loop] = corner_normals(facet_normals)
     return NodeSet(boundary.points, on_boundary, tags.astype(str), normals,
-                   cells=mesh_triangles(boundary.points, boundary.cells))
+                   cells=mesh_triangles(boundary.points, boundary.cells),
+                   domain=_mesh_domain(boundary))
 
 
 def mesh_triangles(points, cells):
