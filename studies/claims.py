@@ -4,7 +4,9 @@
 
 Reads ``convergence.csv``, ``support_sweep.csv`` and ``support_sweep_timing.csv``
 from ``--out`` (run ``studies.convergence`` and ``studies.support_sweep`` first)
-and writes ``claims.md`` there. Every verdict is computed from those numbers.
+and writes ``claims.md`` there. Every verdict is computed from those numbers. Claim 5 also
+reports the measured effect of averaging the source (issue 11) from ``work_precision.csv``
+(``studies.work_precision``) where ``--out`` has it, and says so where it has not.
 """
 
 import sys
@@ -15,10 +17,12 @@ import pandas as pd
 
 from sspheat import problems
 
+from ._measure import METHODS
 from ._common import (SUPPORT_FACTOR, describe_failure, finished, fmt, markdown_table,
                       prepare_out, rate_text, run_header, staged_output, study_parser, write_text)
 from .convergence import asymptotic_rate
 from .support_sweep import KERNELS, d_label
+from . import work_precision
 
 HOLDS, PARTLY, FAILS, NOT_CHECKED = "holds", "holds partly", "does not hold", "not checked"
 QUADRATIC = 2.0
@@ -53,7 +57,8 @@ ERROR_COLUMNS = {"convergence": ("l2_nodal_percent", "l2_continuous"),
 
 
 def load(out):
-    """The three CSVs as data frames; ValueError naming the file and what is wrong with it.
+    """The three CSVs as data frames, and ``work_precision.csv`` (None if missing: see
+    :func:`load_remedy`); ValueError naming the file and what is wrong with it.
 
     Each must be readable, hold the columns of CSV_COLUMNS and at least one row; whole-number
     and number columns must hold numbers (numbers may be empty only for failed runs), and no
@@ -77,7 +82,35 @@ def load(out):
     if finished(frames["convergence"]).empty:
         raise ValueError(f"{Path(out) / 'convergence.csv'}: no case finished; rerun "
                          f"python -m studies.convergence --out {out}")
+    frames[REMEDY_CSV] = load_remedy(out)
     return frames
+
+
+REMEDY_CSV = "work_precision"
+"""The CSV of the work-precision study, whose non-smooth setups measure the remedy of claim 5."""
+REMEDY_COLUMNS = (("setup", "method", "level"), ("nodes",), ("relative_l2",))
+"""Its text, whole-number and number columns that claims reads (and ``failure``)."""
+
+
+def load_remedy(out):
+    """``work_precision.csv`` as a data frame, or None if ``out`` has none; ValueError naming
+    the file and what is wrong with it (as :func:`load` for the other CSVs), or a setup or
+    method the study does not know."""
+    path = Path(out) / f"{REMEDY_CSV}.csv"
+    if not path.exists():
+        return None
+    rerun = f"rerun python -m studies.{REMEDY_CSV} --out {out}"
+    frame = checked_table(path, read_table(path, rerun), *REMEDY_COLUMNS, rerun)
+    refuse_repeated_cases(path, frame, REMEDY_COLUMNS[0], rerun)
+    for column, known in (("setup", work_precision.SETUPS), ("method", METHODS)):
+        unknown = frame.index[~frame[column].isin(list(known))]
+        if len(unknown):
+            raise ValueError(f"{path}: {column} {frame.at[unknown[0], column]!r} in row "
+                             f"{unknown[0] + 2} is not one of the study's ({', '.join(known)}); "
+                             f"{rerun}")
+    refuse_unmeasured(path, frame.drop(columns="problem", errors="ignore"), ("relative_l2",),
+                      rerun)
+    return frame
 
 
 def refuse_unmeasured(path, frame, errors, rerun):
@@ -327,8 +360,48 @@ def claim_quadratic(conv):
     return (HOLDS if ok else FAILS), text
 
 
-def claim_non_homogeneous(conv):
-    """Claim 5: SSPH errors grow for non-homogeneous problems, especially non-smooth forcing."""
+def remedy_lines(remedy, out):
+    """What averaging the source did on the non-smooth setups of ``work_precision.csv``
+    (``remedy``, None where ``out`` has none): per setup, nodal SSPH RSGF, the best averaged
+    forcing and FEM P1, relative L2 error on the finest grid and rate."""
+    if remedy is None:
+        return [f"The remedy of issue 11 (averaging the source) is not measured here: "
+                f"{Path(out) / (REMEDY_CSV + '.csv')} is missing; run python -m "
+                f"studies.{REMEDY_CSV} --out {out} for it."]
+    rates = work_precision.rate_table(remedy)
+    lines = []
+    for setup in dict.fromkeys(remedy.setup):
+        if work_precision.SETUPS[setup].smooth:
+            continue
+        rate = dict(zip(rates[rates.setup == setup].method, rates[rates.setup == setup].rate))
+
+        def text(method):
+            error = work_precision.finest_error(remedy, setup, method)
+            return f"{method} {fmt(error, 2)} (rate {rate_text(rate.get(method, np.nan))})"
+
+        averaged = [m for m in dict.fromkeys(remedy[remedy.setup == setup].method)
+                    if m in work_precision.FORCING_METHODS]
+        errors = {m: work_precision.finest_error(remedy, setup, m) for m in averaged}
+        errors = {m: e for m, e in errors.items() if np.isfinite(e)}
+        nodal = text("ssph-rsgf")
+        p1 = text(work_precision.fem_of(setup, "P1"))
+        if not errors:
+            why = "none of its averaged-forcing cases finished" if averaged else \
+                "it has no averaged-forcing case (forcing='cell' or 'kernel')"
+            lines.append(f"Remedy on {setup} (work_precision.csv, relative L2 on the finest "
+                         f"grid): {why}; nodal {nodal}, {p1}.")
+            continue
+        best = min(errors, key=errors.get)
+        gain = work_precision.finest_error(remedy, setup, "ssph-rsgf") / errors[best]
+        lines.append(f"Remedy on {setup} (work_precision.csv, relative L2 on the finest grid): "
+                     f"nodal forcing {nodal}; the best averaging {text(best)}, {gain:.3g} times "
+                     f"smaller; FEM {p1}.")
+    return lines or ["work_precision.csv has no non-smooth setup: the remedy was not measured."]
+
+
+def claim_non_homogeneous(conv, remedy=None, out="."):
+    """Claim 5: SSPH errors grow for non-homogeneous problems, especially non-smooth forcing.
+    The lines of :func:`remedy_lines` say what averaging the source does about it."""
     s = ssph(conv)
     fem = conv[(conv.method == "fem") & (conv.variant == "P1")]
     finest = conv.nodes.max()
@@ -382,6 +455,7 @@ def claim_non_homogeneous(conv):
                 "not test on its own.")
     text.append("The last column sets SSPH against FEM P1 on the same nodes, whose load vector "
                 "integrates p over the elements.")
+    text += remedy_lines(remedy, out)
     if rough_degrades and not smooth_degrades:
         verdict = PARTLY
         text.append("So the claim holds for the non-smooth source and not for smooth "
@@ -393,13 +467,15 @@ def claim_non_homogeneous(conv):
     return verdict, text, table
 
 
-def report(frames, out):
+def report(frames, out, source="."):
+    """``claims.md`` in ``out`` from the CSVs of :func:`load` read from ``source``."""
     conv, sweep, timing = (frames[k] for k in ("convergence", "support_sweep",
                                                "support_sweep_timing"))
     lines = run_header("The paper's claims, checked", "claims")
     lines += ["Evidence: `convergence.csv` and `support_sweep*.csv` in this folder, from the "
-              "commands in `convergence.md` and `support_sweep.md`. Every number below is "
-              "computed from them by `studies/claims.py`.", ""]
+              "commands in `convergence.md` and `support_sweep.md`, and for the remedy of claim "
+              "5 `work_precision.csv` (`work_precision.md`) where it is there. Every number "
+              "below is computed from them by `studies/claims.py`.", ""]
     summary = []
     sections = []
     items = [
@@ -411,7 +487,7 @@ def report(frames, out):
          "the error.", claim_optimum_d(sweep, timing)),
         ("4. Quadratic convergence (Example 3, Fig. 7).", claim_quadratic(conv)),
         ("5. SSPH errors grow for non-homogeneous problems, especially with a non-smooth "
-         "forcing term.", claim_non_homogeneous(conv)),
+         "forcing term.", claim_non_homogeneous(conv, frames.get(REMEDY_CSV), source)),
     ]
     for title, result in items:
         verdict, text = result[0], result[1]
@@ -433,7 +509,7 @@ def main(argv=None):
             frames = load(out)
         except (FileNotFoundError, ValueError) as exc:
             parser.error(str(exc))
-        report(frames, stage)
+        report(frames, stage, out)
     print(f"wrote {out / 'claims.md'}")
 
 
