@@ -54,7 +54,7 @@ class Setup:
 
 GRID_LEVELS = (9, 17, 33, 65, 129)
 """Nodes along x of the grids (2n - 1 along y): 153 to 33,153 nodes."""
-QUICK_GRID_LEVELS = (9, 17, 33)
+QUICK_GRID_LEVELS = (5, 9, 17)
 SCATTERED_LEVELS = (0.1, 0.05, 0.025, 0.0125)
 """Spacings of the scattered nodes of the unit disc: about 340 to 20,000 nodes."""
 QUICK_SCATTERED_LEVELS = (0.2, 0.1, 0.05)
@@ -462,4 +462,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the main of the module as imported, not of this copy named __main__: the cases it
+    # sends to Dask workers (--scheduler) then name functions and classes they can import
+    import studies.work_precision
+
+    sys.exit(studies.work_precision.main())
