@@ -174,3 +174,37 @@ def test_claims_refuse_a_bad_work_precision_csv(tmp_path, edit, message):
     with pytest.raises(ValueError, match="rerun python -m studies.work_precision") as info:
         claims.load_remedy(tmp_path)
     assert message in str(info.value)
+
+
+# ---- the goals on synthetic series ---------------------------------------------------------
+
+def power_series(setup, method, nodes, dofs_per_node, error0, rate, seconds_per_dof):
+    dofs = dofs_per_node * nodes
+    return pd.DataFrame(dict(setup=setup, method=method, nodes=nodes, dofs=dofs,
+                             total_seconds=seconds_per_dof * dofs, failure=np.nan,
+                             relative_l2=error0 * (nodes / nodes[0]) ** (-rate / 2)))
+
+
+def test_the_precision_goal_compares_interpolated_costs():
+    nodes = np.array([150.0, 600.0, 2400.0, 9600.0])
+    order4 = [power_series("rectangle", m, nodes, 1, 1e-4, 4.5, 1e-5)
+              for m in work_precision.ORDER4]
+    p2 = power_series("rectangle", "fem-tensor-P2", nodes, 4, 1e-4, 3.0, 2e-5)
+    frame = pd.concat([*order4, p2], ignore_index=True)
+    line = work_precision.precision_goal(frame, work_precision.reach_table(frame))[0]
+    assert "**met**" in line and "not met" not in line
+    # P2 a thousand times cheaper per DOF: fewer seconds than order 4, the goal is not met
+    frame.loc[frame.method == "fem-tensor-P2", "total_seconds"] /= 1e3
+    line = work_precision.precision_goal(frame, work_precision.reach_table(frame))[0]
+    assert "**not met**" in line
+
+
+def test_the_forcing_goal_says_when_it_could_not_be_checked():
+    nodes = np.array([45.0, 153.0, 561.0])
+    frame = pd.concat([power_series("disc_jump", m, nodes, 1, 1e-2, 1.5, 1e-5)
+                       for m in ("ssph-rsgf", "fem-tensor-P1")], ignore_index=True)
+    rates = work_precision.rate_table(frame)
+    line = work_precision.forcing_goal(frame, rates)[0]
+    assert "**not checked**" in line
+    assert "not checked" in work_precision.forcing_goal(frame.assign(setup="disc_kink"),
+                                                        rates)[0]
