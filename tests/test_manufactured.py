@@ -153,7 +153,7 @@ STEEP = [   # smooth on their domains, some steep or nearly singular just outsid
     ("(x**5+y**5)/20", None), ("exp(x)+exp(y)", None), ("sin(10*x)*sin(10*y)", None),
     # vary on scales of about 1/200 of the domain: resolvable (root-mean-square changes 0.001-0.123)
     ("log(x+0.01)", None), ("sqrt(x+0.01)", None), ("atan(100*(x-0.5))", None), ("x**100", None),
-    ("1/(sin(23*x)**2+1e-3)", None), ("1/(x**2+y**2-0.25+3e-2)", domains.annulus(0.5, 1.0)),
+    ("sin(300*x)", None), ("1/(x**2+y**2-0.25+3e-2)", domains.annulus(0.5, 1.0)),
 ]
 
 
@@ -183,6 +183,9 @@ NEAR_SINGULAR = [   # issue 13, N4 and N6: nothing vanishes, but a factor is nea
     ("1/(x+0.001)", None, "rms"), ("1/(x**2+y**2+1e-6)", domains.disc(1.0), "rms"),
     # re-probe 4, NB1: a spike midway between two lines of nested sample sets (2e7 % before)
     ("x**2+1e-6/((x-0.499019607843)**2+1e-9)", None, "steep"),
+    # re-probe 5, NB2: oscillations have the same root mean square on any samples (4e6 % before)
+    ("sin(1e4*x)", None, "length"), ("x**2+1e-3*sin(1e4*x)", None, "length"),
+    ("sin(3000*x)*sin(3000*y)", None, "length"), ("1/(sin(23*x)**2+1e-3)", None, "length"),
 ]
 REFUSALS = {
     # measured root-mean-square changes between the sample levels: 0.26-1.0 (at most 0.123 for
@@ -191,6 +194,10 @@ REFUSALS = {
            "below about",
     # measured growth of a guard within the resolution scale of its minimum: 3.8e3-7.8e4 (at
     # most 9.1 for the accepted STEEP ones)
+    # measured lengths (rms over that of the derivative): 1e-4-7.3e-4 (at least 0.0033 for the
+    # accepted STEEP ones, 0.00196 allowed)
+    "length": r"is not resolvable on the domain: (the solution|its gradient) varies on a length "
+              r"of about .* below 0.00196, about 1/1000 of the domain",
     "steep": r"is near-singular in the domain: .* has a minimum near \(.*\) and grows by a "
              r"factor of .* within 0.00\d+ of it \(at most 20 allowed\)",
 }

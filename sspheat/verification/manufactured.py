@@ -81,7 +81,8 @@ domain between the two sample sets of the resolution check (see :func:`_check_re
 Measured changes (the larger of T's and p's), on [0, 1] x [0, 2] unless named: at most 0.02
 for exp(10x), exp(20x), x**20, exp(xy) sin y, a Gaussian of width 0.1, sin(10x) sin(10y),
 1/(x+1.1) and atan(100(x-0.5)); 0.045 for x**50, 0.085 for x**100, 0.089 for sqrt(x+0.01),
-0.106 for 1/(sin(23x)**2+1e-3), 0.123 for log(x+0.01) and 0.085 for 1/(r**2-0.25+0.03) on
+0.106 for 1/(sin(23x)**2+1e-3) (refused by the length check of
+:func:`_check_length_scales`), 0.123 for log(x+0.01) and 0.085 for 1/(r**2-0.25+0.03) on
 the annulus (accepted); 0.15 for 1/(x+1.01) on the unit disc, 0.29 for 1/(x+0.001),
 0.29 for log(1.0000001-r**2) and 1.0 for 1/(x+1+1e-9) on the disc, 0.29 for
 1/(r**2-0.25+1e-4) on the annulus, and 0.29 for the issue's expanded products (refused).
@@ -444,6 +445,38 @@ def _check_resolved(text, fields, domain):
                     "domain or along a curve in it, so its measured errors would be wrong "
                     "without a warning; choose a formula that is smooth on the scale of the "
                     "domain")
+    _check_length_scales(text, fields, *sets[1], scale)
+
+
+def _check_length_scales(text, fields, points, weights, scale):
+    """Raise if the solution or its gradient varies on a length below half of ``scale``.
+
+    An oscillation (``sin(1e4*x)``) has the same root mean square on any sample set,
+    so :func:`_check_resolved`'s comparison cannot see it; its lengths can:
+    ``rms(T - mean T) / rms(|grad T|)`` and ``rms(|grad T|) / rms(p)`` are 1/k for
+    a wave of number k, and below half the sample spacing the samples alias the wave
+    (fewer than pi of them a wavelength). Measured on [0, 1] x [0, 2] (``scale``
+    0.0039): at least 0.0058 for the accepted formulas of the tests (atan(100(x-0.5)),
+    a Gaussian of width 0.01, log(x+0.01), x**100), 0.0033 for sin(300 x) (accepted);
+    7.3e-4 for 1/(sin(23x)**2+1e-3), 2.4e-4 for sin(3000x) sin(3000y), 1e-4 for
+    sin(1e4 x) and x**2 + 1e-3 sin(1e4 x) (refused).
+    """
+    values = {name: fields[name](*points.T) for name in fields}
+    solution = values["solution"] - weights @ values["solution"]
+    slope = np.hypot(values["x-derivative"], values["y-derivative"])
+    ratios = {"the solution": (_rms(solution, weights), _rms(slope, weights)),
+              "its gradient": (_rms(slope, weights), _rms(values["Laplacian (the source)"],
+                                                           weights))}
+    for name, (size, change) in ratios.items():
+        if change > 0.0 and size < 0.5 * scale * change:
+            raise ValueError(
+                f"{text!r} is not resolvable on the domain: {name} varies on a length of "
+                f"about {size / change:.3g} (its root mean square over that of its "
+                f"derivative), below {0.5 * scale:.3g}, about 1/1000 of the domain, as an "
+                "oscillation "
+                "or a layer too fine for any node set here, so its measured errors would be "
+                "wrong without a warning; choose a formula that is smooth on the scale of the "
+                "domain")
 
 
 def _guards(expressions):
