@@ -249,6 +249,8 @@ class SSPH:
     the problem's boundary conditions (``problem.boundary``). ``flux_rows`` (one of
     ``sspheat.equations.boundary_rows.FLUX_ROWS``) only acts on Neumann and Robin nodes: on a
     Dirichlet-only problem every entry that differs in it alone gives the same numbers.
+    ``forcing`` (one of ``sspheat.equations.forcing.FORCINGS``) other than ``"nodal"``
+    averages the source over cells or supports clipped to ``problem.domain``.
     """
 
     name: str
@@ -257,23 +259,26 @@ class SSPH:
     boundary_rows: str = "nodal"
     flux_rows: str = DEFAULT_FLUX_ROWS
     solver: str = "auto"
+    forcing: str = "nodal"
     kind: ClassVar[str] = "ssph"
     any_nodes: ClassVar[bool] = True
 
     @property
     def variant(self):
-        return self.kernel
+        return self.kernel if self.forcing == "nodal" else f"{self.kernel}-{self.forcing}"
 
     @property
     def label(self):
         rows = "" if self.flux_rows == DEFAULT_FLUX_ROWS else f", {self.flux_rows} flux rows"
-        return f"SSPH {self.kernel.upper()}{rows}"
+        forcing = "" if self.forcing == "nodal" else f", {self.forcing} forcing"
+        return f"SSPH {self.kernel.upper()}{rows}{forcing}"
 
     def __call__(self, problem, nodes):
+        domain = None if self.forcing == "nodal" else problem.domain
         sol = sspheat.solve_poisson(nodes, problem.source, boundary_data(problem, nodes),
                                     kernel=self.kernel, support_factor=self.support_factor,
                                     boundary_rows=self.boundary_rows, flux_rows=self.flux_rows,
-                                    solver=self.solver)
+                                    forcing=self.forcing, domain=domain, solver=self.solver)
         t = sol.timings
         ssph_field = SSPHField(sol)
         info = sol.solve_info
@@ -345,12 +350,17 @@ FLUX_ROW_ABLATION = tuple(r for r in sspheat.equations.boundary_rows.FLUX_ROWS
                           if r != DEFAULT_FLUX_ROWS)
 """The flux rows of the ablation entries ``ssph-rsgf-<rows>``, beside the default rows of
 ``ssph-rsgf`` (the boundary-conditions study compares them)."""
+AVERAGED_FORCINGS = tuple(f for f in sspheat.equations.forcing.FORCINGS if f != "nodal")
+"""The forcings of the entries ``ssph-<kernel>-<forcing>``, beside the nodal forcing of
+``ssph-<kernel>`` (for sources that jump, see :mod:`sspheat.equations.forcing`)."""
 METHODS = {entry.name: entry for entry in (
     SSPH("ssph-rsgf", "rsgf"),
     SSPH("ssph-rgf", "rgf"),
     SSPH("ssph-rsgf-direct", "rsgf", solver="direct"),
     SSPH("ssph-rsgf-amg", "rsgf", solver="amg"),
     *(SSPH(f"ssph-rsgf-{rows}", "rsgf", flux_rows=rows) for rows in FLUX_ROW_ABLATION),
+    *(SSPH(f"ssph-{kernel}-{forcing}", kernel, forcing=forcing)
+      for forcing in AVERAGED_FORCINGS for kernel in ("rsgf", "rgf")),
     FEM("fem-P1", "P1"),
     FEM("fem-P2", "P2"),
     FEM("fem-tensor-P1", "P1", "tensor"),
@@ -367,11 +377,13 @@ solvers ``"auto"`` unless named (see :func:`sspheat.solve_poisson`,
 :func:`fem_reference.solve_poisson`)."""
 NODE_SET_METHODS = tuple(name for name, entry in METHODS.items()
                          if entry.any_nodes and entry.solver == "auto"
-                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS)
+                         and getattr(entry, "flux_rows", DEFAULT_FLUX_ROWS) == DEFAULT_FLUX_ROWS
+                         and getattr(entry, "forcing", "nodal") == "nodal")
 """The methods that run on any node set (not only on a uniform grid of a rectangle), each
-with the automatic choice of its linear solver and the default flux rows: what a study of
-node sets runs (the entries that name a solver are the performance study's, those that name
-flux rows the boundary-conditions study's ablation)."""
+with the automatic choice of its linear solver, the default flux rows and nodal forcing: what
+a study of node sets runs (the entries that name a solver are the performance study's, those
+that name flux rows the boundary-conditions study's ablation, those that name a forcing are
+for sources that jump)."""
 FLUX_ROW_METHODS = ("ssph-rsgf", *(f"ssph-rsgf-{rows}" for rows in FLUX_ROW_ABLATION))
 """The SSPH entries that differ only in their flux rows, the default's first."""
 

@@ -30,11 +30,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .._validation import as_points, evaluate_field, one_of, warn_caller
+from .._validation import as_points, one_of, warn_caller
 from ..approximation.basis import (SSPHSettings, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
+from .forcing import forcing_values
 from ..geometry.nodes import MIN_SEPARATION, NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
@@ -360,7 +361,8 @@ def _check_separation(nodes):
 
 
 def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
-                  flux_rows="constrained", solver="auto", rtol=1e-10, dirichlet=None, **settings):
+                  flux_rows="constrained", forcing="nodal", domain=None, solver="auto",
+                  rtol=1e-10, dirichlet=None, **settings):
     """Solve ``Txx + Tyy = source`` with boundary conditions by SSPH collocation.
 
     Parameters
@@ -368,7 +370,8 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
     nodes : NodeSet
     source : callable
         ``p(x, y)``, vectorised over arrays; evaluated at the interior nodes
-        (and, with ghost nodes, at the Neumann and Robin nodes too).
+        and the Neumann and Robin nodes (where constrained or ghost rows take it), or
+        averaged around them (``forcing``).
     boundary : callable or mapping
         A callable ``T_bar(x, y)`` prescribes the temperature on every
         boundary node (the paper's problems); a mapping ``{tag: condition}``
@@ -418,6 +421,17 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         1.1e-2 plain, 5.0e-3 constrained at the finest level) and order 3 with
         d = 3 (plain: 1.64 % at spacing 0.025 on the square; constrained:
         annulus 4.4e-4 but the square's rate 1.71).
+    forcing : {"nodal", "cell", "kernel"}
+        The source value of each row (:mod:`sspheat.equations.forcing`): ``"nodal"`` (the
+        paper's) samples it at the node, ``"cell"`` averages it over the node's cell (a
+        grid's dual cell, else its Voronoi cell) and ``"kernel"`` over its support, weighted
+        by the kernel, both clipped to the domain. The means are meant for a source that
+        jumps: on ``disc_jump`` (uniform grids 9x18 ... 129x289 of [0, 1] x [0, 2], RSGF)
+        the continuous L2 error was 1.31e-3 ... 1.74e-5 (rate 1.57) nodal, MEASURE.
+    domain : sspheat.domains.Domain, optional
+        The domain the nodes fill, which the means' cells and supports are clipped to;
+        needed by ``"cell"`` and ``"kernel"`` unless the nodes are a tensor grid (whose
+        bounding rectangle is then the domain), refused by ``"nodal"``.
     solver : {"auto", "direct", "amg"}
         See :func:`sspheat.equations.solvers.solve_linear`; ``rtol`` is the AMG tolerance.
     dirichlet : callable, optional
@@ -485,15 +499,16 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
                              else (nodes, flux[:0]))
     pde = np.sort(np.concatenate([interior, with_ghost])) if with_ghost.size else interior
     # the rows are in normalised coordinates, where a k-th derivative is scale^k times larger
-    p = _scaled(evaluate_field(source, *nodes.points[pde].T, "source"), nodes.scale, 2,
-                "the source")
+    sourced = np.union1d(pde, flux) if flux_rows == "constrained" else pde
+    p_sourced = forcing_values(source, nodes, sourced, forcing, domain, settings)
+    p = _scaled(p_sourced[np.searchsorted(sourced, pde)], nodes.scale, 2, "the source")
     g = _scaled(parts.g, nodes.scale, 1, "the Neumann / Robin data")
     laplacian, (L,) = node_rows(particles, nodes, pde, ("laplacian",), settings)
     built = [(pde, laplacian)]
     blocks = []   # (rows' nodes, sparse rows over the particles, right-hand side)
     if flux_rows == "constrained" and flux.size:
         normal_rows, source_weight = constrained_gradient(nodes, flux, parts.normals, settings)
-        g = g - source_weight * _scaled(evaluate_field(source, *nodes.points[flux].T, "source"),
+        g = g - source_weight * _scaled(p_sourced[np.searchsorted(sourced, flux)],
                                         nodes.scale, 2, "the source")
     elif flux.size:
         gradient, dxdy = node_rows(particles, nodes, flux, ("dx", "dy"), settings)

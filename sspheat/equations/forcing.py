@@ -1,0 +1,217 @@
+"""Forcing: the source values of the collocation rows, sampled at the nodes or averaged.
+
+SSPH collocation equates the SSPH Laplacian at a node to the source p there. The paper
+samples p at the node (``forcing="nodal"``); where p jumps, a node next to the jump then
+stands for one side only. Forcing by averaging gives each row a mean of p around its node,
+which FEM's load vector has in effect:
+
+- ``"nodal"``: ``p(x_i)``, the paper's.
+- ``"cell"``: the mean of p over the node's cell (:mod:`sspheat.geometry.cells`): on a
+  tensor grid the dual cell (the rectangle between the midpoints to the neighbours), on
+  other nodes the Voronoi cell, either clipped to the domain.
+- ``"kernel"``: the mean of p weighted by the SSPH kernel of the settings on the node's
+  support, the disc of radius ``support_factor * Delta_i`` (before any growth), clipped to
+  the domain: ``sum W(|y - x_i|) p(y) / sum W`` over the support's part in the domain.
+
+On a node next to the boundary, the cell of a grid is whole; a Voronoi cell is bounded by
+the boundary nodes' cells and clipped only where the boundary is curved or re-entrant; a
+kernel support that reaches past the boundary keeps its part in the domain, so the mean is
+one-sided. A Neumann or Robin node (whose constrained gradient row, or with ghost nodes
+its PDE row, takes the source too) lies on the boundary: its cell is the half (a quarter
+at a corner) of a whole cell, its support the part of a disc in the domain, and both means
+are one-sided, shifted from p(x_i) by about a quarter of the spacing times the gradient of
+p for a smooth source. Dirichlet nodes take no source.
+
+Both means are integrals by adaptive quadrature over triangles
+(:mod:`sspheat.equations.triangle_quadrature`): a cell as its triangles, a support in polar
+coordinates ``(s, theta)``, ``y = x_i + s R_i (cos theta, sin theta)``, as
+:data:`KERNEL_RINGS` x :data:`KERNEL_SECTORS` rectangles of two triangles (sector edges at
+multiples of 45 degrees, so that a grid's straight edges through a flux node follow them).
+What is integrated is ``p - p(x_i)``, so each mean's error is measured against how much p
+varies around its node: at most about :data:`TOLERANCE` of that (see the measurements
+there). A jump along a grid line or midway between grid lines is integrated exactly (the
+cells' triangles follow it); a source that is not piecewise smooth at the scale of the
+spacing is refused.
+
+Examples
+--------
+p = 2 H(x - 1/2) on a grid with a node line at x = 1/2: the cells there are cut in half.
+
+>>> import numpy as np, sspheat
+>>> nodes = sspheat.uniform_grid(5, 5)
+>>> def step(x, y):
+...     return np.where(x >= 0.5, 2.0, 0.0)
+>>> np.round(forcing_values(step, nodes, nodes.interior, "cell"), 12).reshape(3, 3)[0].tolist()
+[0.0, 1.0, 2.0]
+>>> sspheat.solve_poisson(nodes, step, lambda x, y: 0 * x, forcing="spread")
+Traceback (most recent call last):
+...
+ValueError: forcing must be one of 'nodal', 'cell', 'kernel', got 'spread'
+"""
+
+import numpy as np
+import shapely
+
+from .._validation import evaluate_field, one_of
+from ..approximation.basis import SSPHSettings
+from ..geometry.cells import node_cells, node_region
+from .triangle_quadrature import integrate
+
+FORCINGS = ("nodal", "cell", "kernel")
+"""The forcing modes of :func:`sspheat.solve_poisson` (see :mod:`sspheat.equations.forcing`)."""
+TOLERANCE = 1e-3
+"""Relative error budget of each mean, against the variation of p around its node (see
+:mod:`sspheat.equations.triangle_quadrature`)."""
+KERNEL_RINGS = 4
+"""Rings of the first subdivision of a support in polar coordinates."""
+KERNEL_SECTORS = 8
+"""Sectors of the first subdivision of a support in polar coordinates."""
+OWNER_CHUNK = 2 ** 13
+"""Nodes whose means are integrated at once: bounds the memory of the quadrature."""
+
+
+def forcing_values(source, nodes, at, forcing="nodal", domain=None, settings=None):
+    """The source values of the rows of the nodes ``at``, by the ``forcing`` mode.
+
+    Parameters
+    ----------
+    source : callable
+        ``p(x, y)``, vectorised over arrays.
+    nodes : sspheat.NodeSet
+    at : array_like of int
+        The nodes whose values are wanted.
+    forcing : {"nodal", "cell", "kernel"}
+        See :mod:`sspheat.equations.forcing`.
+    domain : sspheat.domains.Domain, optional
+        The domain the nodes fill, to clip cells and supports to; needed by the means
+        unless the nodes are a tensor grid (then its bounding rectangle is the domain).
+        Not used by ``"nodal"``, which refuses it.
+    settings : SSPHSettings, optional
+        The kernel and support factor of the kernel means (default ``SSPHSettings()``).
+
+    Returns
+    -------
+    ndarray, shape (len(at),)
+
+    Raises
+    ------
+    ValueError
+        An unknown forcing, a domain given to ``"nodal"``, a mean without a domain on nodes
+        that are not a tensor grid, nodes that do not fill the domain given (see
+        :func:`sspheat.geometry.cells.node_region`), or a source that is not finite or not
+        piecewise smooth at the scale of the spacing.
+    """
+    one_of(forcing, FORCINGS, "forcing")
+    at = np.asarray(at, dtype=np.int64)
+    nodal = evaluate_field(source, *nodes.points[at].T, "source")
+    if forcing == "nodal":
+        if domain is not None:
+            raise ValueError("a domain only serves forcing by averaging (forcing='cell' or "
+                             "'kernel'); forcing='nodal' samples the source at the nodes")
+        return nodal
+    region = node_region(nodes, domain)
+    if at.size == 0:
+        return nodal
+    if forcing == "cell":
+        return cell_means(source, nodes, at, region, nodal)
+    return kernel_means(source, nodes, at, region, nodal,
+                        SSPHSettings() if settings is None else settings)
+
+
+def cell_means(source, nodes, at, region, nodal):
+    """The mean of ``source`` over the cell of each node ``at`` in ``region``, given its
+    values ``nodal`` at those nodes."""
+    cells = node_cells(nodes, region, at)
+    position = np.full(len(nodes), -1)
+    position[at] = np.arange(at.size)
+    owner = position[cells.owner]
+    order = np.argsort(owner, kind="stable")
+    triangles, owner = cells.triangles[order], owner[order]
+
+    def pieces(first, last):
+        part = slice(*np.searchsorted(owner, [first, last]))
+        return triangles[part], owner[part] - first
+
+    def integrand(points, k):
+        return _source_at(source, nodes, points) - nodal[k]
+
+    sums = _integrated(at.size, pieces, integrand, _describer(nodes, at, "cell"))
+    return nodal + sums[:, 0] / cells.area[at]
+
+
+def kernel_means(source, nodes, at, region, nodal, settings):
+    """The mean of ``source`` weighted by the kernel of ``settings`` on the support of each
+    node ``at`` (radius ``support_factor * spacing``), clipped to ``region``."""
+    unit = nodes.search.points[at]
+    radius = settings.support_factor * nodes.spacing[at] / nodes.scale
+    crossing = _distance_to_edge(region, unit) < radius
+    shape = settings.kernel.shape
+    template = _polar_template()
+
+    def pieces(first, last):
+        count = last - first
+        return (np.tile(template, (count, 1, 1)),
+                np.repeat(np.arange(count), len(template)))
+
+    def integrand(points, k):
+        s, theta = points[:, 0], points[:, 1]
+        xy = unit[k] + (radius[k] * s)[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])
+        weight = shape(2.0 * s) * s
+        clip = crossing[k]
+        weight[clip] *= shapely.contains_xy(region.polygon, xy[clip, 0], xy[clip, 1])
+        return np.column_stack([weight * (_source_at(source, nodes, xy) - nodal[k]), weight])
+
+    sums = _integrated(at.size, pieces, integrand, _describer(nodes, at, "support"))
+    return nodal + sums[:, 0] / sums[:, 1]
+
+
+def _source_at(source, nodes, unit):
+    """The source at points given in the nodes' normalised coordinates."""
+    xy = nodes.origin + nodes.scale * unit
+    return evaluate_field(source, xy[:, 0], xy[:, 1], "source")
+
+
+def _polar_template():
+    """The first subdivision of a support, (s, theta) in [0, 1] x [0, 2 pi]: triangles."""
+    s = np.linspace(0.0, 1.0, KERNEL_RINGS + 1)
+    theta = np.linspace(0.0, 2.0 * np.pi, KERNEL_SECTORS + 1)
+    s0, t0 = (a.ravel() for a in np.meshgrid(s[:-1], theta[:-1], indexing="ij"))
+    s1, t1 = (a.ravel() for a in np.meshgrid(s[1:], theta[1:], indexing="ij"))
+    corners = [np.column_stack(c) for c in ((s0, t0), (s1, t0), (s1, t1), (s0, t1))]
+    lower = np.stack([corners[0], corners[1], corners[2]], axis=1)
+    upper = np.stack([corners[0], corners[2], corners[3]], axis=1)
+    return np.concatenate([lower, upper])
+
+
+def _distance_to_edge(region, unit):
+    """Distance from each point (in the region) to the region's boundary."""
+    if region.box:
+        low, high = np.array(region.polygon.bounds[:2]), np.array(region.polygon.bounds[2:])
+        return np.minimum(unit - low, high - unit).min(axis=1)
+    rings = [region.polygon.exterior, *region.polygon.interiors]
+    segments = np.concatenate([np.stack([c[:-1], c[1:]], axis=1) for c in
+                               (np.asarray(r.coords) for r in rings)])
+    tree = shapely.STRtree(shapely.linestrings(segments))
+    _, distance = tree.query_nearest(shapely.points(unit), return_distance=True,
+                                     all_matches=False)
+    return distance
+
+
+def _integrated(count, pieces, integrand, where):
+    """The integrals of the owners 0..count-1, :data:`OWNER_CHUNK` at a time;
+    ``pieces(first, last)`` gives their triangles and owners counted from ``first``."""
+    sums = []
+    for first in range(0, count, OWNER_CHUNK):
+        last = min(count, first + OWNER_CHUNK)
+        triangles, owner = pieces(first, last)
+        sums.append(integrate(triangles, owner, last - first,
+                              lambda points, k, first=first: integrand(points, first + k),
+                              TOLERANCE, lambda k, first=first: where(first + k)))
+    return np.concatenate(sums) if sums else np.zeros((0, 1))
+
+
+def _describer(nodes, at, what):
+    def where(k):
+        i = int(at[k])
+        return f"the {what} of node {i} at ({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g})"
+    return where
