@@ -46,7 +46,7 @@ p = 2 H(x - 1/2) on a grid with a node line at x = 1/2: the cells there are cut 
 >>> sspheat.solve_poisson(nodes, step, lambda x, y: 0 * x, forcing="spread")
 Traceback (most recent call last):
 ...
-ValueError: forcing must be one of 'nodal', 'cell', 'kernel', got 'spread'
+ValueError: unknown forcing 'spread'; choose one of 'nodal', 'cell', 'kernel'
 """
 
 import numpy as np
@@ -54,8 +54,8 @@ import shapely
 
 from .._validation import evaluate_field, one_of
 from ..approximation.basis import SSPHSettings
-from ..geometry.cells import node_cells, node_region
-from .triangle_quadrature import integrate
+from ..geometry.cells import cell_pieces, check_cells, node_region
+from .triangle_quadrature import integrate, triangle_areas
 
 FORCINGS = ("nodal", "cell", "kernel")
 """The forcing modes of :func:`sspheat.solve_poisson` (see :mod:`sspheat.equations.forcing`)."""
@@ -66,7 +66,7 @@ KERNEL_RINGS = 4
 """Rings of the first subdivision of a support in polar coordinates."""
 KERNEL_SECTORS = 8
 """Sectors of the first subdivision of a support in polar coordinates."""
-OWNER_CHUNK = 2 ** 13
+OWNER_CHUNK = 2 ** 14
 """Nodes whose means are integrated at once: bounds the memory of the quadrature."""
 
 
@@ -121,22 +121,13 @@ def forcing_values(source, nodes, at, forcing="nodal", domain=None, settings=Non
 def cell_means(source, nodes, at, region, nodal):
     """The mean of ``source`` over the cell of each node ``at`` in ``region``, given its
     values ``nodal`` at those nodes."""
-    cells = node_cells(nodes, region, at)
-    position = np.full(len(nodes), -1)
-    position[at] = np.arange(at.size)
-    owner = position[cells.owner]
-    order = np.argsort(owner, kind="stable")
-    triangles, owner = cells.triangles[order], owner[order]
-
-    def pieces(first, last):
-        part = slice(*np.searchsorted(owner, [first, last]))
-        return triangles[part], owner[part] - first
-
     def integrand(points, k):
         return _source_at(source, nodes, points) - nodal[k]
 
-    sums = _integrated(at.size, pieces, integrand, _describer(nodes, at, "cell"))
-    return nodal + sums[:, 0] / cells.area[at]
+    sums, area = _integrated(at.size, cell_pieces(nodes, region, at), integrand,
+                             _describer(nodes, at, "cell"))
+    check_cells(nodes, at, area)
+    return nodal + sums[:, 0] / area
 
 
 def kernel_means(source, nodes, at, region, nodal, settings):
@@ -159,16 +150,26 @@ def kernel_means(source, nodes, at, region, nodal, settings):
         weight = shape(2.0 * s) * s
         clip = crossing[k]
         weight[clip] *= shapely.contains_xy(region.polygon, xy[clip, 0], xy[clip, 1])
-        return np.column_stack([weight * (_source_at(source, nodes, xy) - nodal[k]), weight])
+        varied = _source_at(source, nodes, xy) - nodal[k]
+        return np.column_stack([varied, np.ones(len(points))]), weight
 
-    sums = _integrated(at.size, pieces, integrand, _describer(nodes, at, "support"))
+    sums, _ = _integrated(at.size, pieces, integrand, _describer(nodes, at, "support"))
     return nodal + sums[:, 0] / sums[:, 1]
 
 
 def _source_at(source, nodes, unit):
     """The source at points given in the nodes' normalised coordinates."""
-    xy = nodes.origin + nodes.scale * unit
-    return evaluate_field(source, xy[:, 0], xy[:, 1], "source")
+    x = nodes.origin[0] + nodes.scale * unit[:, 0]
+    y = nodes.origin[1] + nodes.scale * unit[:, 1]
+    values = source(x, y)
+    with np.errstate(invalid="ignore"):
+        bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=complex).ravel()))
+    if bad.size and np.size(values) == x.size:
+        i = int(bad[0])
+        raise ValueError(f"source(x, y) is not finite at ({x[i]:.6g}, {y[i]:.6g}), in a cell "
+                         "or support it is averaged over: it must be finite in the whole "
+                         "domain")
+    return evaluate_field(lambda *_: values, x, y, "source")
 
 
 def _polar_template():
@@ -198,16 +199,19 @@ def _distance_to_edge(region, unit):
 
 
 def _integrated(count, pieces, integrand, where):
-    """The integrals of the owners 0..count-1, :data:`OWNER_CHUNK` at a time;
-    ``pieces(first, last)`` gives their triangles and owners counted from ``first``."""
-    sums = []
+    """The integrals of the owners 0..count-1 and the areas of their triangles,
+    :data:`OWNER_CHUNK` owners at a time; ``pieces(first, last)`` gives their triangles
+    and owners counted from ``first``."""
+    sums, areas = [], []
     for first in range(0, count, OWNER_CHUNK):
         last = min(count, first + OWNER_CHUNK)
         triangles, owner = pieces(first, last)
+        areas.append(np.bincount(owner, weights=triangle_areas(triangles),
+                                 minlength=last - first))
         sums.append(integrate(triangles, owner, last - first,
                               lambda points, k, first=first: integrand(points, first + k),
                               TOLERANCE, lambda k, first=first: where(first + k)))
-    return np.concatenate(sums) if sums else np.zeros((0, 1))
+    return np.concatenate(sums), np.concatenate(areas)
 
 
 def _describer(nodes, at, what):

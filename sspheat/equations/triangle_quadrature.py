@@ -13,14 +13,16 @@ triangle into four (at its edge midpoints) wherever two rules on it disagree:
   so some of the 13 points always see either side, and for a two-valued integrand the two
   rules agree only if all 13 values are equal.
 
-A triangle t of owner o is accepted when the estimate is at most
-``tolerance * scale_o * sqrt(area_t * area_o)`` (``scale_o`` the largest magnitude of the
-integrand sampled on the owner's first level, ``area_o`` the owner's area): along a curve of jumps
-the number of cut triangles doubles at each level while their areas shrink fourfold, so the
-accepted errors add up to about ``tolerance * scale_o * area_o``, and a triangle refined
-:func:`max_depth` times is accepted whatever its estimate, within that budget. An integrand
-that needs refinement over a whole area (one that is not piecewise smooth at the scale of
-the triangles) is refused once the active triangles exceed :data:`MAX_ACTIVE`.
+The integrand is a field f times a weight w >= 0 (1 by default). A triangle t of owner o is
+accepted when the estimate is at most ``tolerance * scale_o * sqrt(area_t * area_o)``
+(``scale_o`` the largest |f| times the largest w sampled on the owner's first level,
+``area_o`` the owner's area): along a curve of jumps the number of cut triangles doubles at
+each level while their areas shrink fourfold, so the accepted errors add up to about
+``tolerance * scale_o * area_o``, and a triangle refined :func:`max_depth` times is
+accepted, within that budget. An integrand that needs refinement over a whole area (one
+that is not piecewise smooth at the scale of the triangles) is refused once the active
+triangles exceed :data:`MAX_ACTIVE`, and one whose estimates left at the last level exceed
+its owner's budget (a pole) is refused too.
 
 Examples
 --------
@@ -107,7 +109,8 @@ def integrate(triangles, owner, owners, integrand, tolerance, where=str):
     owners : int
     integrand : callable
         ``integrand(points, owner)`` with points of shape (P, 2) and the owner of each:
-        values of shape (P,) or (P, C), finite.
+        values f of shape (P,) or (P, C), or a pair (f, w) with weights w >= 0 of shape
+        (P,), whose integrals ``int w f`` are wanted; finite.
     tolerance : float
         Relative error budget of an owner's integral (see the module's description).
     where : callable
@@ -121,12 +124,13 @@ def integrate(triangles, owner, owners, integrand, tolerance, where=str):
     Raises
     ------
     ValueError
-        If the integrand returns non-finite values, or needs refining over whole areas
-        (more than :data:`MAX_ACTIVE` triangles beyond four times the first level's).
+        If the integrand returns non-finite values, needs refining over whole areas (more
+        than :data:`MAX_ACTIVE` triangles beyond four times the first level's), or has not
+        settled within the budget after :func:`max_depth` levels (it is unbounded).
     """
     triangles = np.asarray(triangles, float)
     owner = np.asarray(owner)
-    areas = _areas(triangles)
+    areas = triangle_areas(triangles)
     owner_area = np.bincount(owner, weights=areas, minlength=owners)
     values, estimates, peaks = _evaluate(triangles, owner, areas, integrand, where)
     scale = np.zeros((owners, values.shape[1]))
@@ -136,7 +140,11 @@ def integrate(triangles, owner, owners, integrand, tolerance, where=str):
     depth = max_depth(tolerance)
     for level in range(depth + 1):
         budget = tolerance * scale[owner] * np.sqrt(areas * owner_area[owner])[:, None]
-        done = np.all(estimates <= budget, axis=1) | (level == depth)
+        done = np.all(estimates <= budget, axis=1)
+        if level == depth:
+            _check_settled(estimates[~done], owner[~done], tolerance * scale
+                           * owner_area[:, None], depth, where)
+            done[:] = True
         for c in range(values.shape[1]):
             total[:, c] += np.bincount(owner[done], weights=values[done, c], minlength=owners)
         if done.all():
@@ -148,36 +156,59 @@ def integrate(triangles, owner, owners, integrand, tolerance, where=str):
                              f"{where(int(owner[0]))}): it varies on scales below the cells "
                              "over whole areas, not only along curves of jumps; a source to "
                              "average must be piecewise smooth at the scale of the node spacing")
-        areas = _areas(triangles)
+        areas = triangle_areas(triangles)
         values, estimates, _ = _evaluate(triangles, owner, areas, integrand, where)
     return total
 
 
-def _areas(triangles):
+def _check_settled(estimates, owner, budget, depth, where):
+    """Raise if the estimates left on an owner's last level exceed its whole budget: along
+    a curve of bounded jumps they add up to a quarter of it at most (see :func:`max_depth`)."""
+    left = np.zeros_like(budget)
+    for c in range(budget.shape[1]):
+        left[:, c] = np.bincount(owner, weights=estimates[:, c], minlength=len(budget))
+    over = np.flatnonzero(np.any(left > budget, axis=1))
+    if over.size:
+        raise ValueError(f"the integral over {where(int(over[0]))} has not settled after "
+                         f"{depth} levels of refinement ({over.size} in all): the "
+                         "integrand looks unbounded there; a source to average must be "
+                         "bounded (a jump is fine, a pole is not)")
+
+
+def triangle_areas(triangles):
+    """Areas of triangles given as vertices of shape (K, 3, 2)."""
     edges = triangles[:, 1:] - triangles[:, :1]
     return 0.5 * np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
 
 
 def _evaluate(triangles, owner, areas, integrand, where):
-    """The open rule's integrals, the estimates |open - closed| and the largest |value| on
-    each triangle, chunk by chunk: arrays of shape (K, C)."""
+    """The open rule's integrals of w f, the estimates |open - closed| and the largest
+    |f| times the largest w on each triangle, chunk by chunk: arrays of shape (K, C)."""
     values, estimates, peaks = [], [], []
     for start in range(0, len(triangles), CHUNK):
         part = slice(start, start + CHUNK)
         points = np.matmul(_POINTS, triangles[part]).reshape(-1, 2)
         owners = np.repeat(owner[part], len(_POINTS))
-        f = np.asarray(integrand(points, owners), float).reshape(len(points), -1)
-        if not np.all(np.isfinite(f)):
-            i = int(np.flatnonzero(~np.all(np.isfinite(f), axis=1))[0])
-            raise ValueError(f"the integrand is not finite in {where(int(owners[i]))}: a "
-                             "source to average must be finite everywhere in the domain")
-        f = f.reshape(-1, len(_POINTS), f.shape[1])
-        open_sum = np.matmul(OPEN_RULE[1], f[:, :6])
-        closed_sum = np.matmul(CLOSED_RULE[1], f[:, 6:])
+        f, w = _weighted(integrand(points, owners), len(points))
+        bad = ~(np.all(np.isfinite(f), axis=1) & np.isfinite(w))
+        if bad.any():
+            raise ValueError(f"the integrand is not finite in "
+                             f"{where(int(owners[np.argmax(bad)]))}: a source to average must "
+                             "be finite everywhere in the domain")
+        f, w = f.reshape(-1, len(_POINTS), f.shape[1]), w.reshape(-1, len(_POINTS), 1)
+        open_sum = np.matmul(OPEN_RULE[1], (w * f)[:, :6])
+        closed_sum = np.matmul(CLOSED_RULE[1], (w * f)[:, 6:])
         values.append(areas[part, None] * open_sum)
         estimates.append(areas[part, None] * np.abs(open_sum - closed_sum))
-        peaks.append(np.abs(f).max(axis=1))
+        peaks.append(np.abs(f).max(axis=1) * w.max(axis=1))
     return np.concatenate(values), np.concatenate(estimates), np.concatenate(peaks)
+
+
+def _weighted(result, count):
+    """An integrand's values (count, C) and weights (count,), from f or (f, w)."""
+    f, w = result if isinstance(result, tuple) else (result, None)
+    f = np.asarray(f, float).reshape(count, -1)
+    return f, np.ones(count) if w is None else np.asarray(w, float).reshape(count)
 
 
 def _children(triangles):

@@ -9,10 +9,15 @@ cell of each node. The cells are built in the node set's normalised coordinates
   between a node and its neighbours along x and along y, clipped to the rectangle. Each
   cell is split at its node into up to four rectangles of two triangles each, so that a jump
   along a grid line or along a line midway between grid lines follows triangle edges;
-- otherwise: the Voronoi cell of each node (scipy.spatial.Voronoi, the points of the plane
-  nearer to it than to any other node), clipped to the domain (shapely), as the triangles
-  between the node and each edge of its cell (a Voronoi cell is convex and holds its node),
-  clipped ones triangulated again.
+- otherwise: the Voronoi cell of each node (the points of the plane nearer to it than to any
+  other node), clipped to the domain (shapely), as the triangles between the node and each
+  edge of its cell (a Voronoi cell is convex and holds its node), clipped ones triangulated
+  again. A cell is built on its own: a square about the node, of half-width
+  :data:`START_HALF_WIDTH` spacings, clipped by the bisectors of the nodes near enough to
+  cut it (:mod:`sspheat.geometry._voronoi`); where the cell, clipped to the domain, reaches
+  the square's edge, it is built again in a square twice as wide. The cells equal
+  scipy.spatial.Voronoi's (the tests compare them), which took 76 s for 10^6 scattered
+  nodes on this project's 2-core machine, against GROWN here.
 
 The domain is a :class:`sspheat.domains.Domain`, as a polygon (:func:`node_region`): exact
 for polygonal loops; a circle is the polygon of vertices on it (around it, for a hole)
@@ -37,8 +42,10 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
-from scipy.spatial import Voronoi
+from scipy.spatial import cKDTree
 
+from . import _voronoi
+from ..equations.triangle_quadrature import triangle_areas
 from .domains import CircleLoop, Domain
 
 CIRCLE_SAGITTA = 0.01
@@ -52,8 +59,17 @@ BOUNDARY_OFFSET = 0.25
 a node set whose boundary nodes lie farther does not belong to the domain given."""
 AREA_TOLERANCE = 1e-9
 """Largest relative difference between the sum of the clipped cells' areas and the domain's."""
-_RING = 16
-"""Far points added around the nodes so that every node's Voronoi cell is bounded."""
+START_HALF_WIDTH = 1.25
+"""Half-width, in units of a node's spacing, of the first square its Voronoi cell is built in.
+The cells of scattered nodes reach about 0.5-1 spacing from their node; a cell that reaches
+the square's edge (after clipping to the domain) is built again in a square twice as wide."""
+MAX_WIDENINGS = 4
+"""Most times a cell's square is widened: a cell that still reaches its edge, 16 times as
+wide as the first, lies in a part of the domain the nodes do not fill."""
+MAX_VERTICES = (24, 256)
+"""Vertex limits of a cell: the first for every cell, the second where a cell has more."""
+CHUNK = 2 ** 17
+"""Nodes whose Voronoi cells are built at once: bounds the memory of their vertices."""
 
 
 class NodeRegion(NamedTuple):
@@ -72,8 +88,8 @@ class NodeCells(NamedTuple):
     triangles : ndarray, shape (K, 3, 2)
     owner : ndarray of int, shape (K,)
         The node whose cell each triangle is part of.
-    area : ndarray, shape (M,)
-        The area of each node's cell (the sum of its triangles' areas).
+    area : ndarray, shape (n,)
+        The area of the cell of each node asked for (the sum of its triangles' areas).
     """
 
     triangles: np.ndarray
@@ -185,44 +201,68 @@ def node_cells(nodes, region, at=None):
     nodes : sspheat.NodeSet
     region : NodeRegion
     at : array_like of int, optional
-        The nodes whose cells' triangles are wanted (default all); ``area`` is that of every
-        node's cell either way.
+        The nodes whose cells are wanted (default all).
 
     Raises
     ------
     ValueError
-        If a node wanted has a cell of zero area in the region, or the cells do not tile the
-        region (their areas do not add up to its area within :data:`AREA_TOLERANCE`).
+        See :func:`cell_pieces`, and if a node wanted has a cell of zero area.
     """
-    unit = nodes.search.points
+    at = np.arange(len(nodes)) if at is None else np.asarray(at)
+    triangles, owner = cell_pieces(nodes, region, at)(0, at.size)
+    area = np.bincount(owner, weights=triangle_areas(triangles), minlength=at.size)
+    check_cells(nodes, at, area)
+    return NodeCells(triangles, at[owner], area)
+
+
+def cell_pieces(nodes, region, at):
+    """The cells of the nodes ``at`` in ``region``, a part at a time.
+
+    Returns
+    -------
+    callable
+        ``pieces(first, last)``: the triangles (K, 3, 2) of the cells of
+        ``at[first:last]`` and their owners (K,), counted from ``first``. On a tensor grid
+        each call builds its cells only; Voronoi cells are built, clipped and checked for
+        all nodes at once.
+
+    Raises
+    ------
+    ValueError
+        If the Voronoi cells, clipped, do not tile the region (their areas do not add up to
+        its area within :data:`AREA_TOLERANCE`).
+    """
+    unit, at = nodes.search.points, np.asarray(at)
     axes = tensor_axes(unit)
     if region.box and axes is not None:
-        triangles, owner = _grid_triangles(unit, *axes)
-    else:
-        triangles, owner, neighbours = _voronoi_triangles(unit)
-        triangles, owner = _clipped(triangles, owner, region.polygon,
-                                    _near_boundary(triangles, owner, neighbours, nodes,
-                                                   region.polygon))
-        _check_tiling(_areas(triangles).sum(), region.polygon.area)
-    area = np.bincount(owner, weights=_areas(triangles), minlength=len(unit))
-    at = np.arange(len(unit)) if at is None else np.asarray(at)
-    empty = at[~(area[at] > 0.0)]
+        return lambda first, last: _grid_triangles(unit[at[first:last]], *axes)
+    triangles, owner = _voronoi_triangles(nodes, region)
+    _check_tiling(triangle_areas(triangles).sum(), region.polygon.area)
+    position = np.full(len(unit), -1)
+    position[at] = np.arange(at.size)
+    wanted = np.flatnonzero(position[owner] >= 0)
+    take = wanted[np.argsort(position[owner[wanted]], kind="stable")]
+    triangles, owner = triangles[take], position[owner[take]]
+
+    def pieces(first, last):
+        part = slice(*np.searchsorted(owner, [first, last]))
+        return triangles[part], owner[part] - first
+    return pieces
+
+
+def check_cells(nodes, at, area):
+    """Raise if a node of ``at`` has a cell of zero ``area`` (one per node of ``at``)."""
+    empty = np.asarray(at)[~(np.asarray(area) > 0.0)]
     if empty.size:
         i = int(empty[0])
         raise ValueError(f"node {i} at ({nodes.points[i, 0]:.6g}, {nodes.points[i, 1]:.6g}) has "
                          "no cell inside the domain: does the domain given hold the nodes?")
-    wanted = np.isin(owner, at)
-    return NodeCells(triangles[wanted], owner[wanted], area)
-
-
-def _areas(triangles):
-    edges = triangles[:, 1:] - triangles[:, :1]
-    return 0.5 * np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
 
 
 def _grid_triangles(unit, x, y):
-    """The dual cells of a tensor grid, each split at its node into up to four rectangles
-    (none of zero area), two triangles each."""
+    """The dual cells of the nodes ``unit`` of the tensor grid of ``x`` and ``y``, each
+    split at its node into up to four rectangles (none of zero area), two triangles each;
+    and the owners, indices into ``unit``."""
     edges = []
     for values, coordinate in ((x, unit[:, 0]), (y, unit[:, 1])):
         middle = (values[:-1] + values[1:]) / 2.0
@@ -244,40 +284,88 @@ def _grid_triangles(unit, x, y):
     return np.stack([lower, upper], axis=1).reshape(-1, 3, 2), owner
 
 
-def _voronoi_triangles(unit):
-    """The triangles between each node and the edges of its Voronoi cell, their owners, and
-    the pairs of nodes whose cells share an edge."""
-    m = len(unit)
-    low, high = unit.min(axis=0), unit.max(axis=0)
-    angle = 2.0 * np.pi * np.arange(_RING) / _RING
-    # far enough that the ring's cells stay outside the nodes' bounding box
-    ring = (low + high) / 2.0 + 4.0 * float(np.max(high - low)) * np.column_stack(
-        [np.cos(angle), np.sin(angle)])
-    voronoi = Voronoi(np.vstack([unit, ring]))
-    pairs = voronoi.ridge_points
-    ends = np.fromiter((v for ridge in voronoi.ridge_vertices for v in ridge), dtype=np.int64,
-                       count=2 * len(pairs)).reshape(-1, 2)
-    real = pairs < m
-    triangles, owner = [], []
-    for side in (0, 1):
-        mine = real[:, side]
-        if np.any(ends[mine] < 0):
-            raise RuntimeError("a node's Voronoi cell is unbounded despite the far ring")
-        triangles.append(np.stack([unit[pairs[mine, side]], voronoi.vertices[ends[mine, 0]],
-                                   voronoi.vertices[ends[mine, 1]]], axis=1))
-        owner.append(pairs[mine, side])
-    triangles, owner = np.concatenate(triangles), np.concatenate(owner)
-    keep = _areas(triangles) > 0.0   # degenerate edges (four nodes on a circle, as on grids)
-    return triangles[keep], owner[keep], pairs[real.all(axis=1)]
+def _voronoi_triangles(nodes, region):
+    """The triangles between each node and the edges of its Voronoi cell clipped to
+    ``region``, and their owners (see :data:`START_HALF_WIDTH`)."""
+    unit = nodes.search.points
+    half = START_HALF_WIDTH * nodes.spacing / nodes.scale
+    polygon = region.polygon
+    # a triangle with its vertices in a convex region lies in it; else it may cross an edge
+    convex = not polygon.interiors and polygon.area >= (1.0 - 1e-12) * polygon.convex_hull.area
+    clip_near = None if region.box or convex else _near_edge(nodes, half)
+    pending, done = np.arange(len(unit)), []
+    for _ in range(MAX_WIDENINGS + 1):
+        parts = [_cell_triangles(nodes, region, block, half[block], clip_near)
+                 for block in np.array_split(pending, -(-pending.size // CHUNK))]
+        triangles = np.concatenate([p[0] for p in parts])
+        owner = np.concatenate([p[1] for p in parts])
+        reach = np.zeros(len(unit), dtype=bool)
+        reach[owner[_reaches_square(triangles, unit[owner], half[owner])]] = True
+        keep = ~reach[owner]
+        done.append((triangles[keep], owner[keep]))
+        pending = np.flatnonzero(reach)
+        if pending.size == 0:
+            return (np.concatenate([t for t, _ in done]), np.concatenate([o for _, o in done]))
+        half[pending] *= 2.0
+    i = int(pending[0])
+    raise ValueError(f"the Voronoi cell of node {i} at ({nodes.points[i, 0]:.6g}, "
+                     f"{nodes.points[i, 1]:.6g}) reaches over "
+                     f"{half[i] * nodes.scale / nodes.spacing[i] / 2.0:.3g} spacings from it "
+                     f"inside the domain ({pending.size} node(s) in all): the nodes do not "
+                     "fill the domain there; pass the domain the nodes were made for")
 
 
-def _near_boundary(triangles, owner, neighbours, nodes, polygon):
-    """The triangles that may stick out of the region: those with a vertex not inside it,
-    and those of boundary nodes and of the nodes whose cells touch theirs."""
-    inside = shapely.contains_xy(polygon, triangles[:, :, 0].ravel(), triangles[:, :, 1].ravel())
-    near = nodes.boundary.copy()
-    near[neighbours[nodes.boundary[neighbours].any(axis=1)].ravel()] = True
-    return ~inside.reshape(-1, 3).all(axis=1) | near[owner]
+def _near_edge(nodes, half):
+    """Nodes whose cells may cross the domain's boundary: those within the reach of their
+    first square (sqrt(2) half-widths) and two boundary spacings of a boundary node."""
+    edge = nodes.search.points[nodes.boundary]
+    distance, _ = cKDTree(edge).query(nodes.search.points, workers=-1)
+    gap = 2.0 * float(nodes.spacing[nodes.boundary].max()) / nodes.scale
+    return nodes.boundary | (distance < np.sqrt(2.0) * half + gap)
+
+
+def _cell_triangles(nodes, region, block, half, clip_near):
+    """The Voronoi cells of the nodes ``block`` in squares of half-width ``half``, clipped to
+    ``region``, as triangles from each node and their owners. The squares are cut to the
+    region's bounding box, which clips the cells of a box region exactly; other cells are
+    clipped by shapely where a vertex is not inside, and for the nodes ``clip_near``."""
+    unit, polygon = nodes.search.points, region.polygon
+    centres = unit[block]
+    neighbours, distance = nodes.search.within(centres, 2.0 * np.sqrt(2.0) * half)
+    vertices, counts = _voronoi.clipped_squares(unit, centres, half, polygon.bounds,
+                                                neighbours, distance, MAX_VERTICES[0])
+    many = np.flatnonzero(counts < 0)
+    if many.size:
+        more, counts_more = _voronoi.clipped_squares(
+            unit, centres[many], half[many], polygon.bounds, neighbours[many],
+            distance[many], MAX_VERTICES[1])
+        if np.any(counts_more < 0):
+            i = int(block[many[np.argmax(counts_more < 0)]])
+            raise ValueError(f"the Voronoi cell of node {i} at ({nodes.points[i, 0]:.6g}, "
+                             f"{nodes.points[i, 1]:.6g}) has over {MAX_VERTICES[1]} edges: "
+                             "the nodes around it are degenerate")
+        vertices = np.concatenate([vertices, np.zeros((len(block), MAX_VERTICES[1]
+                                                       - MAX_VERTICES[0], 2))], axis=1)
+        vertices[many], counts[many] = more, counts_more
+    # triangle (node, vertex a, vertex a + 1) for each edge of each cell
+    row, first = np.nonzero(np.arange(vertices.shape[1])[None, :] < counts[:, None])
+    second = np.where(first + 1 < counts[row], first + 1, 0)
+    triangles = np.stack([centres[row], vertices[row, first], vertices[row, second]], axis=1)
+    keep = triangle_areas(triangles) > 0.0   # a boundary node's cell has edges through it
+    triangles, owner = triangles[keep], block[row[keep]]
+    if region.box:
+        return triangles, owner
+    inside = shapely.contains_xy(polygon, triangles[..., 0].ravel(), triangles[..., 1].ravel())
+    clip = ~inside.reshape(-1, 3).all(axis=1)
+    if clip_near is not None:
+        clip |= clip_near[owner]
+    return _clipped(triangles, owner, polygon, clip)
+
+
+def _reaches_square(triangles, centres, half):
+    """Whether a vertex of each triangle lies on the edge of its owner's square."""
+    offset = np.abs(triangles - centres[:, None, :]).max(axis=2)
+    return np.any(offset >= (1.0 - 1e-9) * half[:, None], axis=1)
 
 
 def _clipped(triangles, owner, polygon, near):
@@ -290,7 +378,7 @@ def _clipped(triangles, owner, polygon, near):
                                      return_index=True)
     corners = shapely.get_coordinates(split).reshape(-1, 4, 2)[:, :3]
     clipped_owner = owner[near][source[piece]]
-    keep = _areas(corners) > 0.0
+    keep = triangle_areas(corners) > 0.0
     return (np.concatenate([triangles[~near], corners[keep]]),
             np.concatenate([owner[~near], clipped_owner[keep]]))
 
