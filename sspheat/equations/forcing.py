@@ -22,16 +22,33 @@ at a corner) of a whole cell, its support the part of a disc in the domain, and 
 are one-sided, shifted from p(x_i) by about a quarter of the spacing times the gradient of
 p for a smooth source. Dirichlet nodes take no source.
 
+Measured (continuous L2 error, RSGF, d = 2, uniform grids):
+
+- ``disc_jump`` (9x18 ... 129x289 of [0, 1] x [0, 2]): nodal 1.3e-3 ... 1.74e-5 (rate 1.57),
+  cell 4.2e-4 ... 1.63e-6 (1.97), kernel 5.1e-4 ... 1.61e-6 (2.03); FEM P1 on the same
+  nodes 7.6e-4 ... 4.68e-6 (1.83).
+- p = 2 H(x - s) on the unit square (9x9 ... 129x129): with the jump on a node line
+  (s = 1/2), nodal forcing converges at rate 1.00, the cell means give the exact nodal
+  solution (to 1e-13), the kernel means converge at 2.02; midway between node lines (s =
+  1/2, 8x8 ... 128x128) the cells follow the jump and equal nodal forcing (rate 1.97),
+  kernel 1.99; at s = 1/3 nodal 0.99, cell 1.99, kernel 2.00.
+- smooth sources: exp_xy (Dirichlet, 9x17 ... 129x257) nodal 2.2e-5, cell 1.6e-5 (both
+  rate 2.00), kernel 4.1e-6 (1.87) at the finest grid; T = e^(xy) on the unit square with a
+  Neumann and a Robin edge (9x9 ... 129x129), where the one-sided means enter the flux rows:
+  ghost rows nodal 3.1e-6 (2.10), cell 9.1e-6 (1.91), kernel 1.6e-5 (1.94); constrained
+  rows (d = 2.2, which the grid's corner needs) nodal 2.0e-5 (1.97), cell 7.2e-6 (1.92),
+  kernel 6.1e-6 (2.05).
+
 Both means are integrals by adaptive quadrature over triangles
 (:mod:`sspheat.equations.triangle_quadrature`): a cell as its triangles, a support in polar
 coordinates ``(s, theta)``, ``y = x_i + s R_i (cos theta, sin theta)``, as
 :data:`KERNEL_RINGS` x :data:`KERNEL_SECTORS` rectangles of two triangles (sector edges at
-multiples of 45 degrees, so that a grid's straight edges through a flux node follow them).
-What is integrated is ``p - p(x_i)``, so each mean's error is measured against how much p
-varies around its node: at most about :data:`TOLERANCE` of that (see the measurements
-there). A jump along a grid line or midway between grid lines is integrated exactly (the
-cells' triangles follow it); a source that is not piecewise smooth at the scale of the
-spacing is refused.
+multiples of 45 degrees, so that a grid's straight edges through a flux node follow them),
+with the kernel as the weight. What is integrated is ``p - p(x_i)``, so each mean's error is
+measured against how much p varies around its node: at most about :data:`TOLERANCE` of that
+(see the measurements there). A jump along a grid line or midway between grid lines is
+integrated exactly (the cells' triangles follow it); a source that is unbounded, or not
+piecewise smooth at the scale of the spacing, is refused.
 
 Examples
 --------
@@ -61,11 +78,18 @@ FORCINGS = ("nodal", "cell", "kernel")
 """The forcing modes of :func:`sspheat.solve_poisson` (see :mod:`sspheat.equations.forcing`)."""
 TOLERANCE = 1e-3
 """Relative error budget of each mean, against the variation of p around its node (see
-:mod:`sspheat.equations.triangle_quadrature`)."""
+:mod:`sspheat.equations.triangle_quadrature`). Measured on ``disc_jump`` (5x10 ... 129x289):
+the continuous L2 errors with cell means at 1e-3 are within 0.4 % of those at 1e-4 on every
+grid, at 1e-2 up to 12 % off; kernel means at 1e-3 within 0.4 % of 1e-4. The means
+themselves: a disc's indicator over grid cells it cuts (h = 1/64) is off by at most 2.6e-4
+at 1e-3 (5,500 evaluations per cut cell), 5.5e-3 at 1e-2 (560), 1.1e-5 at 1e-4 (55,000);
+the cost grows like 1 / TOLERANCE."""
 KERNEL_RINGS = 4
 """Rings of the first subdivision of a support in polar coordinates."""
 KERNEL_SECTORS = 8
-"""Sectors of the first subdivision of a support in polar coordinates."""
+"""Sectors of the first subdivision of a support in polar coordinates. With 4 the kernel
+means of ``disc_jump`` cost 40 % fewer evaluations, but its errors moved by up to 3.9 %
+against those at TOLERANCE 1e-4; with 8, by 0.4 %. Fewer rings cost more refinement."""
 OWNER_CHUNK = 2 ** 14
 """Nodes whose means are integrated at once: bounds the memory of the quadrature."""
 
@@ -161,10 +185,10 @@ def _source_at(source, nodes, unit):
     """The source at points given in the nodes' normalised coordinates."""
     x = nodes.origin[0] + nodes.scale * unit[:, 0]
     y = nodes.origin[1] + nodes.scale * unit[:, 1]
-    values = source(x, y)
-    with np.errstate(invalid="ignore"):
-        bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=complex).ravel()))
-    if bad.size and np.size(values) == x.size:
+    values = np.asarray(source(x, y))
+    bad = (np.flatnonzero(~np.isfinite(values.ravel()))
+           if values.dtype.kind in "fc" and values.size == x.size else [])
+    if len(bad):
         i = int(bad[0])
         raise ValueError(f"source(x, y) is not finite at ({x[i]:.6g}, {y[i]:.6g}), in a cell "
                          "or support it is averaged over: it must be finite in the whole "
@@ -193,8 +217,10 @@ def _distance_to_edge(region, unit):
     segments = np.concatenate([np.stack([c[:-1], c[1:]], axis=1) for c in
                                (np.asarray(r.coords) for r in rings)])
     tree = shapely.STRtree(shapely.linestrings(segments))
-    _, distance = tree.query_nearest(shapely.points(unit), return_distance=True,
-                                     all_matches=False)
+    (point, _), nearest = tree.query_nearest(shapely.points(unit), return_distance=True,
+                                             all_matches=False)
+    distance = np.empty(len(unit))
+    distance[point] = nearest
     return distance
 
 

@@ -59,10 +59,12 @@ BOUNDARY_OFFSET = 0.25
 a node set whose boundary nodes lie farther does not belong to the domain given."""
 AREA_TOLERANCE = 1e-9
 """Largest relative difference between the sum of the clipped cells' areas and the domain's."""
-START_HALF_WIDTH = 1.25
-"""Half-width, in units of a node's spacing, of the first square its Voronoi cell is built in.
-The cells of scattered nodes reach about 0.5-1 spacing from their node; a cell that reaches
-the square's edge (after clipping to the domain) is built again in a square twice as wide."""
+START_HALF_WIDTH = 1.0
+"""Half-width, in units of a node's spacing, of the first square its Voronoi cell is built in;
+a cell that reaches the square's edge (after clipping to the domain) is built again in a
+square twice as wide. Measured share of cells built again: none on scattered nodes (uniform
+and graded, rectangle, disc, plate with a hole) and on grids perturbed by 30 %, 0.01 % at
+45 %; at 0.85 spacings 1.1 % at 45 %, at 0.75 0.5 % of scattered nodes."""
 MAX_WIDENINGS = 4
 """Most times a cell's square is widened: a cell that still reaches its edge, 16 times as
 wide as the first, lies in a part of the domain the nodes do not fill."""
@@ -295,17 +297,19 @@ def _voronoi_triangles(nodes, region):
     clip_near = None if region.box or convex else _near_edge(nodes, half)
     pending, done = np.arange(len(unit)), []
     for _ in range(MAX_WIDENINGS + 1):
-        parts = [_cell_triangles(nodes, region, block, half[block], clip_near)
-                 for block in np.array_split(pending, -(-pending.size // CHUNK))]
-        triangles = np.concatenate([p[0] for p in parts])
-        owner = np.concatenate([p[1] for p in parts])
+        # blocks of squares of about one size: the neighbour lists of a block are as long
+        # as its widest square's
+        pending = pending[np.argsort(half[pending], kind="stable")]
+        triangles, owner = (np.concatenate(part) for part in zip(*(
+            _cell_triangles(nodes, region, block, half[block], clip_near)
+            for block in np.array_split(pending, -(-pending.size // CHUNK)))))
         reach = np.zeros(len(unit), dtype=bool)
         reach[owner[_reaches_square(triangles, unit[owner], half[owner])]] = True
         keep = ~reach[owner]
-        done.append((triangles[keep], owner[keep]))
+        done.append((triangles, owner) if keep.all() else (triangles[keep], owner[keep]))
         pending = np.flatnonzero(reach)
         if pending.size == 0:
-            return (np.concatenate([t for t, _ in done]), np.concatenate([o for _, o in done]))
+            return done[0] if len(done) == 1 else tuple(np.concatenate(a) for a in zip(*done))
         half[pending] *= 2.0
     i = int(pending[0])
     raise ValueError(f"the Voronoi cell of node {i} at ({nodes.points[i, 0]:.6g}, "
@@ -318,6 +322,8 @@ def _voronoi_triangles(nodes, region):
 def _near_edge(nodes, half):
     """Nodes whose cells may cross the domain's boundary: those within the reach of their
     first square (sqrt(2) half-widths) and two boundary spacings of a boundary node."""
+    if not nodes.boundary.any():
+        return np.ones(len(nodes), dtype=bool)
     edge = nodes.search.points[nodes.boundary]
     distance, _ = cKDTree(edge).query(nodes.search.points, workers=-1)
     gap = 2.0 * float(nodes.spacing[nodes.boundary].max()) / nodes.scale
