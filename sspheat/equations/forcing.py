@@ -31,13 +31,26 @@ Measured (continuous L2 error, RSGF, d = 2, uniform grids):
   (s = 1/2), nodal forcing converges at rate 1.00, the cell means give the exact nodal
   solution (to 1e-13), the kernel means converge at 2.02; midway between node lines (s =
   1/2, 8x8 ... 128x128) the cells follow the jump and equal nodal forcing (rate 1.97),
-  kernel 1.99; at s = 1/3 nodal 0.99, cell 1.99, kernel 2.00.
+  kernel 1.99; at s = 1/3 nodal 0.99, cell 1.99, kernel 2.01.
+- ``disc_jump`` on scattered nodes of the rectangle (spacing 0.1 ... 0.00625, seeds 0 and 1,
+  geometric means): nodal 2.1e-3 ... 1.65e-5 (rate 1.61), cell 1.3e-3 ... 6.6e-6 (1.70),
+  kernel 3.3e-4 ... 2.4e-6 (1.76); FEM P1 on the same nodes 6.2e-4 ... 3.3e-6 (1.88). A
+  likely cause of the cells' larger errors: a Voronoi cell's centroid is off its node by a
+  fraction of the spacing, a kernel's support is symmetric about it.
 - smooth sources: exp_xy (Dirichlet, 9x17 ... 129x257) nodal 2.2e-5, cell 1.6e-5 (both
   rate 2.00), kernel 4.1e-6 (1.87) at the finest grid; T = e^(xy) on the unit square with a
   Neumann and a Robin edge (9x9 ... 129x129), where the one-sided means enter the flux rows:
   ghost rows nodal 3.1e-6 (2.10), cell 9.1e-6 (1.91), kernel 1.6e-5 (1.94); constrained
   rows (d = 2.2, which the grid's corner needs) nodal 2.0e-5 (1.97), cell 7.2e-6 (1.92),
   kernel 6.1e-6 (2.05).
+
+Cost, measured while other work kept the 2 cores 3 to 4 times oversubscribed (the nodal
+solve's operators took 12.9 s at 10^6 nodes meanwhile, against about 3 s alone): cell means
+of ``disc_jump`` took 3.4 s at 10^5 and 19 s at 10^6 nodes of a grid (peak memory 260 and
+380 MB), 3.4-4.6 s and 47-51 s on perturbed and scattered nodes (Voronoi cells; 410 MB and
+1.4 GB); kernel means took 71 s at 10^5 grid nodes (930 evaluations of p per node there,
+against 150 for a cell; 1,120 and 255 at 65x145). Both grow linearly with the number of
+nodes.
 
 Both means are integrals by adaptive quadrature over triangles
 (:mod:`sspheat.equations.triangle_quadrature`): a cell as its triangles, a support in polar

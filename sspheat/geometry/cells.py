@@ -16,8 +16,9 @@ cell of each node. The cells are built in the node set's normalised coordinates
   :data:`START_HALF_WIDTH` spacings, clipped by the bisectors of the nodes near enough to
   cut it (:mod:`sspheat.geometry._voronoi`); where the cell, clipped to the domain, reaches
   the square's edge, it is built again in a square twice as wide. The cells equal
-  scipy.spatial.Voronoi's (the tests compare them), which took 76 s for 10^6 scattered
-  nodes on this project's 2-core machine, against GROWN here.
+  scipy.spatial.Voronoi's (the tests compare them); qhull took 76 s to build those of
+  10^6 random points on this project's 2-core machine, these 31 s for 10^6 perturbed grid
+  nodes, clipped and checked (both while other work loaded the cores).
 
 The domain is a :class:`sspheat.domains.Domain`, as a polygon (:func:`node_region`): exact
 for polygonal loops; a circle is the polygon of vertices on it (around it, for a hole)
