@@ -429,9 +429,10 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
         on ``disc_jump`` (uniform grids 9x18 ... 129x289 of [0, 1] x [0, 2], RSGF) the
         continuous L2 error was 1.3e-3 ... 1.74e-5 nodal (rate 1.57), 4.2e-4 ... 1.63e-6
         cell (1.97), 5.1e-4 ... 1.61e-6 kernel (2.03), against 7.6e-4 ... 4.68e-6 for
-        FEM P1 on the same nodes (1.83). They cost quadrature (about 1 s for the cells,
-        10 s for the kernel at 37,000 nodes) and, on smooth sources at flux nodes, a
-        one-sided mean (see :mod:`sspheat.equations.forcing`).
+        FEM P1 on the same nodes (1.83). They cost quadrature (at 129x289, with the cores
+        shared: 1.3 s for the cells and 25 s for the kernel, against 2.8 s for the whole
+        nodal solve) and, on smooth sources at flux nodes, a one-sided mean (see
+        :mod:`sspheat.equations.forcing`).
     domain : sspheat.domains.Domain, optional
         The domain the nodes fill, which the means' cells and supports are clipped to;
         needed by ``"cell"`` and ``"kernel"`` unless the nodes are a tensor grid (whose

@@ -199,14 +199,16 @@ def _source_at(source, nodes, unit):
     x = nodes.origin[0] + nodes.scale * unit[:, 0]
     y = nodes.origin[1] + nodes.scale * unit[:, 1]
     values = np.asarray(source(x, y))
-    bad = (np.flatnonzero(~np.isfinite(values.ravel()))
-           if values.dtype.kind in "fc" and values.size == x.size else [])
-    if len(bad):
-        i = int(bad[0])
+    if values.dtype.kind not in "fc" or values.shape != x.shape:
+        return evaluate_field(lambda *_: values, x, y, "source")   # it names what is wrong
+    finite = np.isfinite(values)
+    if not finite.all():
+        i = int(np.argmin(finite))
         raise ValueError(f"source(x, y) is not finite at ({x[i]:.6g}, {y[i]:.6g}), in a cell "
                          "or support it is averaged over: it must be finite in the whole "
                          "domain")
-    return evaluate_field(lambda *_: values, x, y, "source")
+    return values if values.dtype.kind == "f" else evaluate_field(lambda *_: values, x, y,
+                                                                  "source")
 
 
 def _polar_template():

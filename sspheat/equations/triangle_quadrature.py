@@ -190,14 +190,14 @@ def _evaluate(triangles, owner, areas, integrand, where):
         points = np.matmul(_POINTS, triangles[part]).reshape(-1, 2)
         owners = np.repeat(owner[part], len(_POINTS))
         f, w = _weighted(integrand(points, owners), len(points))
-        bad = ~(np.all(np.isfinite(f), axis=1) & np.isfinite(w))
-        if bad.any():
-            raise ValueError(f"the integrand is not finite in "
-                             f"{where(int(owners[np.argmax(bad)]))}: a source to average must "
-                             "be finite everywhere in the domain")
         f, w = f.reshape(-1, len(_POINTS), f.shape[1]), w.reshape(-1, len(_POINTS), 1)
         open_sum = np.matmul(OPEN_RULE[1], (w * f)[:, :6])
         closed_sum = np.matmul(CLOSED_RULE[1], (w * f)[:, 6:])
+        if not np.isfinite(closed_sum - open_sum).all():   # any NaN or inf reaches the sums
+            bad = ~np.isfinite(closed_sum - open_sum).all(axis=1)
+            raise ValueError(f"the integrand is not finite in "
+                             f"{where(int(owner[part][np.argmax(bad)]))}: a source to average "
+                             "must be finite everywhere in the domain")
         values.append(areas[part, None] * open_sum)
         estimates.append(areas[part, None] * np.abs(open_sum - closed_sum))
         peaks.append(np.abs(f).max(axis=1) * w.max(axis=1))
