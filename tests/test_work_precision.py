@@ -155,7 +155,8 @@ def test_claims_report_the_remedys_gain(tmp_path):
     frame.loc[frame.method == better, "relative_l2"] *= 0.5
     frame.to_csv(tmp_path / "work_precision.csv", index=False)
     line = claims.remedy_lines(claims.load_remedy(tmp_path), tmp_path)[0]
-    finest = 33 * 65 / 153.0
+    n = work_precision.QUICK_GRID_LEVELS[-1]
+    finest = n * (2 * n - 1) / 153.0
     gain = finest ** (-1.5 / 2) / (0.5 * finest ** (-2.0 / 2))
     assert f"the best averaging {better}" in line and "(rate 2.00)" in line
     assert f"{gain:.3g} times smaller" in line and "fem-tensor-P1" in line
