@@ -305,3 +305,16 @@ def test_a_mesh_node_set_knows_its_domain_and_refuses_points_in_a_notch():
     assert sol.evaluate([[-0.5, -0.5]], stencil_policy="grow")[0] == pytest.approx(-0.5)
     bare = sspheat.solve_poisson(nodes.replace(domain=None), lambda x, y: 0 * x, lambda x, y: x)
     assert bare.evaluate([[0.1, 0.1]], stencil_policy="grow")[0] == pytest.approx(0.1)
+
+
+def test_a_node_set_rounded_to_six_decimals_keeps_its_domain():
+    # re-probe 5, NW9: a CSV round trip moved a node 8.4e-8 off the unit circle (1.7e-6 of its
+    # spacing) and the node set was refused against its own domain; 1 % of the radius is not
+    disc = sspheat.domains.disc()
+    nodes = sspheat.scattered_nodes(disc, 0.05, seed=0)
+    rounded = sspheat.NodeSet(np.round(nodes.points, 6), nodes.boundary, nodes.tags,
+                              nodes.normals, domain=disc, corners=nodes.corners)
+    assert np.abs(rounded.points - nodes.points).max() <= 5e-7
+    with pytest.raises(ValueError, match="off the boundary of the node set's domain"):
+        sspheat.NodeSet(1.01 * nodes.points, nodes.boundary, nodes.tags, nodes.normals,
+                        domain=disc)

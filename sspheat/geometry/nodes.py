@@ -238,11 +238,13 @@ def _check_domain(domain):
                         f"{type(domain).__name__}")
 
 
-DOMAIN_TOLERANCE = 1e-6
+DOMAIN_TOLERANCE = 1e-3
 """Farthest a boundary node may lie from its domain's boundary, an interior node outside the
-domain, or a node marked as a corner from the domain's corner, in units of the node's spacing
-(the package's node sets are on their domain to rounding, 1e-16 of its size), plus 16 units in
-the last place of the largest coordinate."""
+domain, or a node marked as a corner from the domain's corner, in units of the node's spacing,
+plus 16 units in the last place of the largest coordinate. The package's node sets are on
+their domain to rounding (1e-16 of its size); a node set written with 6 decimals (a CSV round
+trip: 8.4e-8 off the unit circle at spacing 0.05, 1.7e-6 of it) must still be accepted, and an
+offset of 1e-3 of the spacing is far below what moves SSPH's rows."""
 
 
 def _describe(points, index, what):
