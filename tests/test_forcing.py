@@ -130,7 +130,7 @@ def test_cell_mean_of_a_polynomial_over_voronoi_cells_is_its_integral_over_the_a
                                              (domains.plate_with_hole(), 0.06)])
 def test_voronoi_cells_are_scipys_clipped_to_the_domain(domain, spacing):
     nodes = sspheat.scattered_nodes(domain, spacing, seed=1)
-    region = node_region(nodes, domain)
+    region = node_region(nodes)
     cells = node_cells(nodes, region)
     physical = shapely.affinity.affine_transform(
         region.polygon, [nodes.scale, 0, 0, nodes.scale, *nodes.origin])

@@ -131,9 +131,8 @@ def forcing_values(source, nodes, at, forcing="nodal", settings=None):
     Raises
     ------
     ValueError
-        An unknown forcing, a mean without a domain on nodes
-        that are not a tensor grid, nodes that do not fill the domain given (see
-        :func:`sspheat.geometry.cells.node_region`), or a source that is not finite or not
+        An unknown forcing, a mean without a domain on nodes that are not a tensor grid
+        (see :func:`sspheat.geometry.cells.node_region`), or a source that is not finite or not
         piecewise smooth at the scale of the spacing.
     """
     one_of(forcing, FORCINGS, "forcing")
@@ -141,7 +140,7 @@ def forcing_values(source, nodes, at, forcing="nodal", settings=None):
     nodal = evaluate_field(source, *nodes.points[at].T, "source")
     if forcing == "nodal":
         return nodal
-    region = node_region(nodes, nodes.domain)
+    region = node_region(nodes)
     if at.size == 0:
         return nodal
     if forcing == "cell":

@@ -34,7 +34,7 @@ Examples
 [[0.25, 0.5, 0.25], [0.5, 1.0, 0.5], [0.25, 0.5, 0.25]]
 >>> disc = sspheat.domains.disc(1.0)
 >>> scattered = sspheat.scattered_nodes(disc, 0.25, seed=0)
->>> cells = node_cells(scattered, node_region(scattered, disc))
+>>> cells = node_cells(scattered, node_region(scattered))
 >>> round(float(cells.area.sum() * scattered.scale ** 2), 4)   # the 64-gon in the circle
 3.1365
 """
@@ -47,7 +47,7 @@ from scipy.spatial import cKDTree
 
 from . import _voronoi
 from ..equations.triangle_quadrature import triangle_areas
-from .domains import CircleLoop, Domain
+from .domains import CircleLoop
 
 CIRCLE_SAGITTA = 0.01
 """Largest distance between a circle of a domain and the polygon that stands for it in the
@@ -55,9 +55,6 @@ cells, in units of the smallest node spacing: a node's cell misses at most about
 fraction of its width along the circle."""
 MIN_CIRCLE_SEGMENTS = 64
 """Fewest edges of the polygon of a circle."""
-BOUNDARY_OFFSET = 0.25
-"""Largest distance from a boundary node to the domain's boundary, in units of its spacing:
-a node set whose boundary nodes lie farther does not belong to the domain given."""
 AREA_TOLERANCE = 1e-9
 """Largest relative difference between the sum of the clipped cells' areas and the domain's."""
 START_HALF_WIDTH = 1.0
@@ -115,23 +112,19 @@ def tensor_axes(unit):
     return (x, y) if x.size >= 2 and y.size >= 2 and x.size * y.size == len(unit) else None
 
 
-def node_region(nodes, domain=None):
-    """The domain of ``nodes`` as a :class:`NodeRegion`, after checking that they fill it.
+def node_region(nodes):
+    """The domain of ``nodes`` (``nodes.domain``) as a :class:`NodeRegion`.
 
-    Parameters
-    ----------
-    nodes : sspheat.NodeSet
-    domain : sspheat.domains.Domain, optional
-        Where the nodes lie; None for a tensor grid, whose domain is then its bounding
-        rectangle.
+    A node set without a domain must be a tensor grid, whose domain is then its
+    bounding rectangle. That the nodes fill their domain, the node set checked
+    when it was made.
 
     Raises
     ------
     ValueError
-        No domain for nodes that are not a tensor grid; an interior node outside the domain,
-        or a boundary node farther than :data:`BOUNDARY_OFFSET` of its spacing from the
-        domain's boundary (the nodes are not the domain's).
+        No domain for nodes that are not a tensor grid.
     """
+    domain = nodes.domain
     unit = nodes.search.points
     low, high = unit.min(axis=0), unit.max(axis=0)
     if domain is None:
@@ -142,8 +135,6 @@ def node_region(nodes, domain=None):
                              "sspheat.domains.Domain it was made for "
                              "(nodes.replace(domain=...))")
         return NodeRegion(_prepared(shapely.box(*low, *high)), True)
-    if not isinstance(domain, Domain):
-        raise TypeError(f"domain must be a sspheat.domains.Domain, got {type(domain).__name__}")
     smallest = float(nodes.spacing.min()) / nodes.scale
     shell, *holes = (_loop_vertices(nodes, loop, k > 0, smallest)
                      for k, loop in enumerate(domain.loops))
@@ -151,7 +142,6 @@ def node_region(nodes, domain=None):
     box_area = float(np.prod(high - low))
     box = (not holes and np.isclose(polygon.area, box_area, rtol=1e-12, atol=0.0)
            and np.allclose(polygon.bounds, [*low, *high], rtol=0.0, atol=1e-12))
-    _check_nodes_in(nodes, domain, polygon)
     return NodeRegion(polygon, bool(box))
 
 
@@ -172,29 +162,6 @@ def _loop_vertices(nodes, loop, hole, smallest):
     reach = radius / np.cos(np.pi / n) if hole else radius
     center = nodes.to_unit(np.asarray(loop.center)[None, :])[0]
     return center + reach * np.column_stack([np.cos(angle), np.sin(angle)])
-
-
-def _check_nodes_in(nodes, domain, polygon):
-    """Raise unless the interior nodes lie in the domain and the boundary nodes on its edge."""
-    interior = nodes.interior
-    outside = interior[~domain.contains(nodes.points[interior])]
-    if outside.size:
-        i = int(outside[0])
-        raise ValueError(f"interior node {i} at ({nodes.points[i, 0]:.6g}, "
-                         f"{nodes.points[i, 1]:.6g}) lies outside the domain given "
-                         f"({outside.size} interior node(s) in all): pass the domain the "
-                         "nodes were made for")
-    edge = np.flatnonzero(nodes.boundary)
-    offset = shapely.distance(polygon.boundary, shapely.points(nodes.search.points[edge]))
-    far = edge[offset * nodes.scale > BOUNDARY_OFFSET * nodes.spacing[edge]]
-    if far.size:
-        i = int(far[0])
-        raise ValueError(f"boundary node {i} at ({nodes.points[i, 0]:.6g}, "
-                         f"{nodes.points[i, 1]:.6g}) lies "
-                         f"{offset[np.searchsorted(edge, i)] * nodes.scale:.3g} from the "
-                         f"domain's boundary, over {BOUNDARY_OFFSET:g} of its spacing "
-                         f"({far.size} boundary node(s) in all): pass the domain the nodes "
-                         "were made for")
 
 
 def node_cells(nodes, region, at=None):
