@@ -101,13 +101,19 @@ def evaluate_field(function, x, y, name):
     if not callable(function):
         raise TypeError(f"{name} must be a callable f(x, y), got {type(function).__name__}")
     values = function(x, y)
-    kind = _dtype_kind(values)
-    if kind == "O":   # an object array of bools converts to numbers without a word
-        kind = "b" if any(isinstance(v, (bool, np.bool_)) for v in np.ravel(values)) else "O"
-    if kind == "b":
+    if _holds_booleans(values):
         raise TypeError(f"{name}(x, y) returned booleans (a mask?); return numbers, such as "
                         "np.where(mask, 1.0, 0.0)")
     return field_values(values, x.size, f"{name}(x, y)")
+
+
+def _holds_booleans(values):
+    """Whether ``values`` are booleans, an object array of them included (which converts to
+    numbers without a word)."""
+    kind = _dtype_kind(values)
+    if kind == "O":
+        return any(isinstance(v, (bool, np.bool_)) for v in np.ravel(values))
+    return kind == "b"
 
 
 def _dtype_kind(values):
@@ -174,10 +180,7 @@ def refuse_booleans(values, name):
     ...
     TypeError: xy must be numbers, got booleans (a mask?); pass the values themselves
     """
-    kind = _dtype_kind(values)
-    if kind == "O":   # an object array of bools converts to numbers without a word
-        kind = "b" if any(isinstance(v, (bool, np.bool_)) for v in np.ravel(values)) else "O"
-    if kind == "b":
+    if _holds_booleans(values):
         raise TypeError(f"{name} must be numbers, got booleans (a mask?); pass the values "
                         "themselves")
 
