@@ -107,3 +107,12 @@ def test_parallel_and_serial_scans_agree(monkeypatch):
     np.testing.assert_array_equal(i, expected[0][1])
     np.testing.assert_array_equal(nb, expected[1][0])
     np.testing.assert_array_equal(dist, expected[1][1])
+
+
+@pytest.mark.parametrize("k", [1, 2, 8])
+def test_kth_nearest_other_particle_agrees(cloud, k):
+    points, grid, tree = cloud
+    k = min(k, len(points) - 1)
+    expected = np.sort(np.hypot(*(points[:, None, :] - points[None, :, :]).T), axis=0)[k]
+    np.testing.assert_allclose(grid.kth_nearest_other(k), expected, rtol=1e-14)
+    np.testing.assert_allclose(tree.kth_nearest_other(k), expected, rtol=1e-14)

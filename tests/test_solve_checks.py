@@ -343,3 +343,33 @@ def test_marked_holes_and_jittered_grids_still_solve():
     p = problems.exp_xy()
     sol = sspheat.solve_poisson(grid, p.source, p.dirichlet)
     assert sspheat.l2_error_percent(sol.temperature, p.exact(*grid.points.T)) < 0.02
+
+
+def _laplacian_5point(n):
+    one = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+    return (sp.kron(sp.eye(n), one) + sp.kron(one, sp.eye(n))).tocsr()
+
+
+def test_large_amg_solves_go_past_rtol_to_the_discretisation_target():
+    from sspheat.equations.solvers import discretisation_target
+
+    A = _laplacian_5point(200)   # 40,000 unknowns, an M-matrix: Ruge-Stueben
+    rhs = np.ones(A.shape[0])
+    x, info = solve_linear(A, rhs, solver="amg", rtol=1e-9)
+    assert info.solver == "amg-rs"
+    # condition lower bound about 1e4 (taken at rtol, recorded at the end): the target is
+    # below 1e-9 by far
+    assert info.target < 1e-11
+    assert info.target == pytest.approx(discretisation_target(1e-9, A.shape[0], info.condition),
+                                        rel=1e-6)
+    assert info.residual <= info.target
+    exact = sp.linalg.spsolve(A.tocsc(), rhs)
+    assert np.linalg.norm(x - exact) <= 1e-10 * np.linalg.norm(exact)
+
+
+def test_the_discretisation_target_never_loosens_rtol_and_has_a_floor():
+    from sspheat.equations.solvers import TARGET_FLOOR, discretisation_target
+
+    assert discretisation_target(1e-10, 100, 10.0) == 1e-10
+    assert discretisation_target(1e-14, 10**6, 1e3) == 1e-14
+    assert discretisation_target(1e-10, 10**9, 1e6) == TARGET_FLOOR

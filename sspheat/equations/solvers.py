@@ -5,9 +5,18 @@ BiCGStab (the SSPH collocation matrix is not symmetric, so CG does not apply)
 preconditioned by a pyamg hierarchy: Ruge-Stueben when the matrix has a
 positive diagonal and no positive off-diagonal entry (the condensed interior
 system on grids: 4 iterations to 1e-10 at 250,000 nodes), smoothed
-aggregation for non-symmetric matrices otherwise (Ruge-Stueben diverged on the
-full system with SSPH boundary rows in our trials); ``"auto"`` picks the
-direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
+aggregation otherwise (scattered nodes, SSPH boundary rows; Ruge-Stueben
+diverged on the full system with SSPH boundary rows in our trials, and took 45
+to 61 iterations on scattered nodes of the disc at 10^5 nodes, against 11);
+``"auto"`` picks the direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and
+AMG above.
+
+An AMG solve stops at ``rtol`` or, on large systems, later: where ``rtol``
+would let the algebraic error approach the discretisation error, it goes on
+to the residual :func:`discretisation_target` sets from the system's size and
+condition (a fixed rtol of 1e-10 left an algebraic error of 2.5 % of the
+discretisation error on 10^6 scattered nodes of the disc, and would exceed it
+at 10^7).
 
 Every solve checks its result before returning it: finite values, a relative
 residual within :data:`MAX_DIRECT_RESIDUAL` (direct) or ``10 * rtol`` (AMG),
@@ -38,6 +47,19 @@ MAX_DIRECT_RESIDUAL = 1e-9
 leaves 1e-15-1e-14 on sound systems, and 8e-9-7e-6 was measured on singular ones."""
 AMG_MAX_COARSE = 500
 """Unknowns of the coarsest AMG level (solved directly by pyamg)."""
+DISCRETISATION_FRACTION = 1e-3
+"""``eta`` of :func:`discretisation_target`. Measured algebraic error over discretisation
+error (exp_xy, RSGF, d = 2, against a direct solve) at the relative residual this sets:
+1e-4 on 10^6 scattered nodes of the unit disc (residual 6.7e-13; 1.2e-2 at 1e-10), 6e-6
+on 10^5 of them (2.2e-11), 2.7e-5 on the 10^6-node grid of [0, 1] x [0, 2] (9e-13)."""
+TARGET_FLOOR = 1e-13
+"""Tightest relative residual :func:`discretisation_target` asks for: BiCGStab reached
+2e-14 on 10^6 scattered nodes (at 1e-13 requested), and round-off keeps the true residual
+above about 1e-15."""
+CONTINUATION_ITERATIONS = 4
+"""Iterations per round when an AMG solve goes on from ``rtol`` to the discretisation
+target: a round that does not reduce the residual tenfold ends the solve (stagnation at
+round-off), so a target that cannot be reached costs one round."""
 WARN_RTOL = 1e-8
 """AMG tolerances above this get a warning: at 10^6 nodes rtol = 1e-8 already left an
 algebraic error of 0.6 % of the discretisation error, and rtol = 10 gave a 79 % error."""
@@ -70,6 +92,9 @@ class SolveInfo:
         where another estimate would cost several more solves).
     condition_kind : str
         "estimate" or "lower bound", as above.
+    target : float
+        The relative residual an AMG solve aimed at: ``rtol``, or the tighter
+        :func:`discretisation_target` (0 for direct).
     """
 
     solver: str
@@ -77,6 +102,29 @@ class SolveInfo:
     residual: float
     condition: float
     condition_kind: str
+    target: float = 0.0
+
+
+def discretisation_target(rtol, unknowns, condition):
+    """The relative residual at which an AMG solve stops: ``rtol``, or tighter on large systems.
+
+    The algebraic error of a solve is about ``condition * residual`` relative to the
+    solution, and the discretisation error of a second-order method on ``unknowns``
+    nodes in 2D falls like ``1 / unknowns``; the target keeps the first a fraction
+    of the second: ``min(rtol, max(TARGET_FLOOR, eta / (condition * unknowns)))``,
+    eta = :data:`DISCRETISATION_FRACTION`, measured to keep the algebraic error
+    below 1e-4 of the discretisation error (``condition`` is the lower bound
+    ``||A||_1 ||x||_1 / ||b||_1`` of the solution at ``rtol``).
+
+    >>> discretisation_target(1e-10, 10_000, 100.0)   # small systems keep rtol
+    1e-10
+    >>> print(f"{discretisation_target(1e-10, 10**6, 1e3):.0e}")
+    1e-12
+    >>> discretisation_target(1e-10, 10**8, 1e4)      # never below the floor
+    1e-13
+    """
+    wanted = DISCRETISATION_FRACTION / (max(condition, 1.0) * unknowns)
+    return float(min(rtol, max(TARGET_FLOOR, wanted)))
 
 
 def check_solver_options(solver, rtol, maxiter):
@@ -152,41 +200,84 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
     return _checked(A, rhs, *_amg(A, rhs, rtol, maxiter), 10 * rtol)
 
 
+def amg_hierarchy(A):
+    """The pyamg hierarchy :func:`solve_linear` preconditions ``A`` with, and its kind.
+
+    A matrix of M-matrix signs (the condensed interior system on grids) gets
+    Ruge-Stueben with direct interpolation and one forward Gauss-Seidel sweep
+    before, one backward after: at 10^6 nodes setup + solve took 2.5 s instead of
+    3.0 s with pyamg's defaults (classical interpolation, symmetric sweeps), for one
+    more iteration. Any other gets smoothed aggregation with strength threshold
+    0.05, the same sweeps, and the Jacobi prolongation smoother weighted by each
+    row's own sum ("local") instead of a spectral-radius estimate: on 10^6
+    scattered nodes of the disc, setup took 3.8-5.9 s instead of 40-60 s with
+    pyamg's nonsymmetric defaults (Arnoldi estimates, candidate smoothing), 11
+    iterations to 1e-12 (20 with threshold 0; 35, at three times the cost, with
+    0.1). The coarsest level is factorised sparse (SuperLU) rather than pseudo-
+    inverted densely.
+    """
+    import pyamg  # imported here: only large systems need it
+
+    sweeps = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
+                  postsmoother=("gauss_seidel", {"sweep": "backward"}),
+                  max_coarse=AMG_MAX_COARSE, coarse_solver="splu")
+    if _m_matrix_signs(A):
+        return pyamg.ruge_stuben_solver(A, interpolation="direct", **sweeps), "amg-rs"
+    return pyamg.smoothed_aggregation_solver(
+        A, symmetry="nonsymmetric", strength=("symmetric", {"theta": 0.05}),
+        smooth=("jacobi", {"weighting": "local"}), improve_candidates=None, **sweeps), "amg-sa"
+
+
 def _direct(A, rhs):
     try:
         lu = spla.splu(A.tocsc())
     except RuntimeError as exc:   # SuperLU: "Factor is exactly singular"
-        return np.full(A.shape[0], np.nan), "direct", 0, np.inf, f" ({exc})"
+        return np.full(A.shape[0], np.nan), "direct", 0, np.inf, f" ({exc})", 0.0
     x = lu.solve(rhs)
     if not np.all(np.isfinite(x)):
-        return x, "direct", 0, np.inf, ""
+        return x, "direct", 0, np.inf, "", 0.0
     inverse = spla.LinearOperator(A.shape, matvec=lu.solve, rmatvec=lambda v: lu.solve(v, "T"),
                                   dtype=float)
-    return x, "direct", 0, spla.onenormest(inverse) * spla.norm(A, 1), ""
+    return x, "direct", 0, spla.onenormest(inverse) * spla.norm(A, 1), "", 0.0
 
 
 def _amg(A, rhs, rtol, maxiter):
-    import pyamg  # imported here: only large systems need it
+    """BiCGStab with the :func:`amg_hierarchy` to ``rtol``, then on to the
+    :func:`discretisation_target` in rounds of :data:`CONTINUATION_ITERATIONS` until it is
+    reached, the residual stagnates or ``maxiter`` iterations are spent."""
+    hierarchy, kind = amg_hierarchy(A)
+    norm_rhs = np.linalg.norm(rhs)
+    x, used, residual = _bicgstab(hierarchy, rhs, None, rtol, maxiter, norm_rhs)
+    target = rtol
+    if np.all(np.isfinite(x)) and norm_rhs > 0:
+        lower_bound = spla.norm(A, 1) * np.abs(x).sum() / np.abs(rhs).sum()
+        target = discretisation_target(rtol, A.shape[0], lower_bound)
+    # each round either reaches the target, reduces the residual tenfold, or ends the loop
+    for _ in range(maxiter):
+        if not (residual > target and used < maxiter):
+            break
+        x, more, reached = _bicgstab(hierarchy, rhs, x, target,
+                                     min(CONTINUATION_ITERATIONS, maxiter - used), norm_rhs)
+        used += more
+        stalled = not reached <= 0.1 * residual
+        residual = reached
+        if stalled:
+            break
+    return x, kind, used, 0.0, "", target
 
+
+def _bicgstab(hierarchy, rhs, x0, rtol, maxiter, norm_rhs):
+    """pyamg's preconditioned BiCGStab from ``x0``; returns the iterate, the iterations and
+    its relative residual as pyamg measured it."""
     residuals = []
-    if _m_matrix_signs(A):
-        # direct interpolation, and one forward Gauss-Seidel sweep before and one backward
-        # after: at 10^6 nodes setup + solve took 2.5 s instead of 3.0 s with pyamg's
-        # defaults (classical interpolation, symmetric sweeps), for one more iteration
-        kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(
-            A, max_coarse=AMG_MAX_COARSE, interpolation="direct",
-            presmoother=("gauss_seidel", {"sweep": "forward"}),
-            postsmoother=("gauss_seidel", {"sweep": "backward"}))
-    else:
-        kind, hierarchy = "amg-sa", pyamg.smoothed_aggregation_solver(
-            A, symmetry="nonsymmetric", max_coarse=AMG_MAX_COARSE)
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
-        x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="bicgstab",
+        x = hierarchy.solve(rhs, x0=x0, tol=rtol, maxiter=maxiter, accel="bicgstab",
                             residuals=residuals)
-    return x, kind, max(len(residuals) - 1, 0), 0.0, ""
+    reached = residuals[-1] / norm_rhs if residuals and norm_rhs > 0 else 0.0
+    return x, max(len(residuals) - 1, 0), reached
 
 
-def _checked(A, rhs, x, kind, iterations, condition, detail, max_residual):
+def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):
     """The solution and its SolveInfo, or SolveError if it cannot be vouched for."""
     finite = bool(np.all(np.isfinite(x)))
     norm_rhs = np.abs(rhs).sum()
@@ -198,7 +289,7 @@ def _checked(A, rhs, x, kind, iterations, condition, detail, max_residual):
         residual, lower_bound = (0.0, 0.0) if finite else (np.inf, np.inf)
     estimate = kind == "direct"
     info = SolveInfo(kind, iterations, residual, float(max(condition, lower_bound)),
-                     "estimate" if estimate else "lower bound")
+                     "estimate" if estimate else "lower bound", target)
     if not finite:
         raise SolveError(f"the {kind} solve returned non-finite values{detail}: the collocation "
                          "matrix is singular", info)

@@ -77,6 +77,10 @@ class BucketGrid:
         """For every particle, the distance to and index of its nearest other particle."""
         return _buckets.nearest(self.points, np.arange(len(self.points)), *self._grid())
 
+    def kth_nearest_other(self, k):
+        """For every particle, the distance to its ``k``-th nearest other particle."""
+        return _buckets.kth_nearest_other(k, *self._grid())
+
     def within(self, queries, radius):
         """Particles strictly within ``radius[i]`` of ``queries[i]``.
 
@@ -106,6 +110,11 @@ class KDTree:
         rows = np.arange(self.tree.n)
         other = (index[:, 0] == rows).astype(int)
         return distance[rows, other], index[rows, other]
+
+    def kth_nearest_other(self, k):
+        """For every particle, the distance to its ``k``-th nearest other particle."""
+        # the particle itself comes first, at distance 0 (particles are distinct)
+        return self.tree.query(self.tree.data, k=k + 1, workers=-1)[0][:, k]
 
     def within(self, queries, radius):
         """Particles strictly within ``radius[i]`` of ``queries[i]`` (see BucketGrid.within).

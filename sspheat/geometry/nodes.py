@@ -20,7 +20,6 @@ import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .._validation import (as_points, integer_at_least, one_of, positive_number,
                            refuse_booleans, refuse_masked)
@@ -308,8 +307,7 @@ def _unit_spacing(search, unit, points, rule):
     if rule == "nearest":
         return nearest, nearest
     rank = min(NEIGHBOUR_RANK, len(unit) - 1)
-    distance, _ = cKDTree(unit).query(unit, k=rank + 1, workers=-1)
-    return nearest, distance[:, rank] / np.sqrt(2.0)
+    return nearest, search.kth_nearest_other(rank) / np.sqrt(2.0)
 
 
 def uniform_grid(nx, ny, a=1.0, b=1.0):
