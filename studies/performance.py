@@ -1,13 +1,20 @@
-"""Speed and memory of SSPH against scikit-fem on the same nodes, from 10^3 to 10^6 nodes.
+"""Speed and memory of SSPH against scikit-fem (and NGSolve) on the same nodes, 10^3 to 10^7 nodes.
 
     python -m studies.performance                  # up to about 10^6 nodes
-    python -m studies.performance --max-nodes 4e6  # further, where memory allows
+    python -m studies.performance --max-nodes 1e7  # on to 10^7, as far as memory allows
 
 Every case runs in a fresh process (so its peak RSS is its own), ``--repeats``
-times, and the median of each step is reported with the error reached. A case
-whose process dies (such as FEM P2 running out of memory far above 10^6 nodes)
-is listed in the report as not finished, and its method is not tried at larger
-sizes. Writes ``performance.csv``, ``performance.md`` and ``figures/performance_*.png``.
+times, and the median of each step is reported with the error reached. The
+methods run on nx by (2 nx - 1) grids of the rectangle; SSPH also runs on
+scattered (Poisson-disk) nodes of the unit disc, a curved domain. Before a case
+runs, its peak memory is estimated (:data:`MEMORY_MODEL`) and its time
+extrapolated from the method's previous size; a case whose estimate exceeds the
+memory available or :data:`CASE_SECONDS` is not run, and the report says so and
+why. A case whose process dies all the same is listed as not finished, and its
+method is not tried at larger sizes. A solver comparison solves one SSPH system
+per domain with each linear solver (:func:`solver_comparison`). Writes
+``performance.csv``, ``performance_solvers.csv``, ``performance.md`` and
+``figures/performance.png``.
 """
 
 import math
@@ -32,41 +39,124 @@ from ._common import (attempt, finished, fitted_rate, fmt, markdown_table, prepa
 PROBLEM = "exp_xy"
 """Smooth and not separable, so nodal errors are a fair yardstick for both methods: the
 continuous errors (quadrature at every size) are left to the convergence study."""
-TARGET_NODES = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 2e6, 4e6)
+CURVED_PROBLEM = "disc_exp_xy"
+"""The same T = e^(xy) on the unit disc, solved on scattered nodes (a curved domain)."""
+TARGET_NODES = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6, 2e6, 4e6, 1e7)
 MIN_NODES = 1e2
 """The smallest size --min-nodes and --max-nodes take."""
 MAX_REPEATS = 20
 """Most runs per case: medians of more gain nothing, and the study's time grows with them."""
+NGSOLVE_PRECONDITIONER = "multigrid"
+"""NGSolve's preconditioner for its P1 peer. Geometric multigrid needs a hierarchy of
+refined meshes, and netgen's refinement of a coarser grid is not this grid (at 4,005 nodes
+its P1 error was 6.8e-3 % against 4.4e-3 % on the grid itself), so the peer runs on the
+grid alone, one level, where "multigrid" factorises it directly. Measured on the 10^6-node
+grid (wall, shared machine): 49 s end to end, against 63 s with "bddc" and 83 s with "h1amg"
+(41 CG iterations)."""
 METHODS = ("ssph-rsgf-direct", "ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-direct",
-           "fem-tensor-P1-amg", "fem-tensor-P2")
-"""The methods of :data:`studies._measure.METHODS` this study times: SSPH and FEM on the
-tensor mesh of the same nodes, with the direct and the AMG solver or ``auto``."""
-COLUMNS = (["method", "variant", "solver_setting", "nx", "ny", "nodes", "repeats"]
-           + list(_measure.ROW_COLUMNS) + ["step_nodes", *_measure.STEP_COLUMNS,
-                                           "end_to_end_seconds", "first_run_seconds",
-                                           "search_structure", "peak_rss_mb", "failure"])
-"""The columns of performance.csv: the case (``method`` and ``variant`` as in convergence.csv,
-the solver it asks for), the measuring step's columns (``solver`` is the solver used), the
-steps, end to end (SSPH: from the coordinates, building the NodeSet included), memory."""
+           "fem-tensor-P1-amg", "fem-tensor-P2", "ngsolve-P1")
+"""The methods this study times on the rectangle: those of :data:`studies._measure.METHODS`
+(SSPH and scikit-fem on the tensor mesh of the same nodes, with the direct and the AMG
+solver or ``auto``), and the peers of :data:`PEERS`."""
+CURVED_METHODS = ("ssph-rsgf",)
+"""The methods this study times on scattered nodes of the disc."""
+DOMAINS = ("rectangle", "disc")
+
+
+@dataclass(frozen=True)
+class Peer:
+    """A finite element code outside the project, measured on the same grid if installed."""
+
+    kind: str
+    variant: str
+    solver: str
+    module: str
+
+
+PEERS = {"ngsolve-P1": Peer("ngsolve", "P1", NGSOLVE_PRECONDITIONER, "ngsolve")}
+"""Optional peers (``pip install sspheat[peers]``): skipped, and noted, where not installed."""
+BASELINE_MB = 220.0
+"""Peak RSS of a case process before its first solve: Python and the imported libraries."""
+MEMORY_MODEL = {
+    "ssph-rsgf-direct": (3016.0, 1.10), "ssph-rsgf-amg": (870.0, 1.0), "ssph-rgf": (870.0, 1.0),
+    "ssph-rsgf": (1400.0, 1.0), "fem-tensor-P1-direct": (3612.0, 1.10),
+    "fem-tensor-P1-amg": (2274.0, 1.0), "fem-tensor-P2": (6363.0, 1.0),
+    "ngsolve-P1": (1600.0, 1.10)}
+"""Peak RSS above :data:`BASELINE_MB` at 10^6 nodes (MB) and its growth exponent in N, per
+method, measured on this project's 2-core, 24 GB machine (rows of performance.csv from 10^5
+to 10^6 nodes; ssph-rsgf on the disc's scattered nodes; the direct solvers' fill grows
+faster than N). :func:`estimated_peak_mb` extrapolates from them."""
+MEMORY_FRACTION = 0.8
+"""Share of the memory available when a case is about to run (MemAvailable, else the
+physical memory) that its estimated peak may take."""
+CASE_SECONDS = 900.0
+"""Longest a case's repeats may be expected to take together (extrapolated from the
+method's previous size in this run): longer cases are not run."""
+SOLVER_NODES = 3e5
+"""Default size of the solver comparison (``--solver-nodes``)."""
+
+
+def estimated_peak_mb(method, nodes):
+    """The peak RSS (MB) a case of ``method`` on ``nodes`` nodes is expected to reach.
+
+    >>> round(estimated_peak_mb("fem-tensor-P1-amg", 1e7))
+    22960
+    """
+    per_million, exponent = MEMORY_MODEL[method]
+    return BASELINE_MB + per_million * (nodes / 1e6) ** exponent
+
+
+def available_mb():
+    """Memory a new process can have without swapping (MemAvailable), else the physical
+    memory, in MB."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 @dataclass(frozen=True)
 class Case:
     method: str
-    """Its name in :data:`studies._measure.METHODS`."""
-    nx: int
-    ny: int
+    """Its name in :data:`studies._measure.METHODS` or :data:`PEERS`."""
+    target: float
+    """About this many nodes."""
     repeats: int
+    domain: str = "rectangle"
+
+    @property
+    def grid(self):
+        """``(nx, ny)`` of the rectangle's grid; None on the disc."""
+        return grid_for(self.target) if self.domain == "rectangle" else None
 
     @property
     def nodes(self):
-        return self.nx * self.ny
+        """The node count: exact on the grid, the target on the disc (its rows have the
+        count the node generator gave)."""
+        return self.grid[0] * self.grid[1] if self.grid else int(round(self.target))
 
     def columns(self):
         """The CSV columns that say which case a row is."""
-        entry = _measure.METHODS[self.method]
+        entry = PEERS.get(self.method) or _measure.METHODS[self.method]
+        nx, ny = self.grid or (np.nan, np.nan)
         return dict(method=entry.kind, variant=entry.variant, solver_setting=entry.solver,
-                    nx=self.nx, ny=self.ny, nodes=self.nodes, repeats=self.repeats)
+                    domain=self.domain, nx=nx, ny=ny, nodes=self.nodes, repeats=self.repeats)
+
+
+COLUMNS = (["method", "variant", "solver_setting", "domain", "nx", "ny", "nodes", "repeats"]
+           + list(_measure.ROW_COLUMNS) + ["step_nodes", *_measure.STEP_COLUMNS,
+                                           "end_to_end_seconds", "first_run_seconds",
+                                           "search_structure", "peak_rss_mb",
+                                           "estimated_peak_mb", "failure"])
+"""The columns of performance.csv: the case (``method`` and ``variant`` as in convergence.csv,
+the solver it asks for, the domain), the measuring step's columns (``solver`` is the solver
+used; ``measure_seconds`` the error norms), the steps, end to end (SSPH: from the
+coordinates, building the NodeSet included), memory (measured, and estimated before the
+case ran)."""
 
 
 def grid_for(nodes):
@@ -75,14 +165,26 @@ def grid_for(nodes):
     return nx, 2 * nx - 1
 
 
+def make_nodes(problem, case):
+    """The case's nodes: the rectangle's uniform grid, or scattered nodes of the disc at the
+    spacing that gives about ``case.target`` of them (seed 0)."""
+    if case.domain == "rectangle":
+        return sspheat.uniform_grid(*case.grid, problem.a, problem.b)
+    return sspheat.scattered_nodes(problem.domain, math.sqrt(problem.domain.area / case.target),
+                                   seed=0)
+
+
 def _once(problem, case):
     """One run from the coordinates: the NodeSet (timed for SSPH, which needs its neighbour
     search; FEM builds its mesh from nx and ny), the solve, the errors at the nodes."""
+    if case.method in PEERS:
+        return ngsolve_p1(problem, *case.grid)
     start = time.perf_counter()
-    nodes = sspheat.uniform_grid(case.nx, case.ny, problem.a, problem.b)
+    nodes = make_nodes(problem, case)
     built = time.perf_counter() - start
     result = _measure.solve(case.method, problem, nodes)
     row = dict(_measure.measure(problem, nodes, result, None), **result.steps)
+    row["nodes"] = len(nodes)
     if _measure.METHODS[case.method].kind == "ssph":
         row.update(step_nodes=built, end_to_end_seconds=built + row["total_seconds"],
                    search_structure=type(nodes.search).__name__)
@@ -91,68 +193,232 @@ def _once(problem, case):
     return row
 
 
+def ngsolve_p1(problem, nx, ny):
+    """NGSolve P1 on the tensor mesh of the nx by ny grid (the triangles of
+    :func:`fem_reference.tensor_mesh`), Dirichlet data at the boundary vertices, CG with
+    :data:`NGSOLVE_PRECONDITIONER` to relative residual 1e-10, on every core (its
+    TaskManager). Steps: mesh (vertices and triangles handed to netgen), basis (space,
+    forms, preconditioner registered), assembly (matrix and preconditioner, load vector,
+    Dirichlet data), solve."""
+    import netgen.meshing as meshing
+    import ngsolve
+    from ngsolve.krylovspace import CGSolver
+
+    source = ngsolve_source(problem, ngsolve)
+    clock = [time.perf_counter()]
+    points, triangles, segments = _tensor_grid(nx, ny, problem.a, problem.b)
+    mesh = meshing.Mesh(dim=2)
+    mesh.AddPoints(np.column_stack([points, np.zeros(len(points))]))
+    mesh.Add(meshing.FaceDescriptor(surfnr=1, domin=1, bc=1))
+    mesh.AddElements(dim=2, index=1, data=triangles, base=0)
+    mesh.AddElements(dim=1, index=1, data=segments, base=0)
+    mesh.SetBCName(0, "boundary")
+    mesh = ngsolve.Mesh(mesh)
+    clock.append(time.perf_counter())
+    with ngsolve.TaskManager():
+        space = ngsolve.H1(mesh, order=1, dirichlet="boundary")
+        u, v = space.TnT()
+        stiffness = ngsolve.BilinearForm(ngsolve.grad(u) * ngsolve.grad(v) * ngsolve.dx)
+        preconditioner = ngsolve.Preconditioner(stiffness, NGSOLVE_PRECONDITIONER)
+        load = ngsolve.LinearForm(-source * v * ngsolve.dx(bonus_intorder=2))
+        clock.append(time.perf_counter())
+        stiffness.Assemble()
+        load.Assemble()
+        field = ngsolve.GridFunction(space)
+        values = field.vec.FV().NumPy()
+        fixed = ~np.array(space.FreeDofs(), dtype=bool)   # P1: DOF i is vertex i
+        values[fixed] = problem.exact(*points[fixed].T)
+        residual = load.vec.CreateVector()
+        residual.data = load.vec - stiffness.mat * field.vec
+        clock.append(time.perf_counter())
+        cg = CGSolver(stiffness.mat, preconditioner.mat, tol=1e-10, maxiter=200)
+        field.vec.data += cg * residual
+        clock.append(time.perf_counter())
+    if cg.iterations >= 200:
+        raise RuntimeError("NGSolve's CG did not reach 1e-10 in 200 iterations")
+    temperature, exact = values.copy(), problem.exact(*points.T)
+    steps = np.diff(clock)
+    setup = float(steps[:3].sum())
+    measured = time.perf_counter()
+    row = dict(l2_nodal_percent=sspheat.l2_error_percent(temperature, exact),
+               max_error=sspheat.max_error(temperature, exact), l2_continuous=np.nan,
+               h1_seminorm=np.nan, setup_seconds=setup, solve_seconds=float(steps[3]),
+               total_seconds=setup + float(steps[3]), dofs=len(points),
+               solver=f"ngsolve-{NGSOLVE_PRECONDITIONER}", iterations=cg.iterations,
+               condition=np.nan, grown_nodes=0, step_mesh=float(steps[0]),
+               step_basis=float(steps[1]), step_assembly=float(steps[2]))
+    row["measure_seconds"] = time.perf_counter() - measured
+    row["end_to_end_seconds"] = row["total_seconds"]
+    return row
+
+
+def ngsolve_source(problem, ngsolve):
+    """The study's source p = (x^2 + y^2) e^(xy) as an NGSolve coefficient function, checked
+    against ``problem.source`` (NGSolve cannot call the problem's numpy function)."""
+    x, y = ngsolve.x, ngsolve.y
+    source = (x * x + y * y) * ngsolve.exp(x * y)
+    mesh = ngsolve.Mesh(ngsolve.unit_square.GenerateMesh(maxh=0.5))
+    probe = np.array([[0.3, 0.4], [0.9, 0.1], [0.5, 0.5]])
+    theirs = np.array([source(mesh(*xy)) for xy in probe])
+    if not np.allclose(theirs, problem.source(*probe.T), rtol=1e-13):
+        raise ValueError(f"the NGSolve peer knows the source of {PROBLEM!r} only, not that "
+                         f"of {problem.name!r}")
+    return source
+
+
+def _tensor_grid(nx, ny, a, b):
+    """Vertices (in the order of ``sspheat.uniform_grid``), triangles (each cell split from
+    its lower-left to its upper-right corner, as :func:`fem_reference.tensor_mesh`) and the
+    boundary segments counterclockwise, as int32 arrays."""
+    x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1))
+    corner = (j * nx + i).ravel()
+    triangles = np.vstack([np.column_stack([corner, corner + 1, corner + nx + 1]),
+                           np.column_stack([corner, corner + nx + 1, corner + nx])])
+    ring = np.concatenate([np.arange(nx - 1), nx - 1 + nx * np.arange(ny - 1),
+                           nx * ny - 1 - np.arange(nx - 1), nx * (ny - 1) - nx * np.arange(ny - 1)])
+    segments = np.column_stack([ring, np.roll(ring, -1)])
+    return (np.column_stack([x.ravel(), y.ravel()]), triangles.astype(np.int32),
+            segments.astype(np.int32))
+
+
+def peer_missing(method):
+    """Why a peer cannot run here (its package is not installed), or None."""
+    import importlib.util
+
+    peer = PEERS.get(method)
+    if peer is None or importlib.util.find_spec(peer.module) is not None:
+        return None
+    return f"not run: {peer.module} is not installed (pip install sspheat[peers])"
+
+
 def run_case(case):
     """All repeats of one case in this (fresh) process; medians and the peak RSS."""
-    problem = sspheat.problems.get_problem(PROBLEM)
+    problem = sspheat.problems.get_problem(PROBLEM if case.domain == "rectangle"
+                                           else CURVED_PROBLEM)
     runs = [_once(problem, case) for _ in range(case.repeats)]
     row = case.columns()
     for key in runs[0]:
         values = [r[key] for r in runs]
         row[key] = values[0] if isinstance(values[0], str) else float(np.median(values))
+    row["nodes"] = int(runs[0].get("nodes", case.nodes))
     row["first_run_seconds"] = runs[0]["end_to_end_seconds"]
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return row
 
 
-def run_study(sizes, methods, repeats, progress=True, worker=run_case):
-    """Every method (names in :data:`studies._measure.METHODS`) at every size, each case in a
-    fresh process.
+def run_study(sizes, methods, repeats, progress=True, worker=run_case, curved_methods=()):
+    """Every method (names in :data:`studies._measure.METHODS` or :data:`PEERS`) at every size
+    on the rectangle, and every one of ``curved_methods`` on the disc, each case in a fresh
+    process.
 
     A case that raises is recorded with its ``failure``, and so is a case whose process dies
     (most likely killed for running out of memory), whose method is then not tried at larger
-    sizes; the study goes on.
+    sizes; the study goes on. A case is not run (and its row says why) when its peer is not
+    installed, when its estimated peak memory exceeds :data:`MEMORY_FRACTION` of the memory
+    available, or when its repeats are expected to take more than :data:`CASE_SECONDS`.
     """
     from tqdm import tqdm
 
-    cases = [Case(m, *grid_for(n), repeats) for n in sizes for m in methods]
+    cases = [Case(m, n, repeats, domain) for n in sizes
+             for domain, names in (("rectangle", methods), ("disc", curved_methods))
+             for m in names]
     context = multiprocessing.get_context("spawn")
     rows, failed = [], {}
     for case in tqdm(cases, desc="performance", disable=None if progress else True,
                      leave=False):
-        if case.method in failed:
-            rows.append(dict(case.columns(),
-                             failure=f"not run: failed at {failed[case.method]:,} nodes"))
+        columns = dict(case.columns(), estimated_peak_mb=estimated_peak_mb(case.method,
+                                                                            case.nodes))
+        reason = _reason_not_to_run(case, failed, rows, columns["estimated_peak_mb"])
+        if reason:
+            rows.append(dict(columns, failure=reason))
             continue
         # one fresh process per case: peak memory is per case, and no case warms another's
         # caches; a pool of its own, so that a killed process does not end the study
         with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
             try:
-                rows.append(dict(case.columns(), **pool.submit(attempt, worker, case).result()))
+                rows.append(dict(columns, **pool.submit(attempt, worker, case).result()))
             except BrokenProcessPool:
-                failed[case.method] = case.nodes
-                rows.append(dict(case.columns(), failure="its process died (most likely "
-                                                          "killed for running out of memory)"))
+                failed[case.method, case.domain] = case.nodes
+                rows.append(dict(columns, failure="its process died (most likely killed for "
+                                                  "running out of memory)"))
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
 
 
-GROUP = ["method", "variant", "solver_setting"]
-"""The columns that name a method of this study in its rows."""
+def _reason_not_to_run(case, failed, rows, estimate):
+    """Why ``case`` is not run, decided before it runs (None: run it)."""
+    if (case.method, case.domain) in failed:
+        return f"not run: failed at {failed[case.method, case.domain]:,} nodes"
+    missing = peer_missing(case.method)
+    if missing:
+        return missing
+    budget = MEMORY_FRACTION * available_mb()
+    if estimate > budget:
+        return (f"not run: its peak memory is estimated at {estimate / 1024:.1f} GB (measured "
+                f"per node at smaller sizes), above the {budget / 1024:.1f} GB available to it "
+                f"({MEMORY_FRACTION:.0%} of the memory free when it was due)")
+    seconds = extrapolated_seconds(rows, case)
+    if seconds > CASE_SECONDS:
+        return (f"not run: its {case.repeats} run(s) are expected to take {seconds:.0f} s "
+                f"(extrapolated from its smaller sizes), above the {CASE_SECONDS:.0f} s a case "
+                "may take")
+    return None
 
 
-def growth_exponents(frame, low=1e4, high=1e6):
+def extrapolated_seconds(rows, case):
+    """The expected wall time of a case's repeats: its method's end to end at its largest
+    finished size in ``rows``, grown like N^e (e the slope between its two largest finished
+    sizes, at least 1); 0 without a finished size.
+
+    >>> rows = [dict(method="fem", variant="P1", solver_setting="amg", domain="rectangle",
+    ...              nodes=n, end_to_end_seconds=t) for n, t in ((1e5, 1.0), (1e6, 20.0))]
+    >>> round(extrapolated_seconds(rows, Case("fem-tensor-P1-amg", 4e6, 3)))
+    364
+    """
+    keys = case.columns()
+    done = sorted((r["nodes"], r["end_to_end_seconds"]) for r in rows
+                  if all(r.get(k) == keys[k] for k in ("method", "variant", "solver_setting",
+                                                        "domain"))
+                  and not isinstance(r.get("failure"), str)
+                  and np.isfinite(r.get("end_to_end_seconds", np.nan)))
+    if not done:
+        return 0.0
+    (n1, t1), (n2, t2) = done[-2] if len(done) > 1 else done[-1], done[-1]
+    exponent = max(1.0, math.log(t2 / t1) / math.log(n2 / n1)) if n2 > n1 else 1.0
+    return case.repeats * t2 * (case.nodes / n2) ** exponent
+
+
+GROUP = ["method", "variant", "solver_setting", "domain"]
+"""The columns that name a method of this study, and its domain, in its rows."""
+WINDOWS = ((1e4, 1e6), (1e5, 1e7))
+"""The size ranges over which growth exponents are fitted."""
+
+
+def growth_exponents(frame, windows=WINDOWS):
+    """Least-squares slopes of log time against log N per method and window, from at least
+    two finished sizes in the window (the window's nodes say which ran)."""
     rows = []
-    for (method, variant, solver), g in frame.groupby(GROUP, sort=False):
-        g = g[(g.nodes >= 0.9 * low) & (g.nodes <= 1.1 * high)]
-        if len(g) >= 2:
-            rows.append(dict(method=method, variant=variant, solver_setting=solver,
-                             setup=fitted_rate(g.nodes, g.setup_seconds),
-                             total=fitted_rate(g.nodes, g.end_to_end_seconds),
-                             nodes=f"{int(g.nodes.min())}–{int(g.nodes.max())}"))
+    for key, g in frame.groupby(GROUP, sort=False):
+        for low, high in windows:
+            w = g[(g.nodes >= 0.9 * low) & (g.nodes <= 1.1 * high)]
+            if w.nodes.nunique() >= 2:
+                rows.append(dict(zip(GROUP, key), window=f"{low:.0e}–{high:.0e}",
+                                 setup=fitted_rate(w.nodes, w.setup_seconds),
+                                 total=fitted_rate(w.nodes, w.end_to_end_seconds),
+                                 nodes=f"{int(w.nodes.min()):,}–{int(w.nodes.max()):,}"))
     return pd.DataFrame(rows)
 
 
-def name(method, variant, solver):
-    return f"{'SSPH' if method == 'ssph' else 'FEM'} {variant.upper() if method == 'ssph' else variant} ({solver})"
+def name(method, variant, solver, domain="rectangle"):
+    """A method's label in the report: SSPH RSGF (amg), FEM P1 (direct), NGSolve P1 (...);
+    on the disc, followed by "on disc nodes"."""
+    label = {"ssph": f"SSPH {variant.upper()}", "fem": f"FEM {variant}",
+             "ngsolve": f"NGSolve {variant}"}[method]
+    return f"{label} ({solver})" + (" on disc nodes" if domain == "disc" else "")
+
+
+def _name(row):
+    return name(row.method, row.variant, row.solver_setting, row.domain)
 
 
 def plot(frame, out):
@@ -161,10 +427,11 @@ def plot(frame, out):
     import matplotlib.pyplot as plt
 
     fig, (ax_n, ax_e) = plt.subplots(1, 2, figsize=(12, 4.8))
-    for (method, variant, solver), g in frame.groupby(GROUP, sort=False):
+    for key, g in frame.groupby(GROUP, sort=False):
         g = g.sort_values("nodes")
+        method = key[0]
         style = dict(marker="o" if method == "ssph" else "s",
-                     linestyle="-" if method == "ssph" else "--", label=name(method, variant, solver))
+                     linestyle="-" if method == "ssph" else "--", label=name(*key))
         ax_n.loglog(g.nodes, g.end_to_end_seconds, **style)
         ax_e.loglog(g.end_to_end_seconds, g.l2_nodal_percent, **style)
     n = np.array([frame.nodes.min(), frame.nodes.max()])
@@ -175,36 +442,48 @@ def plot(frame, out):
     ax_n.set_title("time against size")
     ax_e.set_xlabel("wall time, nodes to temperatures (s, median)")
     ax_e.set_ylabel("Eq. (15) nodal L2 error (%)")
-    ax_e.set_title(f"work-precision ({PROBLEM}: T = e^(xy))")
+    ax_e.set_title("work-precision (T = e^(xy), rectangle and disc)")
     save_figure(out / "figures" / "performance.png", fig, (ax_n, ax_e), legend_size=7)
 
 
+RATIO_TARGET = 0.25
+"""SSPH end to end at 10^6 nodes over FEM P1's best end to end: the target of issue 12."""
+
+
 def ratios(frame):
-    """SSPH against FEM P1 at the largest size FEM P1 finished: the targets of the
-    performance issue."""
-    fem_sizes = frame.nodes[(frame.method == "fem") & (frame.variant == "P1")]
-    lines = []
+    """SSPH against FEM P1 (and NGSolve P1) at every size of 10^6 nodes or more where FEM P1
+    finished, or at its largest size if it finished none so large."""
+    rect = frame[frame.domain == "rectangle"]
+    fem_sizes = rect.nodes[(rect.method == "fem") & (rect.variant == "P1")]
     if fem_sizes.empty:
-        return lines
-    top = frame[frame.nodes == fem_sizes.max()]
-    fem = top[(top.method == "fem") & (top.variant == "P1")]
-    fem_setup = fem.setup_seconds.min()
-    fem_best = fem.loc[fem.end_to_end_seconds.idxmin()]
+        return []
+    sizes = sorted(n for n in fem_sizes.unique() if n >= 0.9e6) or [fem_sizes.max()]
+    lines = ["## SSPH against FEM P1", "",
+             "At each size: FEM P1 (scikit-fem) mesh + basis + assembly, its best end to end "
+             "(of its solvers), NGSolve P1 where it ran, and each SSPH method's operators "
+             "(nodes + search + weights + matrices) and end to end, as ratios to FEM's. "
+             f"Targets: end to end at most {RATIO_TARGET} of best FEM P1 at 10^6 nodes, "
+             "operators at most 0.5 of FEM setup.", ""]
     rows = []
-    for r in top[top.method == "ssph"].itertuples():
-        operators = r.step_nodes + r.step_search + r.step_weights + r.step_matrices
-        rows.append([name(r.method, r.variant, r.solver_setting), f"{operators:.2f}",
-                     f"{operators / fem_setup:.2f}", f"{r.end_to_end_seconds:.2f}",
-                     f"{r.end_to_end_seconds / fem_best.end_to_end_seconds:.2f}",
-                     f"{r.peak_rss_mb:.0f}"])
-    lines += [f"## SSPH against FEM P1 at {int(top.nodes.iloc[0]):,} nodes", "",
-              f"FEM P1 mesh + basis + assembly: {fem_setup:.2f} s; best FEM P1 end to end: "
-              f"{fem_best.end_to_end_seconds:.2f} s ({fem_best.solver_setting} solver), peak "
-              f"{fem_best.peak_rss_mb:.0f} MB. Targets: operators at most 0.5 of FEM setup, "
-              "end to end at most 0.5 of best FEM, peak memory at most 1,500 MB.", ""]
-    lines += markdown_table(["SSPH", "operators (s): nodes + search + weights + matrices",
-                             "ratio to FEM setup", "end to end (s)", "ratio to best FEM",
-                             "peak RSS (MB)"], rows) + [""]
+    for n in sizes:
+        top = rect[rect.nodes == n]
+        fem = top[(top.method == "fem") & (top.variant == "P1")]
+        fem_setup = fem.setup_seconds.min()
+        best = fem.loc[fem.end_to_end_seconds.idxmin()]
+        peer = top[top.method == "ngsolve"]
+        peer_text = (f"{peer.end_to_end_seconds.iloc[0]:.2f}" if len(peer) else "—")
+        for r in top[top.method == "ssph"].itertuples():
+            operators = r.step_nodes + r.step_search + r.step_weights + r.step_matrices
+            rows.append([f"{int(n):,}", _name(r), f"{operators:.2f}",
+                         f"{operators / fem_setup:.2f}", f"{r.end_to_end_seconds:.2f}",
+                         f"{best.end_to_end_seconds:.2f} ({best.solver_setting})",
+                         f"{r.end_to_end_seconds / best.end_to_end_seconds:.2f}", peer_text,
+                         (f"{r.end_to_end_seconds / peer.end_to_end_seconds.iloc[0]:.2f}"
+                          if len(peer) else "—"), f"{r.peak_rss_mb:.0f}"])
+    lines += markdown_table(["nodes", "SSPH", "operators (s)", "ratio to FEM setup",
+                             "end to end (s)", "best FEM P1 end to end (s)",
+                             "ratio to best FEM P1", "NGSolve P1 end to end (s)",
+                             "ratio to NGSolve", "peak RSS (MB)"], rows) + [""]
     return lines
 
 
@@ -212,7 +491,8 @@ def solver_agreement(frame):
     """Does AMG's tolerance limit the error? Its Eq. (15) error against the direct solver's,
     for every method run with both, at every size."""
     rows = []
-    for (method, variant), g in frame.groupby(["method", "variant"], sort=False):
+    for (method, variant), g in frame[frame.domain == "rectangle"].groupby(
+            ["method", "variant"], sort=False):
         direct = g[g.solver_setting == "direct"].set_index("nodes").l2_nodal_percent
         amg = g[g.solver_setting == "amg"].set_index("nodes").l2_nodal_percent
         both = direct.index.intersection(amg.index)
@@ -225,12 +505,174 @@ def solver_agreement(frame):
     return (["## Does the AMG tolerance limit the error?", "",
              "Largest relative difference between the Eq. (15) error with AMG and with the "
              "direct solver on the same nodes, over the sizes where both ran (methods run "
-             "only with solver auto have no such pair).", ""]
+             "only with solver auto have no such pair; the solver comparison below measures "
+             "the algebraic error on the disc's nodes too).", ""]
             + markdown_table(["method", "nodes", "largest relative difference", "at nodes"],
                              rows) + [""])
 
 
-def report(frame, out):
+def step_table(frame):
+    """Each method's steps at the largest size it finished: where the time goes."""
+    rows = []
+    for key, g in frame.groupby(GROUP, sort=False):
+        r = next(g.sort_values("nodes").tail(1).itertuples())
+        if r.method == "ssph":
+            steps = [r.step_nodes, r.step_search, r.step_weights, r.step_matrices,
+                     r.step_assembly]
+        else:
+            steps = [r.step_mesh, np.nan, r.step_basis, np.nan, r.step_assembly]
+        rows.append([name(*key), f"{int(r.nodes):,}", *(_seconds(v) for v in steps),
+                     _seconds(r.solve_seconds), f"{r.solver} ({int(r.iterations)})",
+                     _seconds(r.measure_seconds), _seconds(r.end_to_end_seconds),
+                     f"{r.peak_rss_mb:,.0f}", f"{r.estimated_peak_mb:,.0f}"])
+    return (["## Steps at the largest size of each method", "",
+             "Seconds (medians). SSPH: nodes (the NodeSet: on the disc, generating the "
+             "scattered nodes too), neighbour search, weights, sparse matrices, assembly "
+             "(checks and the condensed system), solve; FEM and NGSolve: mesh, basis (in the "
+             "weights column), assembly, solve. Error norms: the exact solution and "
+             "Eq. (15) at the nodes.", ""]
+            + markdown_table(["method", "nodes", "nodes / mesh", "search", "weights / basis",
+                              "matrices", "assembly", "solve", "solver (iterations)",
+                              "error norms", "end to end", "peak RSS (MB)",
+                              "estimated peak (MB)"], rows) + [""])
+
+
+def _seconds(value):
+    return "—" if not np.isfinite(value) else f"{value:.3g}"
+
+
+SOLVER_COLUMNS = ("domain", "nodes", "solver", "setup_seconds", "solve_seconds",
+                  "total_seconds", "iterations", "residual", "algebraic_over_discretisation",
+                  "note")
+"""The columns of performance_solvers.csv: one SSPH system, one row per linear solver."""
+
+
+def solver_comparison(domain, nodes, repeats):
+    """Solve one SSPH system (RSGF, d = 2) of about ``nodes`` nodes on ``domain`` with each
+    linear solver, in this process; rows of :data:`SOLVER_COLUMNS`.
+
+    Solvers: the library's AMG (:func:`sspheat.equations.solvers.solve_linear`, hierarchy by
+    :func:`~sspheat.equations.solvers.amg_hierarchy`, stopping at the discretisation
+    target); the previous AMG (pyamg's Ruge-Stueben or nonsymmetric smoothed-aggregation
+    defaults, BiCGStab to a fixed 1e-10); SuperLU; PARDISO where pypardiso is installed;
+    and, on the same nodes, the RSGF hierarchy reused to solve the RGF system (kernels
+    swept on one node set). The algebraic error is measured against SuperLU's solution and
+    divided by SuperLU's discretisation error, both in the Euclidean norm at the unknowns.
+    """
+    import pyamg
+    import scipy.sparse.linalg as spla
+
+    from sspheat.equations import solvers
+
+    problem = sspheat.problems.get_problem(PROBLEM if domain == "rectangle" else CURVED_PROBLEM)
+    case = Case("ssph-rsgf", nodes, 1, domain)
+    points = make_nodes(problem, case)
+    systems = {kernel: sspheat.solve_poisson(points, problem.source, problem.dirichlet,
+                                             kernel=kernel, solver="amg")
+               for kernel in ("rsgf", "rgf")}
+    sol = systems["rsgf"]
+    A, rhs = sol.matrix, sol.rhs
+    reference = solvers.solve_linear(A, rhs, "direct")[0]
+
+    def library():
+        x, info = solvers.solve_linear(A, rhs, "amg")
+        return x, info.iterations, ""
+
+    def previous():
+        if solvers._m_matrix_signs(A):
+            ml = pyamg.ruge_stuben_solver(A, max_coarse=500, interpolation="direct",
+                                          presmoother=("gauss_seidel", {"sweep": "forward"}),
+                                          postsmoother=("gauss_seidel", {"sweep": "backward"}))
+        else:
+            ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+        residuals = []
+        x = ml.solve(rhs, tol=1e-10, maxiter=200, accel="bicgstab", residuals=residuals)
+        return x, len(residuals) - 1, ""
+
+    def superlu():
+        return solvers.solve_linear(A, rhs, "direct")[0], 0, ""
+
+    def pardiso():
+        import pypardiso
+
+        return pypardiso.spsolve(A.tocsr(), rhs), 0, ""
+
+    def reused():
+        # the RGF system on the same nodes, preconditioned by the RSGF system's hierarchy
+        other = systems["rgf"]
+        hierarchy, _ = solvers.amg_hierarchy(A)
+        count = []
+        x, _ = spla.bicgstab(other.matrix, other.rhs, rtol=1e-10, maxiter=200,
+                             M=hierarchy.aspreconditioner(),
+                             callback=lambda xk: count.append(1))
+        return x, len(count), "RGF system, RSGF hierarchy"
+
+    import importlib.util
+
+    candidates = {"library AMG (discretisation target)": library,
+                  "previous AMG (pyamg defaults, rtol 1e-10)": previous, "SuperLU": superlu,
+                  "PARDISO (pypardiso)": pardiso,
+                  "RSGF hierarchy reused for RGF": reused}
+    rows = []
+    for label, solve in candidates.items():
+        row = dict(domain=domain, nodes=len(points), solver=label)
+        if label.startswith("PARDISO") and importlib.util.find_spec("pypardiso") is None:
+            rows.append(dict(row, note="not run: pypardiso is not installed"))
+            continue
+        runs = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            x, iterations, note = solve()
+            runs.append(time.perf_counter() - start)
+        target = systems["rgf"] if label.startswith("RSGF hierarchy") else sol
+        residual = np.linalg.norm(target.matrix @ x - target.rhs) / np.linalg.norm(target.rhs)
+        direct = (solvers.solve_linear(target.matrix, target.rhs, "direct")[0]
+                  if target is not sol else reference)
+        truth = problem.exact(*points.points[target.unknowns].T)
+        rows.append(dict(row, total_seconds=float(np.median(runs)), iterations=iterations,
+                         residual=residual, note=note,
+                         algebraic_over_discretisation=float(np.linalg.norm(x - direct)
+                                                             / np.linalg.norm(direct - truth))))
+    return rows
+
+
+def _solver_case(args):
+    return solver_comparison(*args)
+
+
+def run_solver_comparison(nodes, repeats):
+    """:func:`solver_comparison` on the rectangle and on the disc, each in a fresh process."""
+    context = multiprocessing.get_context("spawn")
+    rows = []
+    for domain in DOMAINS:
+        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+            try:
+                rows += pool.submit(_solver_case, (domain, nodes, repeats)).result()
+            except BrokenProcessPool:
+                rows.append(dict(domain=domain, nodes=nodes, note="its process died (most "
+                                 "likely killed for running out of memory)"))
+    return pd.DataFrame(rows).reindex(columns=SOLVER_COLUMNS)
+
+
+def solver_lines(solvers_frame):
+    if solvers_frame is None or solvers_frame.empty:
+        return []
+    rows = [[r.domain, f"{int(r.nodes):,}", r.solver, _seconds(r.total_seconds),
+             "—" if pd.isna(r.iterations) else f"{int(r.iterations)}", fmt(r.residual, 1),
+             fmt(r.algebraic_over_discretisation, 1), "" if pd.isna(r.note) else r.note]
+            for r in solvers_frame.itertuples()]
+    return (["## Linear solvers on one SSPH system", "",
+             "The SSPH RSGF system of exp_xy (d = 2) on the rectangle's grid and on the disc's "
+             "scattered nodes, solved by each solver in one process (wall time, median over "
+             "the repeats, setup included). Algebraic error: the distance to SuperLU's "
+             "solution over SuperLU's distance to the exact solution at the unknowns (below "
+             "1e-3: the solve does not limit the error).", ""]
+            + markdown_table(["domain", "nodes", "solver", "seconds", "iterations",
+                              "relative residual", "algebraic / discretisation error",
+                              "note"], rows) + [""])
+
+
+def report(frame, out, solvers_frame=None):
     """Write performance.md from the study's rows, finished and not."""
     failures = frame[frame.failure.notna()]
     frame = finished(frame)
@@ -238,54 +680,60 @@ def report(frame, out):
     search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
                        for kind, count in ssph.search_structure.value_counts().items())
     top = frame[frame.nodes == frame.nodes.max()]
-    first = "; ".join(f"{name(r.method, r.variant, r.solver_setting)} {r.first_run_seconds:.2f} "
-                      f"s (median {r.end_to_end_seconds:.2f} s)" for r in top.itertuples())
-    lines = run_header("Performance: SSPH against scikit-fem on the same nodes", "performance")
+    first = "; ".join(f"{_name(r)} {r.first_run_seconds:.2f} s (median "
+                      f"{r.end_to_end_seconds:.2f} s)" for r in top.itertuples())
+    lines = run_header("Performance: SSPH against scikit-fem and NGSolve on the same nodes",
+                       "performance")
     lines += [
-        f"Problem {PROBLEM} (T = e^(xy)) on nx × (2nx − 1) grids of [0, 1] × [0, 2]. Each case "
+        f"Problem {PROBLEM} (T = e^(xy)) on nx × (2nx − 1) grids of [0, 1] × [0, 2], and "
+        f"({CURVED_PROBLEM}) on scattered nodes of the unit disc (sspheat.scattered_nodes, "
+        "seed 0). Each case "
         "runs in a fresh process; times are medians over the repeats; peak RSS is the "
         "process's maximum resident memory (it includes about 150 MB of imported libraries). "
         "Setup and solve are those of every study's result contract (studies._measure): SSPH "
         "setup is search + weights + matrices + assembly, FEM setup mesh + basis + assembly. "
         "SSPH end to end starts from the coordinates (building the NodeSet, its neighbour "
-        "search structure and spacing included: the nodes step); FEM from its mesh (its "
+        "search structure and spacing included: the nodes step; on the disc, generating the "
+        "nodes too); FEM from its mesh (its "
         "case builds the same NodeSet outside its timings, as every method is given its "
-        "nodes: that loads the compiled neighbour search, about 45 MB of the peak RSS of "
-        "small FEM cases). The "
-        "error is measured at the nodes by the common measuring step. SSPH steps: nodes "
-        "(NodeSet), search (supports), weights (kernel and compiled SSPH weights), matrices "
-        "(sparse operator), assembly (condensed system), solve; SSPH operator construction "
-        "is nodes + search + weights + matrices, against FEM's mesh + basis + assembly. "
-        f"Neighbour search structure used: {search}. FEM steps: mesh, basis, assembly (with "
-        "Dirichlet data), solve. AMG: SSPH Ruge–Stüben + BiCGStab to relative residual 1e-10; FEM "
-        "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2), tolerances chosen so that the "
-        "solve does not limit the error (the section after the ratios checks this against the "
-        "direct solver).",
+        "nodes). The "
+        "error is measured at the nodes by the common measuring step. "
+        f"Neighbour search structure used: {search}. AMG: SSPH Ruge–Stüben (grids) or smoothed "
+        "aggregation (scattered nodes) + BiCGStab to relative residual 1e-10 and on to the "
+        "discretisation target (sspheat.equations.solvers.discretisation_target); FEM "
+        "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2). NGSolve (an optional peer, "
+        f"`pip install sspheat[peers]`): P1 on the same triangles, CG with its "
+        f"'{NGSOLVE_PRECONDITIONER}' preconditioner to 1e-10 (a single level: see "
+        "studies.performance.NGSOLVE_PRECONDITIONER).",
         "",
         f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "
-        "(numba `prange`) use every core; scikit-fem's assembly, SuperLU and pyamg run on "
-        "one, and so does the SSPH solve (pyamg). The first run of a process also loads "
-        "libraries and, for SSPH, the compiled kernels from numba's cache; with 3 or more "
-        "repeats the median leaves that one-off cost out. First runs at the largest size: "
-        f"{first}.",
+        "(numba `prange`) and NGSolve use every core; scikit-fem's assembly, SuperLU and "
+        "pyamg run on one, and so does the SSPH solve (pyamg). Before a case runs, its peak "
+        f"memory is estimated and compared with {MEMORY_FRACTION:.0%} of the memory then "
+        f"available, and its time extrapolated and compared with {CASE_SECONDS:.0f} s: cases "
+        "beyond either are listed below as not run, with the estimate. First runs at the "
+        f"largest size: {first}.",
         "",
     ]
     lines += ratios(frame)
     lines += solver_agreement(frame)
+    lines += solver_lines(solvers_frame)
+    lines += step_table(frame)
     exps = growth_exponents(frame)
     if len(exps):
         lines += ["## Growth of time with N", "",
-                  "Least-squares slope of log time against log N between 10^4 and 10^6 nodes "
+                  "Least-squares slope of log time against log N over each window's sizes "
                   "(1 is linear).", ""]
-        lines += markdown_table(["method", "nodes", "setup exponent", "end-to-end exponent"],
-                                [[name(r.method, r.variant, r.solver_setting), r.nodes, f"{r.setup:.2f}",
-                                  f"{r.total:.2f}"] for r in exps.itertuples()]) + [""]
+        lines += markdown_table(["method", "window", "nodes", "setup exponent",
+                                 "end-to-end exponent"],
+                                [[name(r.method, r.variant, r.solver_setting, r.domain),
+                                  r.window, r.nodes, f"{r.setup:.2f}", f"{r.total:.2f}"]
+                                 for r in exps.itertuples()]) + [""]
     if len(failures):
-        lines += ["## Cases that did not finish", ""]
+        lines += ["## Cases that did not finish or were not run", ""]
         lines += markdown_table(["method", "nodes", "what happened"],
-                                [[name(r.method, r.variant, r.solver_setting),
-                                  f"{int(r.nodes):,}",
-                                  r.failure] for r in failures.itertuples()]) + [""]
+                                [[_name(r), f"{int(r.nodes):,}", r.failure]
+                                 for r in failures.itertuples()]) + [""]
     lines += ["## All runs", "", "![performance](figures/performance.png)", ""]
     rows = []
     for r in frame.sort_values([*GROUP, "nodes"]).itertuples():
@@ -296,7 +744,7 @@ def report(frame, out):
         else:
             steps = (f"mesh {r.step_mesh:.3g}, basis {r.step_basis:.3g}, assembly "
                      f"{r.step_assembly:.3g}")
-        rows.append([name(r.method, r.variant, r.solver_setting), f"{int(r.nodes):,}",
+        rows.append([_name(r), f"{int(r.nodes):,}",
                      f"{int(r.dofs):,}", steps, f"{r.solve_seconds:.3g}",
                      f"{r.end_to_end_seconds:.3g}", f"{r.solver} ({int(r.iterations)})",
                      f"{r.peak_rss_mb:.0f}",
@@ -310,9 +758,12 @@ def report(frame, out):
 def main(argv=None):
     parser = study_parser("performance", __doc__.split("\n")[0])
     parser.add_argument("--max-nodes", type=float, default=1.05e6,
-                        help="largest size, in nodes (default 1e6)")
+                        help="largest size, in nodes (default 1e6; at most 1e7)")
     parser.add_argument("--min-nodes", type=float, default=1e3, help="smallest size (default 1e3)")
     parser.add_argument("--repeats", type=int, default=3, help="runs per case (default 3)")
+    parser.add_argument("--solver-nodes", type=float, default=SOLVER_NODES,
+                        help=f"size of the solver comparison (default {SOLVER_NODES:g}, at "
+                             "most the largest size; 0 skips it)")
     args = parser.parse_args(argv)
     for option, value in (("--min-nodes", args.min_nodes), ("--max-nodes", args.max_nodes)):
         if not (math.isfinite(value) and value >= MIN_NODES):   # NaN fails too
@@ -326,15 +777,24 @@ def main(argv=None):
     if args.max_nodes > TARGET_NODES[-1] * 1.05:
         parser.error(f"--max-nodes must be at most {TARGET_NODES[-1]:g}, the largest size the "
                      f"study runs, got {args.max_nodes:g}")
+    if not (args.solver_nodes == 0 or MIN_NODES <= args.solver_nodes <= 1.05e6):
+        parser.error(f"--solver-nodes must be 0 (no comparison) or from {MIN_NODES:g} to 1e6 "
+                     f"(SuperLU solves it), got {args.solver_nodes:g}")
     sizes = [n for n in TARGET_NODES if args.min_nodes <= n <= args.max_nodes]
     if not sizes:
         parser.error(f"no size of {', '.join(f'{n:g}' for n in TARGET_NODES)} lies in "
                      "[--min-nodes, --max-nodes]")
     out = prepare_out(parser, args.out)
     with staged_output(parser, out) as stage:
-        frame = run_study(sizes, METHODS, args.repeats)
+        frame = run_study(sizes, METHODS, args.repeats, curved_methods=CURVED_METHODS)
         write_csv(stage / "performance.csv", frame)   # data first: plots cannot lose them
-        report(frame, stage)
+        # never at a size above the study's own largest
+        solver_nodes = min(args.solver_nodes, max(sizes))
+        solvers_frame = (run_solver_comparison(solver_nodes, args.repeats)
+                         if args.solver_nodes else None)
+        if solvers_frame is not None:
+            write_csv(stage / "performance_solvers.csv", solvers_frame)
+        report(frame, stage, solvers_frame)
         plot(finished(frame), stage)
     print(f"wrote {out / 'performance.md'} and {out / 'performance.csv'}")
 

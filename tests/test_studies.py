@@ -1,5 +1,6 @@
 """The study command lines: small end-to-end runs and their errors."""
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -83,15 +84,60 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
                  "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     frame = pd.read_csv(tmp_path / "performance.csv")
-    assert set(frame.nodes) == {1035, 3003}
-    assert (frame.peak_rss_mb > 50).all() and (frame.l2_nodal_percent < 1).all()
+    rectangle, disc = frame[frame.domain == "rectangle"], frame[frame.domain == "disc"]
+    assert set(rectangle.nodes) == {1035, 3003}
+    # scattered nodes of the disc: about the target count (measured 1,056 and 3,077, the
+    # boundary nodes adding to the area's)
+    assert len(disc) == 2 and np.allclose(sorted(disc.nodes), [1e3, 3e3], rtol=0.1)
+    ran = frame[frame.failure.isna()]
+    assert (ran.peak_rss_mb > 50).all() and (ran.l2_nodal_percent < 1).all()
+    assert (frame.estimated_peak_mb > 200).all()
     ssph = frame[frame.method == "ssph"]
     assert (ssph.step_search > 0).all() and (ssph.step_weights > 0).all()
-    assert (ssph.search_structure == "BucketGrid").all() and (frame.first_run_seconds > 0).all()
+    assert (ssph.search_structure == "BucketGrid").all() and (ran.first_run_seconds > 0).all()
     report = (tmp_path / "performance.md").read_text()
-    assert "SSPH against FEM P1 at 3,003 nodes" in report
-    assert "BucketGrid (6 of 6 SSPH cases)" in report
+    assert "| 3,003 | SSPH RSGF (amg) |" in report   # against FEM P1 at its largest size
+    assert "BucketGrid (8 of 8 SSPH cases)" in report
     assert "| SSPH RSGF (amg) | 1,035–3,003 |" in report   # AMG against direct
+    assert "## Steps at the largest size of each method" in report
+    assert "| SSPH RSGF (auto) on disc nodes | 3,0" in report
+    solvers = pd.read_csv(tmp_path / "performance_solvers.csv")
+    assert set(solvers.domain) == {"rectangle", "disc"} and (solvers.nodes <= 3100).all()
+    library = solvers[solvers.solver.str.startswith("library AMG")]
+    assert (library.algebraic_over_discretisation < 1e-3).all()
+    peer = frame[frame.method == "ngsolve"]
+    assert len(peer) == 2
+    if importlib.util.find_spec("ngsolve"):
+        # the same P1 discretisation on the same triangles as scikit-fem's
+        fem = rectangle[(rectangle.method == "fem") & (rectangle.variant == "P1")
+                        & (rectangle.solver_setting == "direct")]
+        np.testing.assert_allclose(sorted(peer.l2_nodal_percent),
+                                   sorted(fem.l2_nodal_percent), rtol=1e-3)
+    else:
+        assert peer.failure.str.contains("ngsolve is not installed").all()
+
+
+def _quick_row(case):
+    return dict(end_to_end_seconds=1e-3 * case.nodes, nodes=case.nodes, l2_nodal_percent=1.0)
+
+
+def test_performance_does_not_run_a_case_whose_memory_estimate_is_too_large(monkeypatch):
+    # 300 MB free: the 10^3-node cases fit (estimated about 223 MB), 10^6 nodes do not
+    monkeypatch.setattr(performance, "available_mb", lambda: 300.0)
+    frame = performance.run_study([1e3, 1e6], ["fem-tensor-P1-amg"], repeats=1, progress=False,
+                                  worker=_quick_row, curved_methods=["ssph-rsgf"])
+    assert frame.failure.isna().tolist() == [True, True, False, False]
+    assert frame.failure[2].startswith("not run: its peak memory is estimated at 2.4 GB")
+    assert "above the 0.2 GB available to it" in frame.failure[2]
+
+
+def test_performance_does_not_run_a_case_expected_to_take_too_long(monkeypatch):
+    monkeypatch.setattr(performance, "CASE_SECONDS", 5.0)
+    frame = performance.run_study([1e3, 3e3, 1e4], ["ssph-rgf"], repeats=1, progress=False,
+                                  worker=_quick_row)
+    # 1 s and 3 s ran; 10^4 nodes would take about 10 s
+    assert frame.failure.isna().tolist() == [True, True, False]
+    assert "expected to take 10 s" in frame.failure[2]
 
 
 def _dies_above_2000_nodes(case):

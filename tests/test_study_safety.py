@@ -473,7 +473,8 @@ def test_grid_nodes_are_measured_on_the_tensor_triangulation():
 
 def test_the_methods_of_each_study_have_distinct_csv_names():
     for methods in (convergence.METHODS, performance.METHODS):
-        names = [(e.kind, e.variant, e.solver) for e in map(_measure.METHODS.get, methods)]
+        entries = [performance.PEERS.get(m) or _measure.METHODS[m] for m in methods]
+        names = [(e.kind, e.variant, e.solver) for e in entries]
         assert len(set(names)) == len(names)
     assert len({_measure.METHODS[m].variant for m in convergence.METHODS}) == len(
         convergence.METHODS)

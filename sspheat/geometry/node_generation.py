@@ -235,7 +235,28 @@ def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing
         since = grid.count
         if not grid.add(candidates, candidate_spacing).any():
             break
-    return grid.points[len(fixed):grid.count]
+    return _in_cell_order(grid.points[len(fixed):grid.count])
+
+
+def _in_cell_order(points):
+    """The points sorted by square cells of about one point each, row by row of cells.
+
+    The first pass accepts nodes in a random order; in that order the neighbours of a node
+    lie anywhere in memory, and every later step that visits them (neighbour search,
+    weights, the sparse matrix's products and Gauss-Seidel sweeps) waits on the memory. In
+    cell order they lie close, as on a grid: on 10^6 scattered nodes of the disc, the AMG
+    solve took 16 s of CPU instead of 73 s.
+    """
+    if len(points) < 2:
+        return points
+    origin = points.min(axis=0)
+    extent = points.max(axis=0) - origin
+    cell = float(max(np.sqrt(extent[0] * extent[1] / len(points)), extent.max() / len(points)))
+    if cell == 0.0:
+        return points
+    shape = (int(extent[0] // cell) + 1, int(extent[1] // cell) + 1)
+    order, _ = sort_into_cells(points, origin, cell, *shape)
+    return points[order]
 
 
 def _gap_candidates(domain, spacing, grid, since, rng):
