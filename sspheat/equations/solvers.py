@@ -208,13 +208,15 @@ def amg_hierarchy(A):
     before, one backward after: at 10^6 nodes setup + solve took 2.5 s instead of
     3.0 s with pyamg's defaults (classical interpolation, symmetric sweeps), for one
     more iteration. Any other gets smoothed aggregation with strength threshold
-    0.05, the same sweeps, and the Jacobi prolongation smoother weighted by each
-    row's own sum ("local") instead of a spectral-radius estimate: on 10^6
-    scattered nodes of the disc, setup took 3.8-5.9 s instead of 40-60 s with
-    pyamg's nonsymmetric defaults (Arnoldi estimates, candidate smoothing), 11
-    iterations to 1e-12 (20 with threshold 0; 35, at three times the cost, with
-    0.1). The coarsest level is factorised sparse (SuperLU) rather than pseudo-
-    inverted densely.
+    0.05, the same sweeps, restriction P^T, and the Jacobi prolongation smoother
+    weighted by each row's own sum ("local") instead of a spectral-radius estimate.
+    Measured on scattered nodes of the disc: setup 0.3-0.5 s of CPU at 10^5 nodes
+    instead of 8-11 s with pyamg's nonsymmetric defaults (Arnoldi estimates, candidate
+    smoothing); at 10^6, setup and solve to 7e-13 took 17 s of CPU, against 43 s for the
+    defaults to 1e-10; 11 iterations to 1e-12 (20 with threshold 0; 35, at three times the
+    cost, with 0.1); a transient 589 MB above the matrix's 202 MB instead of 872 MB
+    with the restriction smoothed on A^T, for 12 iterations instead of 11. The
+    coarsest level is factorised sparse (SuperLU) rather than pseudo-inverted densely.
     """
     import pyamg  # imported here: only large systems need it
 
@@ -224,7 +226,7 @@ def amg_hierarchy(A):
     if _m_matrix_signs(A):
         return pyamg.ruge_stuben_solver(A, interpolation="direct", **sweeps), "amg-rs"
     return pyamg.smoothed_aggregation_solver(
-        A, symmetry="nonsymmetric", strength=("symmetric", {"theta": 0.05}),
+        A, symmetry="symmetric", strength=("symmetric", {"theta": 0.05}),
         smooth=("jacobi", {"weighting": "local"}), improve_candidates=None, **sweeps), "amg-sa"
 
 
