@@ -127,6 +127,16 @@ def test_same_seed_same_nodes_other_seed_other_nodes():
     assert (distance < 1e-3).mean() < 0.05
 
 
+def test_interior_nodes_come_in_cell_order_so_that_neighbours_lie_close_in_memory():
+    # neighbours in a support of d = 2: their index distance is about a row of cells
+    # (sqrt(N)) in cell order, about N / 3 in the random order nodes are accepted in
+    nodes = sspheat.scattered_nodes(sspheat.domains.disc(), 0.01, seed=0)
+    interior = np.flatnonzero(~nodes.boundary)
+    pairs = cKDTree(nodes.points[interior]).query_pairs(0.02, output_type="ndarray")
+    gap = np.abs(np.diff(interior[pairs], axis=1)).mean()
+    assert gap < 3 * np.sqrt(len(nodes)), gap
+
+
 def test_node_count_is_about_area_over_spacing_squared():
     # measured 1.08 to 1.27 at spacing 0.08 on the six domains (boundary nodes add most of the
     # excess); 0.99 at 10^5 nodes on the unit square

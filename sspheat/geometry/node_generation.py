@@ -47,8 +47,9 @@ DIRTY_REACH = 4.0
 exclusion radii of the nodes just added."""
 MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
-MAX_NODES = 10 ** 7
-"""Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2)."""
+MAX_NODES = 2 * 10 ** 7
+"""Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2): twice
+the performance study's largest size, 10^7 nodes of the unit disc."""
 MIN_SPACING_ULPS = 2 ** 16
 """Smallest spacing, in units in the last place of the domain's largest coordinate: below
 it floating point cannot place nodes distinctly (a disc of radius 1 at x = 1e15, where

@@ -5,13 +5,11 @@ import scipy.sparse as sp
 
 
 def _csr_matrices(rows, counts, cols, vals, shape, names):
-    """CSR operators from per-batch rows, their entry counts, columns and values.
+    """CSR operators from rows, their entry counts, columns and values, batch after batch.
 
-    Each row's entries are contiguous in its batch, and every row occurs once,
-    so ordering the rows is enough: no COO sort or duplicate summation.
+    Each row's entries are contiguous, and every row occurs once, so ordering the
+    rows is enough: no COO sort or duplicate summation.
     """
-    rows, counts = np.concatenate(rows), np.concatenate(counts)
-    cols, vals = np.concatenate(cols), np.concatenate(vals)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     order = np.argsort(rows, kind="stable")
     if not np.array_equal(order, np.arange(order.size)):   # grown rows came later

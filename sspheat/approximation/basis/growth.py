@@ -13,6 +13,55 @@ MAX_GROWTH_STEPS = int(np.ceil(np.log(MAX_GROWTH) / np.log(GROWTH_FACTOR)))
 growth loop."""
 CHUNK = 32768
 """Points processed at once: bounds the memory of the batched small matrices."""
+ENTRIES_PER_POINT = 24
+"""First guess of the operators' entries per point (17-18 measured on scattered nodes at
+d = 2, 13 on grids): the buffers of :class:`_Entries` start at this and grow by half."""
+
+
+class _Entries:
+    """The operators' entries, batch after batch, in buffers that grow geometrically.
+
+    Kept as one list of small arrays per batch, they were interleaved on the heap with
+    each batch's temporaries, and the heap kept their space after they were joined:
+    on 10^6 scattered nodes the process then held 300 MB more for the rest of the solve
+    (peak 1,604 MB instead of 1,376 MB). Large buffers are mapped and returned whole.
+    """
+
+    def __init__(self, n_points, n_values, index_type):
+        self.size, self.rows_size = 0, 0
+        self.rows = np.empty(n_points, dtype=np.int64)
+        self.counts = np.empty(n_points, dtype=np.int64)
+        capacity = max(n_points * ENTRIES_PER_POINT, 1)
+        self.cols = np.empty(capacity, dtype=index_type)
+        self.vals = np.empty((capacity, n_values))
+
+    def append(self, rows, counts, cols, vals):
+        """Add one batch: its sound rows, their entry counts, columns and weights."""
+        end = self.size + cols.size
+        if end > self.cols.size:
+            capacity = max(end, self.cols.size + self.cols.size // 2)
+            self.cols = _grown(self.cols, self.size, capacity)
+            self.vals = _grown(self.vals, self.size, capacity)
+        self.cols[self.size:end], self.vals[self.size:end] = cols, vals
+        self.size = end
+        stop = self.rows_size + rows.size
+        self.rows[self.rows_size:stop], self.counts[self.rows_size:stop] = rows, counts
+        self.rows_size = stop
+
+    def arrays(self):
+        """(rows, counts, cols, vals) of every batch so far, in the order added; the
+        buffers are shrunk to them in place (a view would keep the spare capacity alive in
+        the matrices built from it)."""
+        self.cols.resize(self.size, refcheck=False)
+        self.vals.resize((self.size, self.vals.shape[1]), refcheck=False)
+        return self.rows[:self.rows_size], self.counts[:self.rows_size], self.cols, self.vals
+
+
+def _grown(array, used, capacity):
+    """A copy of ``array[:used]`` in a buffer of ``capacity`` rows."""
+    bigger = np.empty((capacity,) + array.shape[1:], dtype=array.dtype)
+    bigger[:used] = array[:used]
+    return bigger
 
 
 def _sound_entries(points, radius, spacing, scale, settings, n_terms, weights_of, index_type):
@@ -20,10 +69,11 @@ def _sound_entries(points, radius, spacing, scale, settings, n_terms, weights_of
     unsound supports by :data:`GROWTH_FACTOR` if ``settings.stencil_policy`` is "grow".
 
     ``radius`` (normalised, per point) is grown in place. Returns (rows, counts,
-    cols, vals, grown): per batch, its sound rows, their entry counts, columns
-    and weights; and a boolean mask of the points whose support was grown.
+    cols, vals, grown): the sound rows batch after batch, their entry counts, columns
+    and weights (one row of ``vals`` per entry, one column per operator); and a boolean
+    mask of the points whose support was grown.
     """
-    rows, counts, cols, vals = [], [], [], []
+    entries = None
     grown = np.zeros(len(points), dtype=bool)
     pending = np.arange(len(points))
     for step in range(MAX_GROWTH_STEPS + 1):
@@ -32,10 +82,9 @@ def _sound_entries(points, radius, spacing, scale, settings, n_terms, weights_of
             idx = pending[start:start + CHUNK]
             sound, nbrs, inside, w, positive = weights_of(idx, radius[idx])
             keep = inside & sound[:, None]
-            rows.append(idx[sound])
-            counts.append(keep.sum(axis=1)[sound])
-            cols.append(nbrs[keep].astype(index_type))
-            vals.append(w[keep])
+            if entries is None:   # the number of operators is known from the first batch
+                entries = _Entries(len(points), w.shape[-1], index_type)
+            entries.append(idx[sound], keep.sum(axis=1)[sound], nbrs[keep], w[keep])
             if not sound.all():
                 if settings.stencil_policy == "raise":
                     bad = int(np.flatnonzero(~sound)[0])
@@ -54,7 +103,7 @@ def _sound_entries(points, radius, spacing, scale, settings, n_terms, weights_of
             i, tuple(float(v) for v in points[i]), 0, None,
             f"has no sound SSPH stencil even with its support grown {MAX_GROWTH:g}-fold "
             f"({pending.size} point(s) in all); check for collinear or isolated particles near it")
-    return rows, counts, cols, vals, grown
+    return (*entries.arrays(), grown)
 
 
 def _stencil_error(i, points, radius, spacing, settings, positive, n_terms, weights_of, scale):
