@@ -175,3 +175,17 @@ def test_operators_of_one_call_are_independent_matrices(in_place):
     else:
         getattr(ops["value"], in_place)()
     np.testing.assert_array_equal(ops["dx"].toarray(), before)
+
+
+def test_operators_do_not_depend_on_how_their_entry_buffers_grow(monkeypatch):
+    from sspheat.approximation.basis import growth
+
+    nodes = sspheat.perturbed_grid(33, 65, 1.0, 2.0, fraction=0.3, seed=3)
+    expected = sspheat.ssph_operators(nodes, derivatives=("laplacian", "dx"),
+                                      stencil_policy="grow")
+    monkeypatch.setattr(growth, "ENTRIES_PER_POINT", 1)   # grows at every batch
+    monkeypatch.setattr(growth, "CHUNK", 100)
+    again = sspheat.ssph_operators(nodes, derivatives=("laplacian", "dx"), stencil_policy="grow")
+    for name in ("laplacian", "dx"):
+        difference = expected[name] - again[name]
+        assert difference.nnz == 0 or abs(difference).max() == 0.0

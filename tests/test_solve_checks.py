@@ -373,3 +373,30 @@ def test_the_discretisation_target_never_loosens_rtol_and_has_a_floor():
     assert discretisation_target(1e-10, 100, 10.0) == 1e-10
     assert discretisation_target(1e-14, 10**6, 1e3) == 1e-14
     assert discretisation_target(1e-10, 10**9, 1e6) == TARGET_FLOOR
+
+
+def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
+    import pyamg
+
+    from sspheat.equations import solvers
+
+    p = problems.disc_exp_xy()
+    sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
+                                p.dirichlet, solver="direct")
+    A, rhs = sol.matrix, sol.rhs
+    assert not solvers._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
+    ours = solvers._aggregation_hierarchy(A)
+    theirs = pyamg.smoothed_aggregation_solver(
+        A, symmetry="symmetric", strength=("symmetric", {"theta": solvers.AGGREGATION_THRESHOLD}),
+        smooth=("jacobi", {"weighting": "local"}), improve_candidates=None,
+        max_coarse=solvers.AMG_MAX_COARSE, coarse_solver="splu", **solvers._SWEEPS)
+    assert [lv.A.shape for lv in ours.levels] == [lv.A.shape for lv in theirs.levels]
+    assert len(ours.levels) >= 3
+    fine = sp.csr_array(ours.levels[0].P) - sp.csr_array(theirs.levels[0].P)
+    assert abs(fine).max() < 1e-12
+    iterations = []
+    for hierarchy in (ours, theirs):
+        residuals = []
+        hierarchy.solve(rhs, tol=1e-10, maxiter=100, accel="bicgstab", residuals=residuals)
+        iterations.append(len(residuals) - 1)
+    assert abs(iterations[0] - iterations[1]) <= 1 and iterations[0] <= 12, iterations

@@ -246,8 +246,11 @@ def _aggregation_hierarchy(A):
     pyamg's strength of connection and Jacobi step copy the matrix several times (a
     transient 589 MB on top of a 202 MB matrix at 10^6 disc nodes, 5.8 GB at 10^7, where the
     whole solve may have 10 GB); here the aggregation gets only the pattern of the strong
-    connections (:func:`_strong_connections`) and the scaled matrix shares A's index arrays:
-    the same levels, prolongators and iterations, for a transient of 252 MB.
+    connections (:func:`_strong_connections`) and the scaled matrix shares A's index arrays,
+    for a transient of 297 MB. The fine level's prolongator is pyamg's; coarser aggregates
+    may differ a little (the aggregation's second pass takes the first aggregated neighbour
+    in storage order, and pyamg's coarse matrices are stored in another order); the level
+    sizes and iterations were the same at 10^5 and 10^6 disc nodes.
     """
     from pyamg.aggregation.aggregate import standard_aggregation
     from pyamg.aggregation.tentative import fit_candidates
