@@ -17,6 +17,7 @@ per domain with each linear solver (:func:`solver_comparison`). Writes
 ``figures/performance.png``.
 """
 
+import importlib.util
 import math
 import multiprocessing
 import os
@@ -78,14 +79,16 @@ PEERS = {"ngsolve-P1": Peer("ngsolve", "P1", NGSOLVE_PRECONDITIONER, "ngsolve")}
 BASELINE_MB = 220.0
 """Peak RSS of a case process before its first solve: Python and the imported libraries."""
 MEMORY_MODEL = {
-    "ssph-rsgf-direct": (3016.0, 1.10), "ssph-rsgf-amg": (870.0, 1.0), "ssph-rgf": (870.0, 1.0),
-    "ssph-rsgf": (1400.0, 1.0), "fem-tensor-P1-direct": (3612.0, 1.10),
-    "fem-tensor-P1-amg": (2274.0, 1.0), "fem-tensor-P2": (6363.0, 1.0),
-    "ngsolve-P1": (1600.0, 1.10)}
+    "ssph-rsgf-direct": (3016.0, 1.10), "ssph-rsgf-amg": (800.0, 1.0), "ssph-rgf": (800.0, 1.0),
+    "ssph-rsgf": (1000.0, 1.0), "fem-tensor-P1-direct": (3612.0, 1.10),
+    "fem-tensor-P1-amg": (2290.0, 1.0), "fem-tensor-P2": (6363.0, 1.0),
+    "ngsolve-P1": (2316.0, 1.10)}
 """Peak RSS above :data:`BASELINE_MB` at 10^6 nodes (MB) and its growth exponent in N, per
-method, measured on this project's 2-core, 24 GB machine (rows of performance.csv from 10^5
-to 10^6 nodes; ssph-rsgf on the disc's scattered nodes; the direct solvers' fill grows
-faster than N). :func:`estimated_peak_mb` extrapolates from them."""
+method ("ssph-rsgf": on the disc's scattered nodes), measured on this project's 2-core,
+24 GB machine: SSPH with AMG 1,010 MB at 10^6 grid nodes and 7.3 GB at 10^7, 1,227 MB at
+10^6 disc nodes and 8.6 GB at 10^7; scikit-fem P1 2,510 (AMG) and 3,832 MB (SuperLU), P2
+6,583 MB, NGSolve P1 2,536 MB at 10^6. The direct solvers' fill grows faster than N.
+:func:`estimated_peak_mb` extrapolates from them."""
 MEMORY_FRACTION = 0.8
 """Share of the memory available when a case is about to run (MemAvailable, else the
 physical memory) that its estimated peak may take."""
@@ -100,7 +103,7 @@ def estimated_peak_mb(method, nodes):
     """The peak RSS (MB) a case of ``method`` on ``nodes`` nodes is expected to reach.
 
     >>> round(estimated_peak_mb("fem-tensor-P1-amg", 1e7))
-    22960
+    23120
     """
     per_million, exponent = MEMORY_MODEL[method]
     return BASELINE_MB + per_million * (nodes / 1e6) ** exponent
@@ -284,8 +287,6 @@ def _tensor_grid(nx, ny, a, b):
 
 def peer_missing(method):
     """Why a peer cannot run here (its package is not installed), or None."""
-    import importlib.util
-
     peer = PEERS.get(method)
     if peer is None or importlib.util.find_spec(peer.module) is not None:
         return None
@@ -555,8 +556,8 @@ def solver_comparison(domain, nodes, repeats):
     :func:`~sspheat.equations.solvers.amg_hierarchy`, stopping at the discretisation
     target); the previous AMG (pyamg's Ruge-Stueben or nonsymmetric smoothed-aggregation
     defaults, BiCGStab to a fixed 1e-10); SuperLU; PARDISO where pypardiso is installed;
-    and, on the same nodes, the RSGF hierarchy reused to solve the RGF system (kernels
-    swept on one node set). The algebraic error is measured against SuperLU's solution and
+    and, on the same nodes, the RGF system by the library's AMG and with the RSGF system's
+    hierarchy reused (kernels swept on one node set; its setup, done once, is not timed). The algebraic error is measured against SuperLU's solution and
     divided by SuperLU's discretisation error, both in the Euclidean norm at the unknowns.
     """
     import pyamg
@@ -597,21 +598,25 @@ def solver_comparison(domain, nodes, repeats):
 
         return pypardiso.spsolve(A.tocsr(), rhs), 0, ""
 
+    other = systems["rgf"]
+
+    def fresh():
+        x, info = solvers.solve_linear(other.matrix, other.rhs, "amg")
+        return x, info.iterations, "RGF system"
+
+    rsgf_hierarchy = solvers.amg_hierarchy(A)[0]   # built once, as a sweep would
+
     def reused():
         # the RGF system on the same nodes, preconditioned by the RSGF system's hierarchy
-        other = systems["rgf"]
-        hierarchy, _ = solvers.amg_hierarchy(A)
         count = []
         x, _ = spla.bicgstab(other.matrix, other.rhs, rtol=1e-10, maxiter=200,
-                             M=hierarchy.aspreconditioner(),
+                             M=rsgf_hierarchy.aspreconditioner(),
                              callback=lambda xk: count.append(1))
-        return x, len(count), "RGF system, RSGF hierarchy"
-
-    import importlib.util
+        return x, len(count), "RGF system, RSGF hierarchy (setup not timed), to 1e-10"
 
     candidates = {"library AMG (discretisation target)": library,
                   "previous AMG (pyamg defaults, rtol 1e-10)": previous, "SuperLU": superlu,
-                  "PARDISO (pypardiso)": pardiso,
+                  "PARDISO (pypardiso)": pardiso, "library AMG, RGF": fresh,
                   "RSGF hierarchy reused for RGF": reused}
     rows = []
     for label, solve in candidates.items():
@@ -624,7 +629,7 @@ def solver_comparison(domain, nodes, repeats):
             start = time.perf_counter()
             x, iterations, note = solve()
             runs.append(time.perf_counter() - start)
-        target = systems["rgf"] if label.startswith("RSGF hierarchy") else sol
+        target = other if "RGF" in label else sol
         residual = np.linalg.norm(target.matrix @ x - target.rhs) / np.linalg.norm(target.rhs)
         direct = (solvers.solve_linear(target.matrix, target.rhs, "direct")[0]
                   if target is not sol else reference)
@@ -699,8 +704,9 @@ def report(frame, out, solvers_frame=None):
         "nodes). The "
         "error is measured at the nodes by the common measuring step. "
         f"Neighbour search structure used: {search}. AMG: SSPH Ruge–Stüben (grids) or smoothed "
-        "aggregation (scattered nodes) + BiCGStab to relative residual 1e-10 and on to the "
-        "discretisation target (sspheat.equations.solvers.discretisation_target); FEM "
+        "aggregation (scattered nodes), its V-cycle in single precision, + BiCGStab to "
+        "relative residual 1e-10 and on to the discretisation target "
+        "(sspheat.equations.solvers.discretisation_target); FEM "
         "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2). NGSolve (an optional peer, "
         f"`pip install sspheat[peers]`): P1 on the same triangles, CG with its "
         f"'{NGSOLVE_PRECONDITIONER}' preconditioner to 1e-10 (a single level: see "

@@ -165,6 +165,8 @@ def test_performance_records_a_case_whose_process_died_and_goes_on(tmp_path):
     (["--min-nodes", "nan"], "--min-nodes must be a finite number of nodes, at least 100; got nan"),
     (["--min-nodes", "inf"], "--min-nodes must be a finite number of nodes, at least 100; got inf"),
     (["--min-nodes", "5e3", "--max-nodes", "2e3"], "--min-nodes 5000 is more than --max-nodes 2000"),
+    (["--max-nodes", "2e7"], "--max-nodes must be at most 1e+07"),
+    (["--solver-nodes", "5e6"], "--solver-nodes must be 0 (no comparison) or from 100 to 1e6"),
 ])
 def test_performance_rejects_bad_sizes_naming_the_option(args, message):
     result = run("studies.performance", *args)
