@@ -5,9 +5,18 @@ BiCGStab (the SSPH collocation matrix is not symmetric, so CG does not apply)
 preconditioned by a pyamg hierarchy: Ruge-Stueben when the matrix has a
 positive diagonal and no positive off-diagonal entry (the condensed interior
 system on grids: 4 iterations to 1e-10 at 250,000 nodes), smoothed
-aggregation for non-symmetric matrices otherwise (Ruge-Stueben diverged on the
-full system with SSPH boundary rows in our trials); ``"auto"`` picks the
-direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
+aggregation otherwise (scattered nodes, SSPH boundary rows; Ruge-Stueben
+diverged on the full system with SSPH boundary rows in our trials, and took 45
+to 61 iterations on scattered nodes of the disc at 10^5 nodes, against 11);
+``"auto"`` picks the direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and
+AMG above.
+
+An AMG solve stops at ``rtol`` or, on large systems, later: where ``rtol``
+would let the algebraic error approach the discretisation error, it goes on
+to the residual :func:`discretisation_target` sets from the system's size and
+condition (a fixed rtol of 1e-10 left an algebraic error of 2.5 % of the
+discretisation error on 10^6 scattered nodes of the disc, and would exceed it
+at 10^7).
 
 Every solve checks its result before returning it: finite values, a relative
 residual within :data:`MAX_DIRECT_RESIDUAL` (direct) or ``10 * rtol`` (AMG),
@@ -20,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit
 
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
@@ -38,6 +48,19 @@ MAX_DIRECT_RESIDUAL = 1e-9
 leaves 1e-15-1e-14 on sound systems, and 8e-9-7e-6 was measured on singular ones."""
 AMG_MAX_COARSE = 500
 """Unknowns of the coarsest AMG level (solved directly by pyamg)."""
+DISCRETISATION_FRACTION = 1e-3
+"""``eta`` of :func:`discretisation_target`. Measured algebraic error over discretisation
+error (exp_xy, RSGF, d = 2, against a direct solve) at the relative residual this sets:
+1e-4 on 10^6 scattered nodes of the unit disc (residual 6.7e-13; 1.2e-2 at 1e-10), 6e-6
+on 10^5 of them (2.2e-11), 2.7e-5 on the 10^6-node grid of [0, 1] x [0, 2] (9e-13)."""
+TARGET_FLOOR = 1e-13
+"""Tightest relative residual :func:`discretisation_target` asks for: BiCGStab reached
+2e-14 on 10^6 scattered nodes (at 1e-13 requested), and round-off keeps the true residual
+above about 1e-15."""
+CONTINUATION_ITERATIONS = 4
+"""Iterations per round when an AMG solve goes on from ``rtol`` to the discretisation
+target: a round that does not reduce the residual tenfold ends the solve (stagnation at
+round-off), so a target that cannot be reached costs one round."""
 WARN_RTOL = 1e-8
 """AMG tolerances above this get a warning: at 10^6 nodes rtol = 1e-8 already left an
 algebraic error of 0.6 % of the discretisation error, and rtol = 10 gave a 79 % error."""
@@ -70,6 +93,9 @@ class SolveInfo:
         where another estimate would cost several more solves).
     condition_kind : str
         "estimate" or "lower bound", as above.
+    target : float
+        The relative residual an AMG solve aimed at: ``rtol``, or the tighter
+        :func:`discretisation_target` (0 for direct).
     """
 
     solver: str
@@ -77,6 +103,29 @@ class SolveInfo:
     residual: float
     condition: float
     condition_kind: str
+    target: float = 0.0
+
+
+def discretisation_target(rtol, unknowns, condition):
+    """The relative residual at which an AMG solve stops: ``rtol``, or tighter on large systems.
+
+    The algebraic error of a solve is about ``condition * residual`` relative to the
+    solution, and the discretisation error of a second-order method on ``unknowns``
+    nodes in 2D falls like ``1 / unknowns``; the target keeps the first a fraction
+    of the second: ``min(rtol, max(TARGET_FLOOR, eta / (condition * unknowns)))``,
+    eta = :data:`DISCRETISATION_FRACTION`, measured to keep the algebraic error
+    below 1e-4 of the discretisation error (``condition`` is the lower bound
+    ``||A||_1 ||x||_1 / ||b||_1`` of the solution at ``rtol``).
+
+    >>> discretisation_target(1e-10, 10_000, 100.0)   # small systems keep rtol
+    1e-10
+    >>> print(f"{discretisation_target(1e-10, 10**6, 1e3):.0e}")
+    1e-12
+    >>> discretisation_target(1e-10, 10**8, 1e4)      # never below the floor
+    1e-13
+    """
+    wanted = DISCRETISATION_FRACTION / (max(condition, 1.0) * unknowns)
+    return float(min(rtol, max(TARGET_FLOOR, wanted)))
 
 
 def check_solver_options(solver, rtol, maxiter):
@@ -152,53 +201,266 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
     return _checked(A, rhs, *_amg(A, rhs, rtol, maxiter), 10 * rtol)
 
 
+def amg_hierarchy(A):
+    """The pyamg hierarchy :func:`solve_linear` preconditions ``A`` with, and its kind.
+
+    A matrix of M-matrix signs (the condensed interior system on grids) gets
+    Ruge-Stueben with direct interpolation and one forward Gauss-Seidel sweep
+    before, one backward after: at 10^6 nodes setup + solve took 2.5 s instead of
+    3.0 s with pyamg's defaults (classical interpolation, symmetric sweeps), for one
+    more iteration. Any other gets smoothed aggregation with strength threshold
+    0.05, the same sweeps, restriction P^T, and the Jacobi prolongation smoother
+    weighted by each row's own sum ("local") instead of a spectral-radius estimate.
+    Measured on scattered nodes of the disc: setup 0.3-0.5 s of CPU at 10^5 nodes
+    instead of 8-11 s with pyamg's nonsymmetric defaults (Arnoldi estimates, candidate
+    smoothing); at 10^6, setup and solve to 7e-13 took 17 s of CPU, against 43 s for the
+    defaults to 1e-10; 11 iterations to 1e-12 (20 with threshold 0; 35, at three times the
+    cost, with 0.1); a transient 589 MB above the matrix's 202 MB instead of 872 MB
+    with the restriction smoothed on A^T, for 12 iterations instead of 11. The
+    coarsest level is factorised sparse (SuperLU) rather than pseudo-inverted densely.
+    """
+    import pyamg  # imported here: only large systems need it
+
+    if _m_matrix_signs(A):
+        return pyamg.ruge_stuben_solver(A, interpolation="direct", max_coarse=AMG_MAX_COARSE,
+                                        coarse_solver="splu", **_SWEEPS), "amg-rs"
+    return _aggregation_hierarchy(A), "amg-sa"
+
+
+_SWEEPS = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
+               postsmoother=("gauss_seidel", {"sweep": "backward"}))
+"""The smoothing of every AMG hierarchy: a forward Gauss-Seidel sweep before the coarse
+correction, a backward one after."""
+AMG_MAX_LEVELS = 10
+"""Most levels of a smoothed-aggregation hierarchy (pyamg's default)."""
+AGGREGATION_THRESHOLD = 0.05
+"""Strength threshold of the aggregation (see :func:`amg_hierarchy`)."""
+JACOBI_WEIGHT = 4.0 / 3.0
+"""Weight of the Jacobi step that smooths the tentative prolongator (pyamg's default)."""
+
+
+def _aggregation_hierarchy(A):
+    """pyamg's smoothed aggregation with the options of :func:`amg_hierarchy`, built level
+    by level here to hold fewer copies of the matrix at once.
+
+    pyamg's strength of connection and Jacobi step copy the matrix several times (a
+    transient 589 MB on top of a 202 MB matrix at 10^6 disc nodes, 5.8 GB at 10^7, where the
+    whole solve may have 10 GB); here the aggregation gets only the pattern of the strong
+    connections (:func:`_strong_connections`) and the scaled matrix shares A's index arrays,
+    for a transient of 297 MB. The fine level's prolongator is pyamg's; coarser aggregates
+    may differ a little (the aggregation's second pass takes the first aggregated neighbour
+    in storage order, and pyamg's coarse matrices are stored in another order); the level
+    sizes and iterations were the same at 10^5 and 10^6 disc nodes.
+    """
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.aggregation.tentative import fit_candidates
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    level = MultilevelSolver.Level()
+    level.A, candidates = A, np.ones((A.shape[0], 1))
+    levels = [level]
+    while len(levels) < AMG_MAX_LEVELS and level.A.shape[0] > AMG_MAX_COARSE:
+        fine = level.A
+        aggregates = standard_aggregation(_strong_connections(fine, AGGREGATION_THRESHOLD))[0]
+        tentative, candidates = fit_candidates(aggregates, candidates)
+        tentative = sp.csr_array(tentative)
+        # Jacobi with each row weighted by its own absolute sum ("local"), no eigenvalue
+        # estimate: P = T - omega D^-1 A T, D the absolute row sums
+        counts = np.diff(fine.indptr)
+        absolute = sp.csr_array((np.abs(fine.data), fine.indices, fine.indptr), shape=fine.shape)
+        row_sums = absolute @ np.ones(fine.shape[0])
+        del absolute
+        weights = np.divide(JACOBI_WEIGHT, row_sums, out=np.zeros_like(row_sums),
+                            where=row_sums != 0)
+        scaled = np.repeat(weights, counts)
+        scaled *= fine.data
+        level.P = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
+                                                        shape=fine.shape) @ tentative)
+        del scaled, tentative
+        level.R = sp.csr_array(level.P.T)
+        level = MultilevelSolver.Level()
+        level.A = sp.csr_array(levels[-1].R @ fine @ levels[-1].P)
+        levels.append(level)
+    hierarchy = MultilevelSolver(levels, coarse_solver="splu")
+    change_smoothers(hierarchy, _SWEEPS["presmoother"], _SWEEPS["postsmoother"])
+    return hierarchy
+
+
+def _strong_connections(A, theta):
+    """The pattern of pyamg's symmetric strength of connection of A, as a boolean CSR
+    matrix: the diagonal, and the a_ij with a_ij^2 >= theta^2 |a_ii| |a_jj| (what
+    ``pyamg.strength.symmetric_strength_of_connection`` keeps; the aggregation reads only
+    the pattern).
+
+    >>> import scipy.sparse as sp
+    >>> A = sp.csr_array(np.array([[4.0, -1.0, -0.01], [-1.0, 4.0, 0.0], [-0.01, 0.0, 4.0]]))
+    >>> _strong_connections(A, 0.05).toarray().astype(int).tolist()
+    [[1, 1, 0], [1, 1, 0], [0, 0, 1]]
+    """
+    counts = np.zeros(A.shape[0] + 1, dtype=A.indptr.dtype)
+    magnitude = _diagonal_magnitudes(A.indptr, A.indices, A.data)
+    _strong_counts(A.indptr, A.indices, A.data, magnitude, theta * theta, counts[1:])
+    indptr = np.cumsum(counts, dtype=A.indptr.dtype)
+    indices = np.empty(int(indptr[-1]), dtype=A.indices.dtype)
+    _strong_fill(A.indptr, A.indices, A.data, magnitude, theta * theta, indptr, indices)
+    return sp.csr_array((np.ones(indices.size, dtype=bool), indices, indptr), shape=A.shape)
+
+
+def _one_norm(A):
+    """``||A||_1`` of a CSR matrix without the copy of A that ``scipy.sparse.linalg.norm``
+    makes (2 GB at 10^7 disc nodes, with the AMG hierarchy alive)."""
+    return float(_column_abs_sums(A.indices, A.data, A.shape[1]).max())
+
+
+@njit(cache=True)
+def _column_abs_sums(indices, data, n):
+    sums = np.zeros(n)
+    for k in range(indices.size):
+        sums[indices[k]] += abs(data[k])
+    return sums
+
+
+@njit(cache=True)
+def _diagonal_magnitudes(indptr, indices, data):
+    """|a_ii| of every row (duplicates summed, as pyamg does)."""
+    magnitude = np.zeros(indptr.size - 1)
+    for i in range(indptr.size - 1):
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] == i:
+                magnitude[i] += data[k]
+        magnitude[i] = abs(magnitude[i])
+    return magnitude
+
+
+@njit(cache=True)
+def _is_strong(i, j, value, magnitude, theta2):
+    return i == j or value * value >= theta2 * magnitude[i] * magnitude[j]
+
+
+@njit(cache=True)
+def _strong_counts(indptr, indices, data, magnitude, theta2, counts):
+    for i in range(indptr.size - 1):
+        for k in range(indptr[i], indptr[i + 1]):
+            if _is_strong(i, indices[k], data[k], magnitude, theta2):
+                counts[i] += 1
+
+
+@njit(cache=True)
+def _strong_fill(indptr, indices, data, magnitude, theta2, out_indptr, out_indices):
+    for i in range(indptr.size - 1):
+        at = out_indptr[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            if _is_strong(i, indices[k], data[k], magnitude, theta2):
+                out_indices[at] = indices[k]
+                at += 1
+
+
 def _direct(A, rhs):
     try:
         lu = spla.splu(A.tocsc())
     except RuntimeError as exc:   # SuperLU: "Factor is exactly singular"
-        return np.full(A.shape[0], np.nan), "direct", 0, np.inf, f" ({exc})"
+        return np.full(A.shape[0], np.nan), "direct", 0, np.inf, f" ({exc})", 0.0
     x = lu.solve(rhs)
     if not np.all(np.isfinite(x)):
-        return x, "direct", 0, np.inf, ""
+        return x, "direct", 0, np.inf, "", 0.0
     inverse = spla.LinearOperator(A.shape, matvec=lu.solve, rmatvec=lambda v: lu.solve(v, "T"),
                                   dtype=float)
-    return x, "direct", 0, spla.onenormest(inverse) * spla.norm(A, 1), ""
+    return x, "direct", 0, spla.onenormest(inverse) * _one_norm(A), "", 0.0
 
 
 def _amg(A, rhs, rtol, maxiter):
-    import pyamg  # imported here: only large systems need it
+    """BiCGStab with the :func:`amg_hierarchy` to ``rtol``, then on to the
+    :func:`discretisation_target` in rounds of :data:`CONTINUATION_ITERATIONS` until it is
+    reached, the residual stagnates or ``maxiter`` iterations are spent."""
+    hierarchy, kind = amg_hierarchy(A)
+    preconditioner = _single_precision_cycle(hierarchy)
+    del hierarchy   # the cycle has its own copy, in single precision
+    norm_rhs = np.linalg.norm(rhs)
+    x, used, residual = _bicgstab(A, preconditioner, rhs, None, rtol, maxiter, norm_rhs)
+    target = rtol
+    if np.all(np.isfinite(x)) and norm_rhs > 0:
+        lower_bound = _one_norm(A) * np.abs(x).sum() / np.abs(rhs).sum()
+        target = discretisation_target(rtol, A.shape[0], lower_bound)
+    # each round either reaches the target, reduces the residual tenfold, or ends the loop
+    for _ in range(maxiter):
+        if not (residual > target and used < maxiter):
+            break
+        x, more, reached = _bicgstab(A, preconditioner, rhs, x, target,
+                                     min(CONTINUATION_ITERATIONS, maxiter - used), norm_rhs)
+        used += more
+        stalled = not reached <= 0.1 * residual
+        residual = reached
+        if stalled:
+            break
+    return x, kind, used, 0.0, "", target
+
+
+def _single_precision_cycle(hierarchy):
+    """One V-cycle of ``hierarchy`` in single precision, as a preconditioner of
+    double-precision vectors.
+
+    The cycle moves half the bytes, and the Krylov iteration around it, in double
+    precision, still reaches residuals of 1e-14 (a preconditioner is only ever an
+    approximate inverse: a cycle removes about nine tenths of the error). Measured side
+    by side, medians of 3: 4.1 s instead of 5.4 s on the 10^6-node grid, 11.8 s instead of
+    14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals.
+    """
+    import scipy.sparse.linalg as linalg
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    levels = []
+    for level in hierarchy.levels:
+        single = MultilevelSolver.Level()
+        single.A = _in_single_precision(level.A)
+        if hasattr(level, "P"):
+            single.P, single.R = _in_single_precision(level.P), _in_single_precision(level.R)
+        levels.append(single)
+    cycle = MultilevelSolver(levels, coarse_solver="splu")
+    change_smoothers(cycle, _SWEEPS["presmoother"], _SWEEPS["postsmoother"])
+
+    def apply(v):
+        return cycle.solve(v.astype(np.float32), maxiter=1, cycle="V", tol=1e-30).astype(float)
+
+    n = hierarchy.levels[0].A.shape[0]
+    return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
+
+
+def _in_single_precision(matrix):
+    """A CSR copy of ``matrix`` with float32 values, sharing its index arrays where it is
+    CSR already."""
+    matrix = sp.csr_array(matrix)
+    return sp.csr_array((matrix.data.astype(np.float32), matrix.indices, matrix.indptr),
+                        shape=matrix.shape)
+
+
+def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
+    """pyamg's preconditioned BiCGStab from ``x0`` to relative residual ``rtol``; returns
+    the iterate, the iterations and its relative residual as pyamg measured it."""
+    from pyamg.krylov import bicgstab
 
     residuals = []
-    if _m_matrix_signs(A):
-        # direct interpolation, and one forward Gauss-Seidel sweep before and one backward
-        # after: at 10^6 nodes setup + solve took 2.5 s instead of 3.0 s with pyamg's
-        # defaults (classical interpolation, symmetric sweeps), for one more iteration
-        kind, hierarchy = "amg-rs", pyamg.ruge_stuben_solver(
-            A, max_coarse=AMG_MAX_COARSE, interpolation="direct",
-            presmoother=("gauss_seidel", {"sweep": "forward"}),
-            postsmoother=("gauss_seidel", {"sweep": "backward"}))
-    else:
-        kind, hierarchy = "amg-sa", pyamg.smoothed_aggregation_solver(
-            A, symmetry="nonsymmetric", max_coarse=AMG_MAX_COARSE)
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
-        x = hierarchy.solve(rhs, tol=rtol, maxiter=maxiter, accel="bicgstab",
-                            residuals=residuals)
-    return x, kind, max(len(residuals) - 1, 0), 0.0, ""
+        x, _ = bicgstab(A, rhs, x0=x0, tol=rtol, maxiter=maxiter, M=preconditioner,
+                        residuals=residuals)
+    reached = residuals[-1] / norm_rhs if residuals and norm_rhs > 0 else 0.0
+    return x, max(len(residuals) - 1, 0), reached
 
 
-def _checked(A, rhs, x, kind, iterations, condition, detail, max_residual):
+def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):
     """The solution and its SolveInfo, or SolveError if it cannot be vouched for."""
     finite = bool(np.all(np.isfinite(x)))
     norm_rhs = np.abs(rhs).sum()
     if finite and norm_rhs > 0:
         with np.errstate(over="ignore"):
             residual = float(np.linalg.norm(A @ x - rhs) / np.linalg.norm(rhs))
-            lower_bound = float(spla.norm(A, 1) * np.abs(x).sum() / norm_rhs)
+            lower_bound = float(_one_norm(A) * np.abs(x).sum() / norm_rhs)
     else:
         residual, lower_bound = (0.0, 0.0) if finite else (np.inf, np.inf)
     estimate = kind == "direct"
     info = SolveInfo(kind, iterations, residual, float(max(condition, lower_bound)),
-                     "estimate" if estimate else "lower bound")
+                     "estimate" if estimate else "lower bound", target)
     if not finite:
         raise SolveError(f"the {kind} solve returned non-finite values{detail}: the collocation "
                          "matrix is singular", info)

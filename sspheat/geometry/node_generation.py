@@ -47,8 +47,9 @@ DIRTY_REACH = 4.0
 exclusion radii of the nodes just added."""
 MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
-MAX_NODES = 10 ** 7
-"""Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2)."""
+MAX_NODES = 2 * 10 ** 7
+"""Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2): twice
+the performance study's largest size, 10^7 nodes of the unit disc."""
 MIN_SPACING_ULPS = 2 ** 16
 """Smallest spacing, in units in the last place of the domain's largest coordinate: below
 it floating point cannot place nodes distinctly (a disc of radius 1 at x = 1e15, where
@@ -238,7 +239,28 @@ def _interior_nodes(domain, spacing, fixed, fixed_spacing, probes, probe_spacing
         since = grid.count
         if not grid.add(candidates, candidate_spacing).any():
             break
-    return grid.points[len(fixed):grid.count]
+    return _in_cell_order(grid.points[len(fixed):grid.count])
+
+
+def _in_cell_order(points):
+    """The points sorted by square cells of about one point each, row by row of cells.
+
+    The first pass accepts nodes in a random order; in that order the neighbours of a node
+    lie anywhere in memory, and every later step that visits them (neighbour search,
+    weights, the sparse matrix's products and Gauss-Seidel sweeps) waits on the memory. In
+    cell order they lie close, as on a grid: on 10^6 scattered nodes of the disc, the AMG
+    solve took 16 s of CPU instead of 73 s.
+    """
+    if len(points) < 2:
+        return points
+    origin = points.min(axis=0)
+    extent = points.max(axis=0) - origin
+    cell = float(max(np.sqrt(extent[0] * extent[1] / len(points)), extent.max() / len(points)))
+    if cell == 0.0:
+        return points
+    shape = (int(extent[0] // cell) + 1, int(extent[1] // cell) + 1)
+    order, _ = sort_into_cells(points, origin, cell, *shape)
+    return points[order]
 
 
 def _gap_candidates(domain, spacing, grid, since, rng):
