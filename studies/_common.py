@@ -33,7 +33,9 @@ PAPER_GRIDS = [(5, 10), (9, 18), (17, 37)]
 SUPPORT_FACTOR = DEFAULT_SUPPORT_FACTOR
 """The paper's scaling factor d = 2 (support radius 2Δ, h = Δ), which it finds optimal."""
 MAX_GRID_NODES = 4_000_000
-"""The largest grid a study accepts: the largest size of the performance study."""
+"""The largest grid the ``--grids`` option of a study accepts (studies.performance makes its
+own grids, to 10^7 nodes): a convergence or sweep case of 4x10^6 nodes solves in about a
+minute, and a grid list is meant for many such cases."""
 MAX_RUN_NODES = 30_000_000
 """Most nodes the cases of one run may hold together (each solve or timed build counts its
 nodes): about 3 times the default support sweep's timings, an hour or so on 2 cores."""

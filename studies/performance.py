@@ -26,7 +26,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -317,7 +317,9 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case, curved_me
     (most likely killed for running out of memory), whose method is then not tried at larger
     sizes; the study goes on. A case is not run (and its row says why) when its peer is not
     installed, when its estimated peak memory exceeds :data:`MEMORY_FRACTION` of the memory
-    available, or when its repeats are expected to take more than :data:`CASE_SECONDS`.
+    available, or when one run is expected to take more than :data:`CASE_SECONDS` (a case
+    gets fewer than ``repeats`` runs where they would take longer together:
+    :func:`with_planned_repeats`; its ``repeats`` column says how many it had).
     """
     from tqdm import tqdm
 
@@ -328,6 +330,7 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case, curved_me
     rows, failed = [], {}
     for case in tqdm(cases, desc="performance", disable=None if progress else True,
                      leave=False):
+        case = with_planned_repeats(rows, case)
         columns = dict(case.columns(), estimated_peak_mb=estimated_peak_mb(case.method,
                                                                             case.nodes))
         reason = _reason_not_to_run(case, failed, rows, columns["estimated_peak_mb"])
@@ -364,6 +367,24 @@ def _reason_not_to_run(case, failed, rows, estimate):
                 f"(extrapolated from its smaller sizes), above the {CASE_SECONDS:.0f} s a case "
                 "may take")
     return None
+
+
+def with_planned_repeats(rows, case):
+    """``case`` with as many of its repeats as are expected to fit in :data:`CASE_SECONDS`
+    together, at least one (at 10^7 nodes one run is the measurement; a case whose single
+    run is expected to take longer is then not run).
+
+    >>> rows = [dict(method="ssph", variant="rsgf", solver_setting="auto", domain="disc",
+    ...              nodes=n, end_to_end_seconds=t) for n, t in ((1e6, 30.0), (4e6, 130.0))]
+    >>> with_planned_repeats(rows, Case("ssph-rsgf", 1e7, 3, "disc")).repeats
+    2
+    >>> with_planned_repeats(rows, Case("ssph-rsgf", 1e6, 3, "disc")).repeats
+    3
+    """
+    one = extrapolated_seconds(rows, replace(case, repeats=1))
+    if one <= 0:
+        return case
+    return replace(case, repeats=max(1, min(case.repeats, int(CASE_SECONDS // one))))
 
 
 def extrapolated_seconds(rows, case):
@@ -486,6 +507,57 @@ def ratios(frame):
                              "ratio to best FEM P1", "NGSolve P1 end to end (s)",
                              "ratio to NGSolve", "peak RSS (MB)"], rows) + [""]
     return lines
+
+
+PEAK_TARGET_MB = 10 * 1024
+"""Peak RSS of SSPH at 10^7 nodes: at most 10 GB (issue 12)."""
+EXPONENT_TARGET = 1.1
+"""Fitted end-to-end growth exponent of SSPH from 10^5 to 10^7 nodes: at most 1.1 (issue 12)."""
+
+
+def goals(frame):
+    """The issue-12 goals, each said met or not met from this run's rows: SSPH at about 10^7
+    nodes within :data:`PEAK_TARGET_MB`, its growth exponent over 10^5-10^7 at most
+    :data:`EXPONENT_TARGET`, and at 10^6 nodes end to end within :data:`RATIO_TARGET` of FEM
+    P1's best. A goal this run has no rows for is said not checked."""
+    def verdict(ok):
+        return "met" if ok else "**not met**"
+
+    rows = []
+    exponents = {tuple(getattr(r, c) for c in GROUP): r
+                 for r in growth_exponents(frame, windows=(WINDOWS[-1],)).itertuples()}
+    for key, g in frame[frame.method == "ssph"].groupby(GROUP, sort=False):
+        top = g[g.nodes >= 0.9e7]
+        if top.empty:
+            rows.append([name(*key), "peak RSS at 10^7 nodes", "not checked (no finished "
+                         "case of 10^7 nodes in this run)"])
+        else:
+            peak = top.peak_rss_mb.max()
+            rows.append([name(*key), "peak RSS at 10^7 nodes",
+                         f"{verdict(peak <= PEAK_TARGET_MB)}: {peak / 1024:.2f} GB "
+                         f"(target ≤ {PEAK_TARGET_MB / 1024:.0f} GB)"])
+        fit = exponents.get(key)
+        if fit is None or top.empty:
+            rows.append([name(*key), "growth exponent 10^5–10^7", "not checked (the run did "
+                         "not reach both ends)"])
+        else:
+            rows.append([name(*key), "growth exponent 10^5–10^7",
+                         f"{verdict(fit.total <= EXPONENT_TARGET)}: {fit.total:.2f} over "
+                         f"{fit.nodes} nodes (target ≤ {EXPONENT_TARGET})"])
+    rect = frame[(frame.domain == "rectangle") & (frame.nodes >= 0.9e6) & (frame.nodes <= 1.1e6)]
+    fem = rect[(rect.method == "fem") & (rect.variant == "P1")]
+    for r in rect[rect.method == "ssph"].itertuples():
+        if fem.empty:
+            rows.append([_name(r), "10^6 nodes against FEM P1", "not checked (no FEM P1 row)"])
+            continue
+        ratio = r.end_to_end_seconds / fem.end_to_end_seconds.min()
+        rows.append([_name(r), "10^6 nodes against FEM P1",
+                     f"{verdict(ratio <= RATIO_TARGET)}: {ratio:.2f} of FEM P1's best end to "
+                     f"end (target ≤ {RATIO_TARGET})"])
+    if not rows:
+        return []
+    return (["## Goals of issue 12", ""]
+            + markdown_table(["method", "goal", "this run"], rows) + [""])
 
 
 def solver_agreement(frame):
@@ -721,6 +793,7 @@ def report(frame, out, solvers_frame=None):
         f"largest size: {first}.",
         "",
     ]
+    lines += goals(frame)
     lines += ratios(frame)
     lines += solver_agreement(frame)
     lines += solver_lines(solvers_frame)

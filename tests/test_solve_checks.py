@@ -405,3 +405,17 @@ def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
         hierarchy.solve(rhs, tol=1e-10, maxiter=100, accel="bicgstab", residuals=residuals)
         iterations.append(len(residuals) - 1)
     assert abs(iterations[0] - iterations[1]) <= 1 and iterations[0] <= 12, iterations
+
+
+def test_the_direct_condition_estimate_is_reproducible_and_leaves_numpy_random_alone():
+    nodes = sspheat.perturbed_grid(30, 30)
+    estimates = []
+    for seed in (1, 2):
+        np.random.seed(seed)
+        sol = sspheat.solve_poisson(nodes, lambda x, y: 1 + 0 * x, lambda x, y: 0 * x,
+                                    solver="direct")
+        estimates.append(sol.solve_info.condition)
+        after = np.random.random()
+        np.random.seed(seed)
+        assert after == np.random.random()   # the global generator went on as if untouched
+    assert estimates[0] == estimates[1]

@@ -140,6 +140,35 @@ def test_performance_does_not_run_a_case_expected_to_take_too_long(monkeypatch):
     assert "expected to take 10 s" in frame.failure[2]
 
 
+def test_performance_runs_fewer_repeats_where_all_would_take_too_long(monkeypatch):
+    monkeypatch.setattr(performance, "CASE_SECONDS", 25.0)
+    frame = performance.run_study([1e3, 3e3, 1e4], ["ssph-rgf"], repeats=3, progress=False,
+                                  worker=_quick_row)
+    # 1 s and 3 s per run, three of each fit; 10^4 nodes take about 10 s a run: two fit
+    assert frame.repeats.tolist() == [3, 3, 2] and frame.failure.isna().all()
+
+
+def _goal_rows(seconds_at_1e7, peak_mb):
+    rows = [dict(method="fem", variant="P1", solver_setting="amg", domain="rectangle",
+                 nodes=1e6, end_to_end_seconds=20.0, setup_seconds=10.0, peak_rss_mb=2500.0)]
+    for n, t, peak in ((1e5, 0.4, 300.0), (1e6, 4.0, 1000.0), (1e7, seconds_at_1e7, peak_mb)):
+        rows.append(dict(method="ssph", variant="rsgf", solver_setting="amg",
+                         domain="rectangle", nodes=n, end_to_end_seconds=t,
+                         setup_seconds=t / 2, peak_rss_mb=peak))
+    return pd.DataFrame(rows)
+
+
+def test_performance_goals_say_met_or_not_met_from_the_rows():
+    met = "\n".join(performance.goals(_goal_rows(48.0, 8000.0)))
+    assert "| SSPH RSGF (amg) | peak RSS at 10^7 nodes | met: 7.81 GB" in met
+    assert "| growth exponent 10^5–10^7 | met: 1.04 over 100,000–10,000,000 nodes" in met
+    assert "| 10^6 nodes against FEM P1 | met: 0.20 of FEM P1's best" in met
+    missed = "\n".join(performance.goals(_goal_rows(80.0, 11000.0)))
+    assert "peak RSS at 10^7 nodes | **not met**: 10.74 GB" in missed
+    assert "growth exponent 10^5–10^7 | **not met**: 1.15" in missed
+    assert "not checked" in "\n".join(performance.goals(_goal_rows(48.0, 8000.0)[:3]))
+
+
 def _dies_above_2000_nodes(case):
     if case.nodes > 2000:
         os._exit(137)   # as a process killed by the kernel for running out of memory

@@ -583,9 +583,12 @@ def solve_poisson(nodes, source, boundary=None, *, boundary_rows="nodal",
     particles, with_ghost = (ghost_particles(nodes, flux) if flux_rows == "ghost" and flux.size
                              else (nodes, flux[:0]))
     pde = np.sort(np.concatenate([interior, with_ghost])) if with_ghost.size else interior
-    # the rows are in normalised coordinates, where a k-th derivative is scale^k times larger
-    sourced = np.union1d(pde, flux) if flux_rows == "constrained" else pde
+    # the constrained flux rows need the source at their nodes too (a sort: np.union1d's
+    # hashing took 0.3 s at 10^6 nodes even with no flux node)
+    sourced = (np.sort(np.concatenate([pde, flux])) if flux_rows == "constrained" and flux.size
+               else pde)
     p_sourced = forcing_values(source, nodes, sourced, forcing, settings)
+    # the rows are in normalised coordinates, where a k-th derivative is scale^k times larger
     p = _scaled(p_sourced[np.searchsorted(sourced, pde)], nodes.scale, 2, "the source")
     g = _scaled(parts.g, nodes.scale, 1, "the Neumann / Robin data")
     laplacian, (L,) = node_rows(particles, nodes, pde, ("laplacian",), settings)

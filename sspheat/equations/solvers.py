@@ -366,7 +366,23 @@ def _direct(A, rhs):
         return x, "direct", 0, np.inf, "", 0.0
     inverse = spla.LinearOperator(A.shape, matvec=lu.solve, rmatvec=lambda v: lu.solve(v, "T"),
                                   dtype=float)
-    return x, "direct", 0, spla.onenormest(inverse) * _one_norm(A), "", 0.0
+    return x, "direct", 0, _seeded_norm_estimate(inverse) * _one_norm(A), "", 0.0
+
+
+CONDITION_SEED = 0
+"""Seed of the random start vectors of the estimate of ``||A^-1||_1``."""
+
+
+def _seeded_norm_estimate(operator):
+    """``scipy.sparse.linalg.onenormest(operator)`` from fixed start vectors: it draws them
+    from numpy's global generator, which made the condition column of the reports differ
+    from run to run; the generator's state is restored after."""
+    state = np.random.get_state()
+    np.random.seed(CONDITION_SEED)
+    try:
+        return spla.onenormest(operator)
+    finally:
+        np.random.set_state(state)
 
 
 def _amg(A, rhs, rtol, maxiter):
