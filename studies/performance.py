@@ -342,6 +342,9 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case, curved_me
         with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
             try:
                 rows.append(dict(columns, **pool.submit(attempt, worker, case).result()))
+                if str(rows[-1].get("failure", "")).startswith("MemoryError"):
+                    # as a killed process: a larger size would not fit either
+                    failed[case.method, case.domain] = case.nodes
             except BrokenProcessPool:
                 failed[case.method, case.domain] = case.nodes
                 rows.append(dict(columns, failure="its process died (most likely killed for "
@@ -358,8 +361,9 @@ def _reason_not_to_run(case, failed, rows, estimate):
         return missing
     budget = MEMORY_FRACTION * available_mb()
     if estimate > budget:
-        return (f"not run: its peak memory is estimated at {estimate / 1024:.1f} GB (measured "
-                f"per node at smaller sizes), above the {budget / 1024:.1f} GB available to it "
+        return (f"not run: its peak memory is estimated at {estimate / 1024:.1f} GB "
+                "(MEMORY_MODEL, measured on this project's machine), above the "
+                f"{budget / 1024:.1f} GB available to it "
                 f"({MEMORY_FRACTION:.0%} of the memory free when it was due)")
     seconds = extrapolated_seconds(rows, case)
     if seconds > CASE_SECONDS:
@@ -516,37 +520,47 @@ EXPONENT_TARGET = 1.1
 
 
 def goals(frame):
-    """The issue-12 goals, each said met or not met from this run's rows: SSPH at about 10^7
-    nodes within :data:`PEAK_TARGET_MB`, its growth exponent over 10^5-10^7 at most
+    """The issue-12 goals, each said met or not met from this run's rows (finished or not):
+    SSPH at about 10^7 nodes within :data:`PEAK_TARGET_MB`, its growth exponent over
+    10^5-10^7 (fitted from finished cases at both ends and between) at most
     :data:`EXPONENT_TARGET`, and at 10^6 nodes end to end within :data:`RATIO_TARGET` of FEM
-    P1's best. A goal this run has no rows for is said not checked."""
+    P1's best. A 10^7 case that failed or was not run misses its goals, saying why; a goal
+    this run has no rows for is said not checked."""
     def verdict(ok):
         return "met" if ok else "**not met**"
 
     rows = []
+    done = finished(frame)
     exponents = {tuple(getattr(r, c) for c in GROUP): r
-                 for r in growth_exponents(frame, windows=(WINDOWS[-1],)).itertuples()}
-    for key, g in frame[frame.method == "ssph"].groupby(GROUP, sort=False):
-        top = g[g.nodes >= 0.9e7]
+                 for r in growth_exponents(done, windows=(WINDOWS[-1],)).itertuples()}
+    # the goals are SSPH's with its scalable solver: SuperLU's fill is not linear in N
+    scalable = frame[(frame.method == "ssph") & (frame.solver_setting != "direct")]
+    for key, g in scalable.groupby(GROUP, sort=False):
+        largest = g[g.nodes >= 0.9e7]
+        top = largest[largest.failure.isna()]
+        low = g[(g.nodes >= 0.9e5) & (g.nodes <= 1.1e5) & g.failure.isna()]
         if top.empty:
-            rows.append([name(*key), "peak RSS at 10^7 nodes", "not checked (no finished "
-                         "case of 10^7 nodes in this run)"])
-        else:
-            peak = top.peak_rss_mb.max()
-            rows.append([name(*key), "peak RSS at 10^7 nodes",
-                         f"{verdict(peak <= PEAK_TARGET_MB)}: {peak / 1024:.2f} GB "
-                         f"(target ≤ {PEAK_TARGET_MB / 1024:.0f} GB)"])
+            why = ("not checked (no case of 10^7 nodes in this run)" if largest.empty else
+                   f"**not met**: {largest.failure.iloc[0]}")
+            rows += [[name(*key), "peak RSS at 10^7 nodes", why],
+                     [name(*key), "growth exponent 10^5–10^7", why]]
+            continue
+        peak = top.peak_rss_mb.max()
+        rows.append([name(*key), "peak RSS at 10^7 nodes",
+                     f"{verdict(peak <= PEAK_TARGET_MB)}: {peak / 1024:.2f} GB "
+                     f"(target ≤ {PEAK_TARGET_MB / 1024:.0f} GB)"])
         fit = exponents.get(key)
-        if fit is None or top.empty:
-            rows.append([name(*key), "growth exponent 10^5–10^7", "not checked (the run did "
-                         "not reach both ends)"])
+        if fit is None or low.empty:
+            rows.append([name(*key), "growth exponent 10^5–10^7", "not checked (no finished "
+                         "case of 10^5 nodes in this run)"])
         else:
             rows.append([name(*key), "growth exponent 10^5–10^7",
                          f"{verdict(fit.total <= EXPONENT_TARGET)}: {fit.total:.2f} over "
                          f"{fit.nodes} nodes (target ≤ {EXPONENT_TARGET})"])
+    frame = done
     rect = frame[(frame.domain == "rectangle") & (frame.nodes >= 0.9e6) & (frame.nodes <= 1.1e6)]
     fem = rect[(rect.method == "fem") & (rect.variant == "P1")]
-    for r in rect[rect.method == "ssph"].itertuples():
+    for r in rect[(rect.method == "ssph") & (rect.solver_setting != "direct")].itertuples():
         if fem.empty:
             rows.append([_name(r), "10^6 nodes against FEM P1", "not checked (no FEM P1 row)"])
             continue
@@ -697,10 +711,14 @@ def solver_comparison(domain, nodes, repeats):
             rows.append(dict(row, note="not run: pypardiso is not installed"))
             continue
         runs = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            x, iterations, note = solve()
-            runs.append(time.perf_counter() - start)
+        try:
+            for _ in range(repeats):
+                start = time.perf_counter()
+                x, iterations, note = solve()
+                runs.append(time.perf_counter() - start)
+        except Exception as exc:   # one solver's failure is its row, not the comparison's end
+            rows.append(dict(row, note=f"failed: {type(exc).__name__}: {exc}"))
+            continue
         target = other if "RGF" in label else sol
         residual = np.linalg.norm(target.matrix @ x - target.rhs) / np.linalg.norm(target.rhs)
         direct = (solvers.solve_linear(target.matrix, target.rhs, "direct")[0]
@@ -728,6 +746,9 @@ def run_solver_comparison(nodes, repeats):
             except BrokenProcessPool:
                 rows.append(dict(domain=domain, nodes=nodes, note="its process died (most "
                                  "likely killed for running out of memory)"))
+            except Exception as exc:   # the system could not be built: the study goes on
+                rows.append(dict(domain=domain, nodes=nodes,
+                                 note=f"failed: {type(exc).__name__}: {exc}"))
     return pd.DataFrame(rows).reindex(columns=SOLVER_COLUMNS)
 
 
@@ -751,7 +772,7 @@ def solver_lines(solvers_frame):
 
 def report(frame, out, solvers_frame=None):
     """Write performance.md from the study's rows, finished and not."""
-    failures = frame[frame.failure.notna()]
+    everything, failures = frame, frame[frame.failure.notna()]
     frame = finished(frame)
     ssph = frame[frame.method == "ssph"]
     search = ", ".join(f"{kind} ({count} of {len(ssph)} SSPH cases)"
@@ -766,7 +787,8 @@ def report(frame, out, solvers_frame=None):
         f"({CURVED_PROBLEM}) on scattered nodes of the unit disc (sspheat.scattered_nodes, "
         "seed 0). Each case "
         "runs in a fresh process; times are medians over the repeats; peak RSS is the "
-        "process's maximum resident memory (it includes about 150 MB of imported libraries). "
+        "process's maximum resident memory (it includes about "
+        f"{BASELINE_MB:.0f} MB of Python and imported libraries). "
         "Setup and solve are those of every study's result contract (studies._measure): SSPH "
         "setup is search + weights + matrices + assembly, FEM setup mesh + basis + assembly. "
         "SSPH end to end starts from the coordinates (building the NodeSet, its neighbour "
@@ -793,7 +815,7 @@ def report(frame, out, solvers_frame=None):
         f"largest size: {first}.",
         "",
     ]
-    lines += goals(frame)
+    lines += goals(everything)
     lines += ratios(frame)
     lines += solver_agreement(frame)
     lines += solver_lines(solvers_frame)

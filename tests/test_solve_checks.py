@@ -407,15 +407,43 @@ def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     assert abs(iterations[0] - iterations[1]) <= 1 and iterations[0] <= 12, iterations
 
 
+def _random_system():
+    # a matrix whose unseeded onenormest estimates of ||A^-1|| differ with numpy's global
+    # seed (281, 284 and 291 over seeds 0-5)
+    return (sp.random(300, 300, density=0.02, random_state=4) + sp.eye(300)).tocsr()
+
+
 def test_the_direct_condition_estimate_is_reproducible_and_leaves_numpy_random_alone():
-    nodes = sspheat.perturbed_grid(30, 30)
+    A, b = _random_system(), np.ones(300)
     estimates = []
-    for seed in (1, 2):
+    for seed in range(6):
         np.random.seed(seed)
-        sol = sspheat.solve_poisson(nodes, lambda x, y: 1 + 0 * x, lambda x, y: 0 * x,
-                                    solver="direct")
-        estimates.append(sol.solve_info.condition)
+        estimates.append(solve_linear(A, b, "direct")[1].condition)
         after = np.random.random()
         np.random.seed(seed)
         assert after == np.random.random()   # the global generator went on as if untouched
-    assert estimates[0] == estimates[1]
+    assert len(set(estimates)) == 1
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-36, 1e35, 1e300])
+def test_amg_solves_data_of_any_magnitude_as_the_direct_solver(scale):
+    # the V-cycle runs in float32 (range 1e-38..3e38) and norms square the entries
+    nodes = sspheat.uniform_grid(41, 41)
+    solutions = [sspheat.solve_poisson(nodes, lambda x, y: scale * (x * x + y * y) * np.exp(x * y),
+                                       lambda x, y: scale * np.exp(x * y), solver=solver)
+                 for solver in ("direct", "amg")]
+    direct, amg = (s.temperature / scale for s in solutions)
+    assert np.all(np.isfinite(amg)) and np.max(np.abs(amg - direct)) < 1e-9 * np.abs(direct).max()
+
+
+def test_an_amg_solve_that_ends_far_above_its_target_warns():
+    # a nearly singular Laplacian (Neumann-like ends, one stray entry): residual 5e-10 at the
+    # end against a target of 1e-13; returned (below 10 rtol), with a warning
+    n = 40
+    one = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n)).tolil()
+    one[0, 0] = one[-1, -1] = 1
+    A = (sp.kron(sp.eye(n), one) + sp.kron(one, sp.eye(n))
+         + sp.csr_matrix(([1e-3], ([0], [3])), shape=(n * n, n * n))).tocsr()
+    with pytest.warns(UserWarning, match="above 100 times the 1e-13"):
+        x, info = solve_linear(A, np.ones(n * n), "amg")
+    assert info.target == 1e-13 and 1e-11 < info.residual <= 1e-9

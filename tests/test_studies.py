@@ -148,13 +148,34 @@ def test_performance_runs_fewer_repeats_where_all_would_take_too_long(monkeypatc
     assert frame.repeats.tolist() == [3, 3, 2] and frame.failure.isna().all()
 
 
-def _goal_rows(seconds_at_1e7, peak_mb):
+def test_performance_solver_comparison_records_a_failing_solver_and_goes_on(monkeypatch):
+    from sspheat.equations import solvers
+
+    direct_only = solvers.solve_linear
+
+    def no_amg(A, rhs, solver="auto", **options):
+        if solver == "amg":
+            raise solvers.SolveError("AMG broke down (as a test)", None)
+        return direct_only(A, rhs, solver, **options)
+
+    monkeypatch.setattr(solvers, "solve_linear", no_amg)
+    rows = pd.DataFrame(performance.solver_comparison("rectangle", 1000, 1)).set_index("solver")
+    assert rows.note["library AMG (discretisation target)"] == (
+        "failed: SolveError: AMG broke down (as a test)")
+    assert rows.note["library AMG, RGF"].startswith("failed: SolveError")
+    assert rows.algebraic_over_discretisation["SuperLU"] == 0.0
+
+
+def _goal_rows(seconds_at_1e7, peak_mb, sizes=(1e5, 1e6, 1e7), failure=np.nan):
     rows = [dict(method="fem", variant="P1", solver_setting="amg", domain="rectangle",
-                 nodes=1e6, end_to_end_seconds=20.0, setup_seconds=10.0, peak_rss_mb=2500.0)]
-    for n, t, peak in ((1e5, 0.4, 300.0), (1e6, 4.0, 1000.0), (1e7, seconds_at_1e7, peak_mb)):
+                 nodes=1e6, end_to_end_seconds=20.0, setup_seconds=10.0, peak_rss_mb=2500.0,
+                 failure=np.nan)]
+    times = {1e5: 0.4, 4e6: 19.0, 1e6: 4.0, 1e7: seconds_at_1e7}
+    for n in sizes:
         rows.append(dict(method="ssph", variant="rsgf", solver_setting="amg",
-                         domain="rectangle", nodes=n, end_to_end_seconds=t,
-                         setup_seconds=t / 2, peak_rss_mb=peak))
+                         domain="rectangle", nodes=n, end_to_end_seconds=times[n],
+                         setup_seconds=times[n] / 2, peak_rss_mb=peak_mb if n == 1e7 else 500.0,
+                         failure=failure if n == 1e7 else np.nan))
     return pd.DataFrame(rows)
 
 
@@ -167,6 +188,24 @@ def test_performance_goals_say_met_or_not_met_from_the_rows():
     assert "peak RSS at 10^7 nodes | **not met**: 10.74 GB" in missed
     assert "growth exponent 10^5–10^7 | **not met**: 1.15" in missed
     assert "not checked" in "\n".join(performance.goals(_goal_rows(48.0, 8000.0)[:3]))
+    # two sizes near the top alone do not make a 10^5-10^7 exponent
+    near_top = "\n".join(performance.goals(_goal_rows(48.0, 8000.0, sizes=(4e6, 1e7))))
+    assert "growth exponent 10^5–10^7 | not checked (no finished case of 10^5" in near_top
+    died = "\n".join(performance.goals(_goal_rows(np.nan, np.nan, failure="its process died")))
+    assert "peak RSS at 10^7 nodes | **not met**: its process died" in died
+
+
+def _out_of_memory_above_2000_nodes(case):
+    if case.nodes > 2000:
+        raise MemoryError("Unable to allocate 7.6 GiB")
+    return _quick_row(case)
+
+
+def test_performance_tries_no_larger_size_after_a_memory_error():
+    frame = performance.run_study([1e3, 3e3, 1e4], ["ssph-rgf"], repeats=1, progress=False,
+                                  worker=_out_of_memory_above_2000_nodes)
+    assert frame.failure[1] == "MemoryError: Unable to allocate 7.6 GiB"
+    assert frame.failure[2] == "not run: failed at 3,003 nodes"
 
 
 def _dies_above_2000_nodes(case):

@@ -14,9 +14,9 @@ AMG above.
 An AMG solve stops at ``rtol`` or, on large systems, later: where ``rtol``
 would let the algebraic error approach the discretisation error, it goes on
 to the residual :func:`discretisation_target` sets from the system's size and
-condition (a fixed rtol of 1e-10 left an algebraic error of 2.5 % of the
-discretisation error on 10^6 scattered nodes of the disc, and would exceed it
-at 10^7).
+condition (a fixed rtol of 1e-10 left an algebraic error of more than 1 % of the
+discretisation error on 10^6 scattered nodes of the disc, see
+:data:`DISCRETISATION_FRACTION`, and would exceed it at 10^7).
 
 Every solve checks its result before returning it: finite values, a relative
 residual within :data:`MAX_DIRECT_RESIDUAL` (direct) or ``10 * rtol`` (AMG),
@@ -61,6 +61,10 @@ CONTINUATION_ITERATIONS = 4
 """Iterations per round when an AMG solve goes on from ``rtol`` to the discretisation
 target: a round that does not reduce the residual tenfold ends the solve (stagnation at
 round-off), so a target that cannot be reached costs one round."""
+TARGET_SLACK = 100.0
+"""An AMG solve that ends above this many times its :func:`discretisation_target` warns
+(round-off can hold the residual a little above a target at the floor; the measured solves
+ended below it: 8e-14 on 10^7 scattered disc nodes for a target of 1e-13)."""
 WARN_RTOL = 1e-8
 """AMG tolerances above this get a warning: at 10^6 nodes rtol = 1e-8 already left an
 algebraic error of 0.6 % of the discretisation error, and rtol = 10 gave a 79 % error."""
@@ -116,6 +120,11 @@ def discretisation_target(rtol, unknowns, condition):
     eta = :data:`DISCRETISATION_FRACTION`, measured to keep the algebraic error
     below 1e-4 of the discretisation error (``condition`` is the lower bound
     ``||A||_1 ||x||_1 / ||b||_1`` of the solution at ``rtol``).
+
+    The ``1 / unknowns`` is that of second order. At order 4 the error falls like
+    ``unknowns^-2``, so on large systems the target keeps a larger fraction than ``eta``
+    (order 4 starts from rtol 1e-12, measured up to 51,000 nodes: docs/orders.md). From
+    about 10^7 unknowns the floor binds (the disc's wanted residual is about 7e-15 there).
 
     >>> discretisation_target(1e-10, 10_000, 100.0)   # small systems keep rtol
     1e-10
@@ -392,24 +401,61 @@ def _amg(A, rhs, rtol, maxiter):
     hierarchy, kind = amg_hierarchy(A)
     preconditioner = _single_precision_cycle(hierarchy)
     del hierarchy   # the cycle has its own copy, in single precision
+    # pyamg squares the entries of its vectors in norms: solved for rhs scaled near 1 (by a
+    # power of two, which changes no digit), data of 1e-300 or 1e300 solve alike
+    scale = _unit_scale(rhs)
+    x, used, target = _preconditioned_solve(A, scale * rhs, rtol, maxiter, preconditioner)
+    return x / scale, kind, used, 0.0, "", target
+
+
+def _preconditioned_solve(A, rhs, rtol, maxiter, preconditioner):
+    """The iterate, iterations and target of :func:`_amg`'s BiCGStab rounds."""
     norm_rhs = np.linalg.norm(rhs)
     x, used, residual = _bicgstab(A, preconditioner, rhs, None, rtol, maxiter, norm_rhs)
     target = rtol
     if np.all(np.isfinite(x)) and norm_rhs > 0:
         lower_bound = _one_norm(A) * np.abs(x).sum() / np.abs(rhs).sum()
         target = discretisation_target(rtol, A.shape[0], lower_bound)
-    # each round either reaches the target, reduces the residual tenfold, or ends the loop
+        # BiCGStab's recurrence can drift from the true residual on ill-conditioned systems:
+        # the rounds decide on the true one
+        residual = _true_residual(A, x, rhs)
+    # each round either reaches the target, reduces the residual tenfold, or ends the loop;
+    # a round that does worse (a breakdown, NaN) leaves the iterate it started from
     for _ in range(maxiter):
         if not (residual > target and used < maxiter):
             break
-        x, more, reached = _bicgstab(A, preconditioner, rhs, x, target,
-                                     min(CONTINUATION_ITERATIONS, maxiter - used), norm_rhs)
+        candidate, more, _ = _bicgstab(A, preconditioner, rhs, x, target,
+                                       min(CONTINUATION_ITERATIONS, maxiter - used), norm_rhs)
         used += more
+        reached = _true_residual(A, candidate, rhs)
+        if reached < residual:
+            x = candidate
         stalled = not reached <= 0.1 * residual
-        residual = reached
+        residual = min(residual, reached)
         if stalled:
             break
-    return x, kind, used, 0.0, "", target
+    if TARGET_SLACK * target < residual <= 10 * rtol:   # above 10 rtol, _checked refuses it
+        warn_caller(f"the AMG solve stopped at a relative residual of {residual:.2g}, above "
+                    f"{TARGET_SLACK:g} times the {target:.2g} that keeps the algebraic error "
+                    "far below the discretisation error (discretisation_target); the system may "
+                    "be nearly singular: compare with solver='direct'")
+    return x, used, target
+
+
+def _true_residual(A, x, rhs):
+    """``||rhs - A x|| / ||rhs||`` (inf where x is not finite), both norms of the vectors
+    divided by their largest entry: squared, values above 1e154 overflow."""
+    if not np.all(np.isfinite(x)):
+        return np.inf
+    return _norm(rhs - A @ x) / _norm(rhs)
+
+
+def _norm(v):
+    """The 2-norm of ``v`` without overflow or underflow in its squares."""
+    largest = float(np.abs(v).max()) if v.size else 0.0
+    if not 0 < largest < np.inf:
+        return largest
+    return float(np.linalg.norm(v / largest)) * largest
 
 
 def _single_precision_cycle(hierarchy):
@@ -437,10 +483,28 @@ def _single_precision_cycle(hierarchy):
     change_smoothers(cycle, _SWEEPS["presmoother"], _SWEEPS["postsmoother"])
 
     def apply(v):
-        return cycle.solve(v.astype(np.float32), maxiter=1, cycle="V", tol=1e-30).astype(float)
+        # the cycle is linear: scaled near 1, any vector a double holds fits float32's range
+        # (1e-38..3e38)
+        scale = _unit_scale(v)
+        single = (scale * v).astype(np.float32)
+        return cycle.solve(single, maxiter=1, cycle="V", tol=1e-30).astype(float) / scale
 
     n = hierarchy.levels[0].A.shape[0]
     return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
+
+
+def _unit_scale(v):
+    """A power of two s with the largest ``|s v|`` in [0.5, 1) (1 if v is zero or not
+    finite): multiplying by it is exact, so a linear solve of ``s v`` is that of ``v``,
+    digit for digit, unless ``v`` is beyond the range of the arithmetic.
+
+    >>> _unit_scale(np.array([3e300, -1.0])) * 3e300 < 1, _unit_scale(np.zeros(2))
+    (True, 1.0)
+    """
+    largest = float(np.abs(v).max()) if v.size else 0.0
+    if not 0 < largest < np.inf:
+        return 1.0
+    return float(np.ldexp(1.0, -int(np.frexp(largest)[1])))
 
 
 def _in_single_precision(matrix):
@@ -470,7 +534,7 @@ def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residua
     norm_rhs = np.abs(rhs).sum()
     if finite and norm_rhs > 0:
         with np.errstate(over="ignore"):
-            residual = float(np.linalg.norm(A @ x - rhs) / np.linalg.norm(rhs))
+            residual = _true_residual(A, x, rhs)
             lower_bound = float(_one_norm(A) * np.abs(x).sum() / norm_rhs)
     else:
         residual, lower_bound = (0.0, 0.0) if finite else (np.inf, np.inf)
