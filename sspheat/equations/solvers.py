@@ -452,10 +452,8 @@ def _true_residual(A, x, rhs):
 
 def _norm(v):
     """The 2-norm of ``v`` without overflow or underflow in its squares."""
-    largest = float(np.abs(v).max()) if v.size else 0.0
-    if not 0 < largest < np.inf:
-        return largest
-    return float(np.linalg.norm(v / largest)) * largest
+    scale = _unit_scale(v)
+    return float(np.linalg.norm(scale * v)) / scale
 
 
 def _single_precision_cycle(hierarchy):
@@ -495,16 +493,19 @@ def _single_precision_cycle(hierarchy):
 
 def _unit_scale(v):
     """A power of two s with the largest ``|s v|`` in [0.5, 1) (1 if v is zero or not
-    finite): multiplying by it is exact, so a linear solve of ``s v`` is that of ``v``,
-    digit for digit, unless ``v`` is beyond the range of the arithmetic.
+    finite; at most 2^1023, which leaves subnormal v below 0.5 but normal): multiplying by
+    it is exact, so a linear solve of ``s v`` is that of ``v``, digit for digit, unless
+    ``v`` is beyond the range of the arithmetic.
 
     >>> _unit_scale(np.array([3e300, -1.0])) * 3e300 < 1, _unit_scale(np.zeros(2))
     (True, 1.0)
+    >>> bool(np.isfinite(_unit_scale(np.array([1e-315]))))
+    True
     """
     largest = float(np.abs(v).max()) if v.size else 0.0
     if not 0 < largest < np.inf:
         return 1.0
-    return float(np.ldexp(1.0, -int(np.frexp(largest)[1])))
+    return float(np.ldexp(1.0, min(-int(np.frexp(largest)[1]), 1023)))
 
 
 def _in_single_precision(matrix):
