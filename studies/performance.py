@@ -798,7 +798,8 @@ def report(frame, out, solvers_frame=None):
         "nodes). The "
         "error is measured at the nodes by the common measuring step. "
         f"Neighbour search structure used: {search}. AMG: SSPH Ruge–Stüben (grids) or smoothed "
-        "aggregation (scattered nodes), its V-cycle in single precision, + BiCGStab to "
+        "aggregation (scattered nodes), built by sspheat.equations.multigrid from pyamg's kernels, "
+        "its V-cycle in single precision, + BiCGStab to "
         "relative residual 1e-10 and on to the discretisation target "
         "(sspheat.equations.solvers.discretisation_target); FEM "
         "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2). NGSolve (an optional peer, "
@@ -807,8 +808,10 @@ def report(frame, out, solvers_frame=None):
         "studies.performance.NGSOLVE_PRECONDITIONER).",
         "",
         f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "
-        "(numba `prange`) and NGSolve use every core; scikit-fem's assembly, SuperLU and "
-        "pyamg run on one, and so does the SSPH solve (pyamg). Before a case runs, its peak "
+        "(numba `prange`) and NGSolve use every core, and so do the SSPH solve's matrix-vector "
+        "products (BiCGStab's, and the V-cycle's residuals and prolongations); its hierarchy "
+        "setup and Gauss-Seidel sweeps (pyamg's kernels), scikit-fem's assembly, SuperLU and "
+        "pyamg run on one. Before a case runs, its peak "
         f"memory is estimated and compared with {MEMORY_FRACTION:.0%} of the memory then "
         f"available, and its time extrapolated and compared with {CASE_SECONDS:.0f} s: cases "
         "beyond either are listed below as not run, with the estimate. First runs at the "

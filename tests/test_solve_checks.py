@@ -383,18 +383,19 @@ def test_the_discretisation_target_never_loosens_rtol_and_has_a_floor():
 def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     import pyamg
 
-    from sspheat.equations import solvers
+    from sspheat.equations import multigrid
 
     p = problems.disc_exp_xy()
     sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
                                 p.dirichlet, solver="direct")
     A, rhs = sol.matrix, sol.rhs
-    assert not solvers._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
-    ours = solvers._aggregation_hierarchy(A)
+    assert not multigrid._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
+    ours = multigrid._aggregation_hierarchy(A)
     theirs = pyamg.smoothed_aggregation_solver(
-        A, symmetry="symmetric", strength=("symmetric", {"theta": solvers.AGGREGATION_THRESHOLD}),
+        A, symmetry="symmetric",
+        strength=("symmetric", {"theta": multigrid.AGGREGATION_THRESHOLD}),
         smooth=("jacobi", {"weighting": "local"}), improve_candidates=None,
-        max_coarse=solvers.AMG_MAX_COARSE, coarse_solver="splu", **solvers._SWEEPS)
+        max_coarse=multigrid.AMG_MAX_COARSE, coarse_solver="splu", **multigrid._SWEEPS)
     assert [lv.A.shape for lv in ours.levels] == [lv.A.shape for lv in theirs.levels]
     assert len(ours.levels) >= 3
     fine = sp.csr_array(ours.levels[0].P) - sp.csr_array(theirs.levels[0].P)
@@ -405,6 +406,81 @@ def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
         hierarchy.solve(rhs, tol=1e-10, maxiter=100, accel="bicgstab", residuals=residuals)
         iterations.append(len(residuals) - 1)
     assert abs(iterations[0] - iterations[1]) <= 1 and iterations[0] <= 12, iterations
+
+
+def _grid_system():
+    """The condensed system of exp_xy on a 61 x 121 grid (M-matrix signs: Ruge-Stueben)."""
+    p = problems.get_problem("exp_xy")
+    sol = sspheat.solve_poisson(sspheat.uniform_grid(61, 121, 1.0, 2.0), p.source, p.dirichlet,
+                                solver="direct")
+    return sp.csr_array(sol.matrix), sol.rhs
+
+
+def _random_m_matrix(n=6000, seed=1):
+    """A diagonally dominant matrix of M-matrix signs, off-diagonal magnitudes spread over
+    two decades (so that strength thresholds matter)."""
+    rng = np.random.default_rng(seed)
+    B = sp.random(n, n, density=8 / n, random_state=seed, data_rvs=lambda k: 10 ** rng.uniform(
+        -2, 0, k))
+    B = sp.csr_array(B + B.T)
+    B.setdiag(0)
+    B.eliminate_zeros()
+    return sp.csr_array(sp.diags(B.sum(axis=1) + 0.01) - B)
+
+
+@pytest.mark.parametrize("system", ["grid", "random"])
+def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
+    import pyamg
+
+    from sspheat.equations import multigrid
+
+    A = _grid_system()[0] if system == "grid" else _random_m_matrix()
+    A.sort_indices()
+    assert multigrid._m_matrix_signs(A)
+    theirs = pyamg.ruge_stuben_solver(A, interpolation="direct",
+                                      max_coarse=multigrid.AMG_MAX_COARSE, coarse_solver="splu",
+                                      **multigrid._SWEEPS)
+    pattern = pyamg.strength.classical_strength_of_connection(A, multigrid.CLASSICAL_THRESHOLD)
+    strong = multigrid._entries(A, multigrid._classical_strength(
+        A.indptr, A.indices, A.data, multigrid.CLASSICAL_THRESHOLD), values=False)
+    assert (strong != (pattern != 0)).nnz == 0
+    ours = multigrid._classical_hierarchy(A)
+    assert [lv.A.shape for lv in ours.levels] == [lv.A.shape for lv in theirs.levels]
+    assert len(ours.levels) >= 3
+    for mine, pyamgs in zip(ours.levels[:-1], theirs.levels[:-1]):
+        assert abs(mine.P - pyamgs.P).max() <= 1e-15 * abs(pyamgs.P).max()
+    coarsest = [lv.levels[-1].A for lv in (ours, theirs)]
+    assert abs(coarsest[0] - coarsest[1]).max() <= 1e-14 * abs(coarsest[1]).max()
+
+
+@pytest.mark.parametrize("system", ["grid", "disc"])
+def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
+    from pyamg.multilevel import MultilevelSolver
+
+    from sspheat.equations import multigrid
+
+    if system == "grid":
+        A, rhs = _grid_system()
+    else:
+        p = problems.disc_exp_xy()
+        sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
+                                    p.dirichlet, solver="direct")
+        A, rhs = sp.csr_array(sol.matrix), sol.rhs
+    hierarchy, kind = multigrid.amg_hierarchy(A)
+    assert kind == {"grid": "amg-rs", "disc": "amg-sa"}[system]
+    levels = []
+    for level in hierarchy.levels:
+        single = MultilevelSolver.Level()
+        single.A = multigrid._in_single_precision(level.A)
+        if hasattr(level, "P"):
+            single.P = multigrid._in_single_precision(level.P)
+            single.R = multigrid._in_single_precision(level.R)
+        levels.append(single)
+    pyamgs = multigrid._multilevel(levels)
+    scale = multigrid._unit_scale(rhs)
+    expected = pyamgs.solve((scale * rhs).astype(np.float32), maxiter=1, cycle="V",
+                            tol=1e-30).astype(float) / scale
+    assert np.array_equal(multigrid.single_precision_cycle(hierarchy).matvec(rhs), expected)
 
 
 def _random_system():

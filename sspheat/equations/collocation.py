@@ -275,14 +275,19 @@ def check_dirichlet_problem(nodes):
     directions = np.column_stack([np.cos(angles), np.sin(angles)])
     unit = nodes.search.points
     reach = (unit[edge] @ directions.T).max(axis=0)
-    beyond = unit[interior] @ directions.T - reach > 1e-9
+    # one direction at a time: an (N, 8) array of projections took 64 MB at 10^6 nodes; no
+    # boundary node lies beyond its own reach, so every node found is an interior one
+    beyond = np.zeros(len(unit), dtype=bool)
+    for direction, farthest in zip(directions, reach):
+        beyond |= unit @ direction - farthest > 1e-9
     if beyond.any():
-        i, k = (int(v) for v in np.argwhere(beyond)[0])
-        node = int(interior[i])
+        node = int(np.flatnonzero(beyond)[0])
+        k = int(np.argmax(unit[node] @ directions.T - reach > 1e-9))
+        count = int(np.count_nonzero(unit[interior] @ directions[k] - reach[k] > 1e-9))
         raise ValueError(f"interior node {node} at ({nodes.points[node, 0]:.6g}, "
                          f"{nodes.points[node, 1]:.6g}) lies beyond every boundary node in the "
                          f"direction ({directions[k, 0]:.3g}, {directions[k, 1]:.3g}), as do "
-                         f"{int(beyond[:, k].sum())} interior node(s) in all: the boundary nodes "
+                         f"{count} interior node(s) in all: the boundary nodes "
                          "must surround the interior ones for a Dirichlet problem; mark the "
                          "nodes on the domain's boundary")
 

@@ -2,7 +2,8 @@
 
 ``"direct"`` is SuperLU (:func:`scipy.sparse.linalg.splu`); ``"amg"`` is
 BiCGStab (the SSPH collocation matrix is not symmetric, so CG does not apply)
-preconditioned by a pyamg hierarchy: Ruge-Stueben when the matrix has a
+preconditioned by an algebraic multigrid V-cycle (:mod:`sspheat.equations.multigrid`):
+Ruge-Stueben when the matrix has a
 positive diagonal and no positive off-diagonal entry (the condensed interior
 system on grids: 4 iterations to 1e-10 at 250,000 nodes), smoothed
 aggregation otherwise (scattered nodes, SSPH boundary rows; Ruge-Stueben
@@ -33,6 +34,8 @@ from numba import njit
 
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
+from .multigrid import (AMG_MAX_COARSE, _add_product, _residual, _unit_scale, amg_hierarchy,
+                        single_precision_cycle)
 
 SOLVERS = ("direct", "amg", "auto")
 AUTO_DIRECT_LIMIT = 20_000
@@ -46,8 +49,6 @@ count); perturbed grids whose stencils made the matrix singular gave 3e16-7e21."
 MAX_DIRECT_RESIDUAL = 1e-9
 """Largest accepted relative residual ``||A x - b|| / ||b||`` of a direct solve: SuperLU
 leaves 1e-15-1e-14 on sound systems, and 8e-9-7e-6 was measured on singular ones."""
-AMG_MAX_COARSE = 500
-"""Unknowns of the coarsest AMG level (solved directly by pyamg)."""
 DISCRETISATION_FRACTION = 1e-3
 """``eta`` of :func:`discretisation_target`. Measured algebraic error over discretisation
 error (exp_xy, RSGF, d = 2, against a direct solve) at the relative residual this sets:
@@ -201,119 +202,13 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
         solver = "direct" if A.shape[0] <= AUTO_DIRECT_LIMIT else "amg"
     if A.shape[0] <= AMG_MAX_COARSE:
         solver = "direct"
-    A = A.tocsr()
+    A = A.tocsr().astype(float, copy=False)
     if solver == "direct":
         return _checked(A, rhs, *_direct(A, rhs), MAX_DIRECT_RESIDUAL)
     if rtol > WARN_RTOL:
         warn_caller(f"rtol={rtol:g} is above {WARN_RTOL:g}: the AMG solve may then limit "
                     "the accuracy, not the discretisation")
     return _checked(A, rhs, *_amg(A, rhs, rtol, maxiter), 10 * rtol)
-
-
-def amg_hierarchy(A):
-    """The pyamg hierarchy :func:`solve_linear` preconditions ``A`` with, and its kind.
-
-    A matrix of M-matrix signs (the condensed interior system on grids) gets
-    Ruge-Stueben with direct interpolation and one forward Gauss-Seidel sweep
-    before, one backward after: at 10^6 nodes setup + solve took 2.5 s instead of
-    3.0 s with pyamg's defaults (classical interpolation, symmetric sweeps), for one
-    more iteration. Any other gets smoothed aggregation with strength threshold
-    0.05, the same sweeps, restriction P^T, and the Jacobi prolongation smoother
-    weighted by each row's own sum ("local") instead of a spectral-radius estimate.
-    Measured on scattered nodes of the disc: setup 0.3-0.5 s of CPU at 10^5 nodes
-    instead of 8-11 s with pyamg's nonsymmetric defaults (Arnoldi estimates, candidate
-    smoothing); at 10^6, setup and solve to 7e-13 took 17 s of CPU, against 43 s for the
-    defaults to 1e-10; 11 iterations to 1e-12 (20 with threshold 0; 35, at three times the
-    cost, with 0.1); a transient 589 MB above the matrix's 202 MB instead of 872 MB
-    with the restriction smoothed on A^T, for 12 iterations instead of 11. The
-    coarsest level is factorised sparse (SuperLU) rather than pseudo-inverted densely.
-    """
-    import pyamg  # imported here: only large systems need it
-
-    if _m_matrix_signs(A):
-        return pyamg.ruge_stuben_solver(A, interpolation="direct", max_coarse=AMG_MAX_COARSE,
-                                        coarse_solver="splu", **_SWEEPS), "amg-rs"
-    return _aggregation_hierarchy(A), "amg-sa"
-
-
-_SWEEPS = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
-               postsmoother=("gauss_seidel", {"sweep": "backward"}))
-"""The smoothing of every AMG hierarchy: a forward Gauss-Seidel sweep before the coarse
-correction, a backward one after."""
-AMG_MAX_LEVELS = 10
-"""Most levels of a smoothed-aggregation hierarchy (pyamg's default)."""
-AGGREGATION_THRESHOLD = 0.05
-"""Strength threshold of the aggregation (see :func:`amg_hierarchy`)."""
-JACOBI_WEIGHT = 4.0 / 3.0
-"""Weight of the Jacobi step that smooths the tentative prolongator (pyamg's default)."""
-
-
-def _aggregation_hierarchy(A):
-    """pyamg's smoothed aggregation with the options of :func:`amg_hierarchy`, built level
-    by level here to hold fewer copies of the matrix at once.
-
-    pyamg's strength of connection and Jacobi step copy the matrix several times (a
-    transient 589 MB on top of a 202 MB matrix at 10^6 disc nodes, 5.8 GB at 10^7, where the
-    whole solve may have 10 GB); here the aggregation gets only the pattern of the strong
-    connections (:func:`_strong_connections`) and the scaled matrix shares A's index arrays,
-    for a transient of 297 MB. The fine level's prolongator is pyamg's; coarser aggregates
-    may differ a little (the aggregation's second pass takes the first aggregated neighbour
-    in storage order, and pyamg's coarse matrices are stored in another order); the level
-    sizes and iterations were the same at 10^5 and 10^6 disc nodes.
-    """
-    from pyamg.aggregation.aggregate import standard_aggregation
-    from pyamg.aggregation.tentative import fit_candidates
-    from pyamg.multilevel import MultilevelSolver
-    from pyamg.relaxation.smoothing import change_smoothers
-
-    level = MultilevelSolver.Level()
-    level.A, candidates = A, np.ones((A.shape[0], 1))
-    levels = [level]
-    while len(levels) < AMG_MAX_LEVELS and level.A.shape[0] > AMG_MAX_COARSE:
-        fine = level.A
-        aggregates = standard_aggregation(_strong_connections(fine, AGGREGATION_THRESHOLD))[0]
-        tentative, candidates = fit_candidates(aggregates, candidates)
-        tentative = sp.csr_array(tentative)
-        # Jacobi with each row weighted by its own absolute sum ("local"), no eigenvalue
-        # estimate: P = T - omega D^-1 A T, D the absolute row sums
-        counts = np.diff(fine.indptr)
-        absolute = sp.csr_array((np.abs(fine.data), fine.indices, fine.indptr), shape=fine.shape)
-        row_sums = absolute @ np.ones(fine.shape[0])
-        del absolute
-        weights = np.divide(JACOBI_WEIGHT, row_sums, out=np.zeros_like(row_sums),
-                            where=row_sums != 0)
-        scaled = np.repeat(weights, counts)
-        scaled *= fine.data
-        level.P = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
-                                                        shape=fine.shape) @ tentative)
-        del scaled, tentative
-        level.R = sp.csr_array(level.P.T)
-        level = MultilevelSolver.Level()
-        level.A = sp.csr_array(levels[-1].R @ fine @ levels[-1].P)
-        levels.append(level)
-    hierarchy = MultilevelSolver(levels, coarse_solver="splu")
-    change_smoothers(hierarchy, _SWEEPS["presmoother"], _SWEEPS["postsmoother"])
-    return hierarchy
-
-
-def _strong_connections(A, theta):
-    """The pattern of pyamg's symmetric strength of connection of A, as a boolean CSR
-    matrix: the diagonal, and the a_ij with a_ij^2 >= theta^2 |a_ii| |a_jj| (what
-    ``pyamg.strength.symmetric_strength_of_connection`` keeps; the aggregation reads only
-    the pattern).
-
-    >>> import scipy.sparse as sp
-    >>> A = sp.csr_array(np.array([[4.0, -1.0, -0.01], [-1.0, 4.0, 0.0], [-0.01, 0.0, 4.0]]))
-    >>> _strong_connections(A, 0.05).toarray().astype(int).tolist()
-    [[1, 1, 0], [1, 1, 0], [0, 0, 1]]
-    """
-    counts = np.zeros(A.shape[0] + 1, dtype=A.indptr.dtype)
-    magnitude = _diagonal_magnitudes(A.indptr, A.indices, A.data)
-    _strong_counts(A.indptr, A.indices, A.data, magnitude, theta * theta, counts[1:])
-    indptr = np.cumsum(counts, dtype=A.indptr.dtype)
-    indices = np.empty(int(indptr[-1]), dtype=A.indices.dtype)
-    _strong_fill(A.indptr, A.indices, A.data, magnitude, theta * theta, indptr, indices)
-    return sp.csr_array((np.ones(indices.size, dtype=bool), indices, indptr), shape=A.shape)
 
 
 def _one_norm(A):
@@ -328,41 +223,6 @@ def _column_abs_sums(indices, data, n):
     for k in range(indices.size):
         sums[indices[k]] += abs(data[k])
     return sums
-
-
-@njit(cache=True)
-def _diagonal_magnitudes(indptr, indices, data):
-    """|a_ii| of every row (duplicates summed, as pyamg does)."""
-    magnitude = np.zeros(indptr.size - 1)
-    for i in range(indptr.size - 1):
-        for k in range(indptr[i], indptr[i + 1]):
-            if indices[k] == i:
-                magnitude[i] += data[k]
-        magnitude[i] = abs(magnitude[i])
-    return magnitude
-
-
-@njit(cache=True)
-def _is_strong(i, j, value, magnitude, theta2):
-    return i == j or value * value >= theta2 * magnitude[i] * magnitude[j]
-
-
-@njit(cache=True)
-def _strong_counts(indptr, indices, data, magnitude, theta2, counts):
-    for i in range(indptr.size - 1):
-        for k in range(indptr[i], indptr[i + 1]):
-            if _is_strong(i, indices[k], data[k], magnitude, theta2):
-                counts[i] += 1
-
-
-@njit(cache=True)
-def _strong_fill(indptr, indices, data, magnitude, theta2, out_indptr, out_indices):
-    for i in range(indptr.size - 1):
-        at = out_indptr[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            if _is_strong(i, indices[k], data[k], magnitude, theta2):
-                out_indices[at] = indices[k]
-                at += 1
 
 
 def _direct(A, rhs):
@@ -399,7 +259,7 @@ def _amg(A, rhs, rtol, maxiter):
     :func:`discretisation_target` in rounds of :data:`CONTINUATION_ITERATIONS` until it is
     reached, the residual stagnates or ``maxiter`` iterations are spent."""
     hierarchy, kind = amg_hierarchy(A)
-    preconditioner = _single_precision_cycle(hierarchy)
+    preconditioner = single_precision_cycle(hierarchy)
     del hierarchy   # the cycle has its own copy, in single precision
     # pyamg squares the entries of its vectors in norms: solved for rhs scaled near 1 (by a
     # power of two, which changes no digit), data of 1e-300 or 1e300 solve alike
@@ -447,73 +307,13 @@ def _true_residual(A, x, rhs):
     divided by their largest entry: squared, values above 1e154 overflow."""
     if not np.all(np.isfinite(x)):
         return np.inf
-    return _norm(rhs - A @ x) / _norm(rhs)
+    return _norm(_residual(A.indptr, A.indices, A.data, x, rhs)) / _norm(rhs)
 
 
 def _norm(v):
     """The 2-norm of ``v`` without overflow or underflow in its squares."""
     scale = _unit_scale(v)
     return float(np.linalg.norm(scale * v)) / scale
-
-
-def _single_precision_cycle(hierarchy):
-    """One V-cycle of ``hierarchy`` in single precision, as a preconditioner of
-    double-precision vectors.
-
-    The cycle moves half the bytes, and the Krylov iteration around it, in double
-    precision, still reaches residuals of 1e-14 (a preconditioner is only ever an
-    approximate inverse: a cycle removes about nine tenths of the error). Measured side
-    by side, medians of 3: 4.1 s instead of 5.4 s on the 10^6-node grid, 11.8 s instead of
-    14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals.
-    """
-    import scipy.sparse.linalg as linalg
-    from pyamg.multilevel import MultilevelSolver
-    from pyamg.relaxation.smoothing import change_smoothers
-
-    levels = []
-    for level in hierarchy.levels:
-        single = MultilevelSolver.Level()
-        single.A = _in_single_precision(level.A)
-        if hasattr(level, "P"):
-            single.P, single.R = _in_single_precision(level.P), _in_single_precision(level.R)
-        levels.append(single)
-    cycle = MultilevelSolver(levels, coarse_solver="splu")
-    change_smoothers(cycle, _SWEEPS["presmoother"], _SWEEPS["postsmoother"])
-
-    def apply(v):
-        # the cycle is linear: scaled near 1, any vector a double holds fits float32's range
-        # (1e-38..3e38)
-        scale = _unit_scale(v)
-        single = (scale * v).astype(np.float32)
-        return cycle.solve(single, maxiter=1, cycle="V", tol=1e-30).astype(float) / scale
-
-    n = hierarchy.levels[0].A.shape[0]
-    return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
-
-
-def _unit_scale(v):
-    """A power of two s with the largest ``|s v|`` in [0.5, 1) (1 if v is zero or not
-    finite; at most 2^1023, which leaves subnormal v below 0.5 but normal): multiplying by
-    it is exact, so a linear solve of ``s v`` is that of ``v``, digit for digit, unless
-    ``v`` is beyond the range of the arithmetic.
-
-    >>> _unit_scale(np.array([3e300, -1.0])) * 3e300 < 1, _unit_scale(np.zeros(2))
-    (True, 1.0)
-    >>> bool(np.isfinite(_unit_scale(np.array([1e-315]))))
-    True
-    """
-    largest = float(np.abs(v).max()) if v.size else 0.0
-    if not 0 < largest < np.inf:
-        return 1.0
-    return float(np.ldexp(1.0, min(-int(np.frexp(largest)[1]), 1023)))
-
-
-def _in_single_precision(matrix):
-    """A CSR copy of ``matrix`` with float32 values, sharing its index arrays where it is
-    CSR already."""
-    matrix = sp.csr_array(matrix)
-    return sp.csr_array((matrix.data.astype(np.float32), matrix.indices, matrix.indptr),
-                        shape=matrix.shape)
 
 
 def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
@@ -523,10 +323,21 @@ def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
 
     residuals = []
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
-        x, _ = bicgstab(A, rhs, x0=x0, tol=rtol, maxiter=maxiter, M=preconditioner,
-                        residuals=residuals)
+        x, _ = bicgstab(_on_every_core(A), rhs, x0=x0, tol=rtol, maxiter=maxiter,
+                        M=preconditioner, residuals=residuals)
     reached = residuals[-1] / norm_rhs if residuals and norm_rhs > 0 else 0.0
     return x, max(len(residuals) - 1, 0), reached
+
+
+def _on_every_core(A):
+    """``A`` as a LinearOperator whose products use every core (scipy's use one), with
+    scipy's values: each row summed in A's order."""
+    def matvec(v):
+        product = np.zeros(A.shape[0])
+        _add_product(A.indptr, A.indices, A.data, np.ravel(v), product)
+        return product
+
+    return spla.LinearOperator(A.shape, matvec=matvec, dtype=float)
 
 
 def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):
@@ -556,16 +367,3 @@ def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residua
                          "the system is nearly singular and its solution cannot be trusted", info)
     return x, info
 
-
-def _m_matrix_signs(A):
-    """True if A has a positive diagonal and no positive off-diagonal entry.
-
-    With every diagonal entry positive (and stored once, as in canonical CSR),
-    the off-diagonal entries are all non-positive exactly when A has n positive
-    entries: a count, where comparing row and column indices would build
-    nnz-sized temporaries (0.07-0.25 s instead of 0.02 s at 10^6 rows).
-    """
-    if not A.has_canonical_format:
-        A = A.copy()
-        A.sum_duplicates()
-    return bool(np.all(A.diagonal() > 0) and np.count_nonzero(A.data > 0) == A.shape[0])
