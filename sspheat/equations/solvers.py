@@ -34,7 +34,7 @@ from numba import njit
 
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
-from .multigrid import (AMG_MAX_COARSE, _add_product, _residual, _unit_scale, amg_hierarchy,
+from .multigrid import (AMG_MAX_COARSE, _product, _residual, _unit_scale, amg_hierarchy,
                         single_precision_cycle)
 
 SOLVERS = ("direct", "amg", "auto")
@@ -307,7 +307,7 @@ def _true_residual(A, x, rhs):
     divided by their largest entry: squared, values above 1e154 overflow."""
     if not np.all(np.isfinite(x)):
         return np.inf
-    return _norm(_residual(A.indptr, A.indices, A.data, x, rhs)) / _norm(rhs)
+    return _norm(_residual(A, x, rhs)) / _norm(rhs)
 
 
 def _norm(v):
@@ -332,12 +332,7 @@ def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
 def _on_every_core(A):
     """``A`` as a LinearOperator whose products use every core (scipy's use one), with
     scipy's values: each row summed in A's order."""
-    def matvec(v):
-        product = np.zeros(A.shape[0])
-        _add_product(A.indptr, A.indices, A.data, np.ravel(v), product)
-        return product
-
-    return spla.LinearOperator(A.shape, matvec=matvec, dtype=float)
+    return spla.LinearOperator(A.shape, matvec=lambda v: _product(A, np.ravel(v)), dtype=float)
 
 
 def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):

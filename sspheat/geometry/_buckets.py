@@ -112,25 +112,42 @@ def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
 
     Returns the distances and the indices.
     """
+    return _kth_nearest(1, queries, skip, points, order, start, origin, cell, ncx, ncy)
+
+
+def kth_nearest_other(k, points, order, start, origin, cell, ncx, ncy):
+    """For every particle, the distance to its k-th nearest other particle (k >= 1, at most
+    the number of other particles)."""
+    return _kth_nearest(k, points, np.arange(len(points)), points, order, start, origin, cell,
+                        ncx, ncy)[0]
+
+
+def _kth_nearest(k, queries, skip, points, order, start, origin, cell, ncx, ncy):
+    """Distance to, and index of, each query's k-th nearest particle leaving out ``skip[i]``."""
     n = len(queries)
-    best = np.full(n, np.inf)
+    distance = np.full(n, np.inf)
     index = np.full(n, -1, dtype=np.int64)
-    in_blocks(_rings, _rings_in_blocks, n, queries, skip, points, order, start, origin, cell,
-               ncx, ncy, best, index)
-    return best, index
+    in_blocks(_rings, _rings_in_blocks, n, k, queries, skip, points, order, start, origin,
+              cell, ncx, ncy, distance, index)
+    return distance, index
 
 
 @njit(cache=True)
-def _rings(first, last, queries, skip, points, order, start, origin, cell, ncx, ncy, best,
-           index):
-    """Nearest particles of queries first..last-1 into ``best`` and ``index``.
+def _rings(first, last, k, queries, skip, points, order, start, origin, cell, ncx, ncy,
+           distance, index):
+    """The k-th nearest particles of queries first..last-1 into ``distance`` and ``index``.
 
-    Scans rings of cells outwards from the query's cell; once the best
-    distance is below ``ring * cell``, no particle in an unscanned ring can be
-    closer.
+    Scans rings of cells outwards from the query's cell, keeping the k best so far in
+    ascending order by insertion (ties: the first found); once the k-th best distance is
+    below ``ring * cell``, no particle in an unscanned ring can be closer. The k best live
+    in one buffer per call, not one row per query (an (n, k) array was 640 MB at 10^7 nodes).
     """
+    best = np.empty(k)
+    which = np.empty(k, dtype=np.int64)
     last_ring = max(ncx, ncy)
     for i in range(first, last):
+        best[:] = np.inf
+        which[:] = -1
         x, y = queries[i, 0], queries[i, 1]
         cx = _cell_of(x, origin[0], cell, ncx)
         cy = _cell_of(y, origin[1], cell, ncy)
@@ -149,68 +166,18 @@ def _rings(first, last, queries, skip, points, order, start, origin, cell, ncx, 
                         if j == skip[i]:
                             continue
                         d = math.sqrt((points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2)
-                        if d < best[i]:
-                            best[i] = d
-                            index[i] = j
-            if best[i] < ring * cell:
+                        if d < best[k - 1]:
+                            m = k - 1
+                            while m > 0 and best[m - 1] > d:
+                                best[m], which[m] = best[m - 1], which[m - 1]
+                                m -= 1
+                            best[m], which[m] = d, j
+            if best[k - 1] < ring * cell:
                 break
+        distance[i], index[i] = best[k - 1], which[k - 1]
 
 
 @njit(cache=True, parallel=True)
 def _rings_in_blocks(n, *args):
     for block in prange((n + BLOCK - 1) // BLOCK):
         _rings(block * BLOCK, min(n, (block + 1) * BLOCK), *args)
-
-
-def kth_nearest_other(k, points, order, start, origin, cell, ncx, ncy):
-    """For every particle, the distance to its k-th nearest other particle (k >= 1, at most
-    the number of other particles)."""
-    n = len(points)
-    best = np.full((n, k), np.inf)
-    in_blocks(_k_rings, _k_rings_in_blocks, n, points, order, start, origin, cell, ncx, ncy,
-              best)
-    return best[:, k - 1].copy()
-
-
-@njit(cache=True)
-def _k_rings(first, last, points, order, start, origin, cell, ncx, ncy, best):
-    """The k = ``best.shape[1]`` smallest distances from particles first..last-1 to the
-    other particles, ascending in ``best``'s rows (which start at inf).
-
-    Scans rings of cells outwards, as :func:`_rings` does, keeping the k best by insertion;
-    once the k-th best is below ``ring * cell``, no unscanned ring holds a closer particle.
-    """
-    k = best.shape[1]
-    last_ring = max(ncx, ncy)
-    for i in range(first, last):
-        x, y = points[i, 0], points[i, 1]
-        cx = _cell_of(x, origin[0], cell, ncx)
-        cy = _cell_of(y, origin[1], cell, ncy)
-        for ring in range(last_ring + 1):
-            for ry in range(cy - ring, cy + ring + 1):
-                if ry < 0 or ry >= ncy:
-                    continue
-                step = 1 if ring == 0 or ry == cy - ring or ry == cy + ring else 2 * ring
-                for rx in range(cx - ring, cx + ring + 1, step):
-                    if rx < 0 or rx >= ncx:
-                        continue
-                    b = ry * ncx + rx
-                    for s in range(start[b], start[b + 1]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        d = math.sqrt((points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2)
-                        if d < best[i, k - 1]:
-                            m = k - 1
-                            while m > 0 and best[i, m - 1] > d:
-                                best[i, m] = best[i, m - 1]
-                                m -= 1
-                            best[i, m] = d
-            if best[i, k - 1] < ring * cell:
-                break
-
-
-@njit(cache=True, parallel=True)
-def _k_rings_in_blocks(n, *args):
-    for block in prange((n + BLOCK - 1) // BLOCK):
-        _k_rings(block * BLOCK, min(n, (block + 1) * BLOCK), *args)
