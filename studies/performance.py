@@ -808,10 +808,9 @@ def report(frame, out, solvers_frame=None):
         "studies.performance.NGSOLVE_PRECONDITIONER).",
         "",
         f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "
-        "(numba `prange`) and NGSolve use every core, and so do the SSPH solve's matrix-vector "
-        "products (BiCGStab's, and the V-cycle's residuals and prolongations); its hierarchy "
-        "setup and Gauss-Seidel sweeps (pyamg's kernels), scikit-fem's assembly, SuperLU and "
-        "pyamg run on one. Before a case runs, its peak "
+        "(numba `prange`) and NGSolve use every core; scikit-fem's assembly, SuperLU and "
+        "pyamg run on one, and so does the SSPH solve (pyamg's kernels). Before a case runs, "
+        "its peak "
         f"memory is estimated and compared with {MEMORY_FRACTION:.0%} of the memory then "
         f"available, and its time extrapolated and compared with {CASE_SECONDS:.0f} s: cases "
         "beyond either are listed below as not run, with the estimate. First runs at the "

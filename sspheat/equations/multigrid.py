@@ -13,9 +13,7 @@ application than a cycle needs.
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit, prange
-
-from .._parallel import in_blocks
+from numba import njit
 
 AMG_MAX_COARSE = 500
 """Unknowns of the coarsest AMG level (solved directly by SuperLU)."""
@@ -28,8 +26,6 @@ AGGREGATION_THRESHOLD = 0.05
 """Strength threshold of the aggregation (see :func:`amg_hierarchy`)."""
 JACOBI_WEIGHT = 4.0 / 3.0
 """Weight of the Jacobi step that smooths the tentative prolongator (pyamg's default)."""
-BLOCK = 16384
-"""Rows per parallel task of the compiled products."""
 
 
 def amg_hierarchy(A):
@@ -256,10 +252,12 @@ def single_precision_cycle(hierarchy):
     precision, still reaches residuals of 1e-14 (a preconditioner is only ever an
     approximate inverse: a cycle removes about nine tenths of the error). Measured side
     by side, medians of 3: 4.1 s instead of 5.4 s on the 10^6-node grid, 11.8 s instead of
-    14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals. Each level
-    smooths with pyamg's Gauss-Seidel; its residual, restriction and prolongation, compiled
-    here (:func:`_plus_product`), use every core, and the cycle gives the values pyamg's
-    ``solve(maxiter=1)`` gives (tested).
+    14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals. It gives
+    the values of pyamg's ``solve(maxiter=1)`` (tested) without the two fine residuals more
+    that this computes per application: one cycle on the 10^6-node grid took 58 ms instead
+    of 74 ms (medians of 15, interleaved). Compiled products on both cores made the
+    BiCGStab solve slower here (1.27 s against 0.89-0.95 s on one core, medians of 6), most
+    likely from waking the threads after each Gauss-Seidel sweep, so all of it runs on one.
     """
     import scipy.sparse.linalg as linalg
     from pyamg import amg_core
@@ -276,9 +274,7 @@ def single_precision_cycle(hierarchy):
             return np.asarray(coarsest(A, b), dtype=np.float32)
         x = np.zeros_like(b)
         amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
-        correction = cycle(depth + 1, _product(restrictions[depth], _residual(A, x, b)))
-        P = prolongators[depth]
-        _plus_product(P, correction, x, 1, x)
+        x += prolongators[depth] @ cycle(depth + 1, restrictions[depth] @ (b - A @ x))
         amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
         return x
 
@@ -290,50 +286,6 @@ def single_precision_cycle(hierarchy):
 
     n = matrices[0].shape[0]
     return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
-
-
-def _product(A, v):
-    """``A @ v`` (:func:`_plus_product`), for A and v of one type."""
-    out = np.zeros(A.shape[0], dtype=A.dtype)
-    _plus_product(A, v, out, 1, out)
-    return out
-
-
-def _residual(A, x, b):
-    """``b - A x`` (:func:`_plus_product`)."""
-    r = np.empty_like(b)
-    _plus_product(A, x, b, -1, r)
-    return r
-
-
-def _plus_product(A, v, base, sign, out):
-    """``out = base + sign * (A v)`` (``out`` may be ``base``; sign +-1), each row of ``A v``
-    summed from zero in A's order and precision, as scipy's ``A @ v``, so that the values
-    are scipy's ``base + A @ v`` or ``base - A @ v``; on every core from
-    :data:`~sspheat._parallel.PARALLEL_MIN` rows (a parallel product of 1,012 rows took
-    0.18 ms, most of it waking the threads).
-
-    Unsigned indices: numba checks signed ones for wraparound, which took half the time
-    (3.0 ms instead of 6.2 ms for a 10^6-row, 9-entry-per-row float64 product on two cores;
-    scipy's, on one, took 5.6-6.0 ms).
-    """
-    in_blocks(_plus_product_rows, _plus_product_blocks, out.size, A.indptr, A.indices, A.data,
-              v, base, A.dtype.type(sign), out)
-
-
-@njit(cache=True)
-def _plus_product_rows(first, last, indptr, indices, data, v, base, sign, out):
-    for i in range(first, last):
-        product = data.dtype.type(0)
-        for k in range(np.uint64(indptr[i]), np.uint64(indptr[i + 1])):
-            product += data[k] * v[np.uint64(indices[k])]
-        out[i] = base[i] + sign * product
-
-
-@njit(cache=True, parallel=True)
-def _plus_product_blocks(n, *args):
-    for block in prange((n + BLOCK - 1) // BLOCK):
-        _plus_product_rows(block * BLOCK, min(n, (block + 1) * BLOCK), *args)
 
 
 def _unit_scale(v):

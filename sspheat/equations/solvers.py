@@ -34,8 +34,7 @@ from numba import njit
 
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
-from .multigrid import (AMG_MAX_COARSE, _product, _residual, _unit_scale, amg_hierarchy,
-                        single_precision_cycle)
+from .multigrid import AMG_MAX_COARSE, _unit_scale, amg_hierarchy, single_precision_cycle
 
 SOLVERS = ("direct", "amg", "auto")
 AUTO_DIRECT_LIMIT = 20_000
@@ -202,7 +201,7 @@ def solve_checked(A, rhs, solver, rtol, maxiter):
         solver = "direct" if A.shape[0] <= AUTO_DIRECT_LIMIT else "amg"
     if A.shape[0] <= AMG_MAX_COARSE:
         solver = "direct"
-    A = A.tocsr().astype(float, copy=False)
+    A = A.tocsr()
     if solver == "direct":
         return _checked(A, rhs, *_direct(A, rhs), MAX_DIRECT_RESIDUAL)
     if rtol > WARN_RTOL:
@@ -307,7 +306,7 @@ def _true_residual(A, x, rhs):
     divided by their largest entry: squared, values above 1e154 overflow."""
     if not np.all(np.isfinite(x)):
         return np.inf
-    return _norm(_residual(A, x, rhs)) / _norm(rhs)
+    return _norm(rhs - A @ x) / _norm(rhs)
 
 
 def _norm(v):
@@ -323,16 +322,10 @@ def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
 
     residuals = []
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
-        x, _ = bicgstab(_on_every_core(A), rhs, x0=x0, tol=rtol, maxiter=maxiter,
-                        M=preconditioner, residuals=residuals)
+        x, _ = bicgstab(A, rhs, x0=x0, tol=rtol, maxiter=maxiter, M=preconditioner,
+                        residuals=residuals)
     reached = residuals[-1] / norm_rhs if residuals and norm_rhs > 0 else 0.0
     return x, max(len(residuals) - 1, 0), reached
-
-
-def _on_every_core(A):
-    """``A`` as a LinearOperator whose products use every core (scipy's use one), with
-    scipy's values: each row summed in A's order."""
-    return spla.LinearOperator(A.shape, matvec=lambda v: _product(A, np.ravel(v)), dtype=float)
 
 
 def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):
