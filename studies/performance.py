@@ -639,7 +639,7 @@ def solver_comparison(domain, nodes, repeats):
     linear solver, in this process; rows of :data:`SOLVER_COLUMNS`.
 
     Solvers: the library's AMG (:func:`sspheat.equations.solvers.solve_linear`, hierarchy by
-    :func:`~sspheat.equations.solvers.amg_hierarchy`, stopping at the discretisation
+    :func:`~sspheat.equations.multigrid.amg_hierarchy`, stopping at the discretisation
     target); the previous AMG (pyamg's Ruge-Stueben or nonsymmetric smoothed-aggregation
     defaults, BiCGStab to a fixed 1e-10); SuperLU; PARDISO where pypardiso is installed;
     and, on the same nodes, the RGF system by the library's AMG and with the RSGF system's
@@ -649,7 +649,7 @@ def solver_comparison(domain, nodes, repeats):
     import pyamg
     import scipy.sparse.linalg as spla
 
-    from sspheat.equations import solvers
+    from sspheat.equations import multigrid, solvers
 
     problem = sspheat.problems.get_problem(PROBLEM if domain == "rectangle" else CURVED_PROBLEM)
     case = Case("ssph-rsgf", nodes, 1, domain)
@@ -666,7 +666,7 @@ def solver_comparison(domain, nodes, repeats):
         return x, info.iterations, ""
 
     def previous():
-        if solvers._m_matrix_signs(A):
+        if multigrid._m_matrix_signs(A):
             ml = pyamg.ruge_stuben_solver(A, max_coarse=500, interpolation="direct",
                                           presmoother=("gauss_seidel", {"sweep": "forward"}),
                                           postsmoother=("gauss_seidel", {"sweep": "backward"}))
@@ -690,7 +690,7 @@ def solver_comparison(domain, nodes, repeats):
         x, info = solvers.solve_linear(other.matrix, other.rhs, "amg")
         return x, info.iterations, "RGF system"
 
-    rsgf_hierarchy = solvers.amg_hierarchy(A)[0]   # built once, as a sweep would
+    rsgf_hierarchy = multigrid.amg_hierarchy(A)[0]   # built once, as a sweep would
 
     def reused():
         # the RGF system on the same nodes, preconditioned by the RSGF system's hierarchy

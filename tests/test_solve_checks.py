@@ -428,14 +428,35 @@ def _random_m_matrix(n=6000, seed=1):
     return sp.csr_array(sp.diags(B.sum(axis=1) + 0.01) - B)
 
 
-@pytest.mark.parametrize("system", ["grid", "random"])
+def _anisotropic_m_matrix():
+    """An anisotropic diffusion matrix on a 90 x 90 grid: its coarse levels' RS splitting
+    depends on the order of their entries (a graph left in R A P's order gave 157 unknowns
+    on the coarsest level where pyamg has 160)."""
+    import pyamg
+
+    stencil = pyamg.gallery.diffusion_stencil_2d(epsilon=0.1, theta=0.0, type="FD")
+    return sp.csr_array(pyamg.gallery.stencil_grid(stencil, (90, 90), format="csr"))
+
+
+def _with_identity_rows():
+    """The 40 x 40 Poisson matrix with every 7th row replaced by an identity row."""
+    import pyamg
+
+    A = pyamg.gallery.poisson((40, 40), format="csr").tolil()
+    for i in range(0, 1600, 7):
+        A[i, :] = 0
+        A[i, i] = 1.0
+    return sp.csr_array(A.tocsr())
+
+
+@pytest.mark.parametrize("system", ["grid", "random", "anisotropic", "identity rows"])
 def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
     import pyamg
 
     from sspheat.equations import multigrid
 
-    A = _grid_system()[0] if system == "grid" else _random_m_matrix()
-    A.sort_indices()
+    A = {"grid": lambda: _grid_system()[0], "random": _random_m_matrix,
+         "anisotropic": _anisotropic_m_matrix, "identity rows": _with_identity_rows}[system]()
     assert multigrid._m_matrix_signs(A)
     theirs = pyamg.ruge_stuben_solver(A, interpolation="direct",
                                       max_coarse=multigrid.AMG_MAX_COARSE, coarse_solver="splu",
@@ -453,7 +474,7 @@ def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
     assert abs(coarsest[0] - coarsest[1]).max() <= 1e-14 * abs(coarsest[1]).max()
 
 
-@pytest.mark.parametrize("system", ["grid", "disc"])
+@pytest.mark.parametrize("system", ["grid", "disc", "one level"])
 def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     from pyamg.multilevel import MultilevelSolver
 
@@ -461,13 +482,17 @@ def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
 
     if system == "grid":
         A, rhs = _grid_system()
+    elif system == "one level":   # all F points: the hierarchy is its coarsest level
+        rng = np.random.default_rng(0)
+        A, rhs = sp.csr_array(sp.diags(rng.uniform(1, 2, 600))), rng.standard_normal(600)
     else:
         p = problems.disc_exp_xy()
         sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
                                     p.dirichlet, solver="direct")
         A, rhs = sp.csr_array(sol.matrix), sol.rhs
     hierarchy, kind = multigrid.amg_hierarchy(A)
-    assert kind == {"grid": "amg-rs", "disc": "amg-sa"}[system]
+    assert kind == {"grid": "amg-rs", "disc": "amg-sa", "one level": "amg-rs"}[system]
+    assert (len(hierarchy.levels) == 1) == (system == "one level")
     levels = []
     for level in hierarchy.levels:
         single = MultilevelSolver.Level()
@@ -523,3 +548,12 @@ def test_an_amg_solve_that_ends_far_above_its_target_warns():
     with pytest.warns(UserWarning, match="above 100 times the 1e-13"):
         x, info = solve_linear(A, np.ones(n * n), "amg")
     assert info.target == 1e-13 and 1e-11 < info.residual <= 1e-9
+
+
+def test_amg_solves_a_matrix_of_integers():
+    import pyamg
+
+    A = sp.csr_array(pyamg.gallery.poisson((30, 30), format="csr").astype(np.int64))
+    x, info = solve_linear(A, np.ones(900), solver="amg")
+    assert info.solver == "amg-rs" and info.residual < 1e-9
+    assert np.allclose(x, solve_linear(A.astype(float), np.ones(900), solver="direct")[0])

@@ -166,6 +166,13 @@ def test_performance_solver_comparison_records_a_failing_solver_and_goes_on(monk
     assert rows.algebraic_over_discretisation["SuperLU"] == 0.0
 
 
+def test_performance_solver_comparison_runs_every_solver():
+    rows = pd.DataFrame(performance.solver_comparison("rectangle", 1000, 1)).set_index("solver")
+    notes = rows.note.fillna("").drop("PARDISO (pypardiso)")
+    assert not notes.str.startswith("failed").any(), notes.to_dict()
+    assert rows.iterations["previous AMG (pyamg defaults, rtol 1e-10)"] >= 1
+
+
 def _goal_rows(seconds_at_1e7, peak_mb, sizes=(1e5, 1e6, 1e7), failure=np.nan):
     rows = [dict(method="fem", variant="P1", solver_setting="amg", domain="rectangle",
                  nodes=1e6, end_to_end_seconds=20.0, setup_seconds=10.0, peak_rss_mb=2500.0,

@@ -16,10 +16,12 @@ import scipy.sparse as sp
 from numba import njit
 
 AMG_MAX_COARSE = 500
-"""Unknowns of the coarsest AMG level (solved directly by SuperLU)."""
+"""Unknowns at which coarsening stops (the coarsest level, solved directly by SuperLU, has
+at most this many unless the hierarchy reaches its most levels first)."""
 AMG_MAX_LEVELS = 10
-"""Most levels of a hierarchy (pyamg's default for smoothed aggregation; the 10^7-node
-grid's Ruge-Stueben hierarchy has 9)."""
+"""Most levels of a smoothed-aggregation hierarchy (pyamg's default)."""
+CLASSICAL_MAX_LEVELS = 30
+"""Most levels of a Ruge-Stueben hierarchy (pyamg's default; the 10^7-node grid's has 9)."""
 CLASSICAL_THRESHOLD = 0.25
 """Strength threshold of Ruge-Stueben (pyamg's default)."""
 AGGREGATION_THRESHOLD = 0.05
@@ -47,6 +49,7 @@ def amg_hierarchy(A):
     with the restriction smoothed on A^T, for 12 iterations instead of 11. The
     coarsest level is factorised sparse (SuperLU) rather than pseudo-inverted densely.
     """
+    A = A.astype(float, copy=False)   # pyamg's kernels take floating-point values only
     if _m_matrix_signs(A):
         return _classical_hierarchy(A), "amg-rs"
     return _aggregation_hierarchy(A), "amg-sa"
@@ -54,7 +57,8 @@ def amg_hierarchy(A):
 
 def _classical_hierarchy(A):
     """pyamg's ``ruge_stuben_solver(A, interpolation="direct")`` with the options of
-    :func:`amg_hierarchy`: the same splittings, prolongators and coarse matrices (tested),
+    :func:`amg_hierarchy`: the same splittings, and prolongators and coarse matrices to
+    round-off (tested),
     from one compiled pass over each level for its strong connections
     (:func:`_classical_strength`) instead of pyamg's copies of the matrix."""
     from pyamg import amg_core
@@ -63,11 +67,14 @@ def _classical_hierarchy(A):
     level = MultilevelSolver.Level()
     level.A = A
     levels = [level]
-    while len(levels) < AMG_MAX_LEVELS and level.A.shape[0] > AMG_MAX_COARSE:
+    while len(levels) < CLASSICAL_MAX_LEVELS and level.A.shape[0] > AMG_MAX_COARSE:
         fine, n = level.A, level.A.shape[0]
         strong = _classical_strength(fine.indptr, fine.indices, fine.data, CLASSICAL_THRESHOLD)
-        # the splitting reads the strong graph without its diagonal, and its transpose
+        # the splitting reads the strong graph without its diagonal, and its transpose; its
+        # result depends on the order of the entries, and pyamg's graph is canonical (sorted,
+        # duplicates summed), where the coarse matrices R A P are not sorted
         graph = _entries(fine, _off_diagonal(fine.indptr, fine.indices, strong), values=False)
+        graph.sum_duplicates()
         transpose = graph.T.tocsr()
         splitting = np.empty(n, dtype=graph.indptr.dtype)
         amg_core.rs_cf_splitting(n, graph.indptr, graph.indices, transpose.indptr,
@@ -79,6 +86,7 @@ def _classical_hierarchy(A):
             break
         # direct interpolation reads A's values at its strong connections, diagonal included
         connections = _entries(fine, strong)
+        connections.sum_duplicates()
         del strong
         indptr = np.empty_like(fine.indptr)
         amg_core.rs_direct_interpolation_pass1(n, connections.indptr, connections.indices,
@@ -255,9 +263,8 @@ def single_precision_cycle(hierarchy):
     14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals. It gives
     the values of pyamg's ``solve(maxiter=1)`` (tested) without the two fine residuals more
     that this computes per application: one cycle on the 10^6-node grid took 58 ms instead
-    of 74 ms (medians of 15, interleaved). Compiled products on both cores made the
-    BiCGStab solve slower here (1.27 s against 0.89-0.95 s on one core, medians of 6), most
-    likely from waking the threads after each Gauss-Seidel sweep, so all of it runs on one.
+    of 74 ms (medians of 15, interleaved). Its products are scipy's, on one core (compiled
+    products on both cores made the whole BiCGStab solve slower: 1.27 s against 0.89-0.95 s).
     """
     import scipy.sparse.linalg as linalg
     from pyamg import amg_core
@@ -271,7 +278,10 @@ def single_precision_cycle(hierarchy):
     def cycle(depth, b):
         A = matrices[depth]
         if depth == len(matrices) - 1:
-            return np.asarray(coarsest(A, b), dtype=np.float32)
+            # as pyamg: a coarse correction is stored in single precision; a hierarchy of one
+            # level returns SuperLU's solution as it comes
+            x = coarsest(A, b)
+            return x if depth == 0 else np.asarray(x, dtype=np.float32)
         x = np.zeros_like(b)
         amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
         x += prolongators[depth] @ cycle(depth + 1, restrictions[depth] @ (b - A @ x))

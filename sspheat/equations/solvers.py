@@ -1,16 +1,13 @@
 """Sparse linear solvers for the collocation system, and the checks of what they return.
 
-``"direct"`` is SuperLU (:func:`scipy.sparse.linalg.splu`); ``"amg"`` is
-BiCGStab (the SSPH collocation matrix is not symmetric, so CG does not apply)
-preconditioned by an algebraic multigrid V-cycle (:mod:`sspheat.equations.multigrid`):
-Ruge-Stueben when the matrix has a
-positive diagonal and no positive off-diagonal entry (the condensed interior
-system on grids: 4 iterations to 1e-10 at 250,000 nodes), smoothed
-aggregation otherwise (scattered nodes, SSPH boundary rows; Ruge-Stueben
-diverged on the full system with SSPH boundary rows in our trials, and took 45
-to 61 iterations on scattered nodes of the disc at 10^5 nodes, against 11);
-``"auto"`` picks the direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and
-AMG above.
+``"direct"`` is SuperLU (:func:`scipy.sparse.linalg.splu`); ``"amg"`` is BiCGStab (the SSPH
+collocation matrix is not symmetric, so CG does not apply) preconditioned by an algebraic
+multigrid V-cycle (:mod:`sspheat.equations.multigrid`): Ruge-Stueben when the matrix has a
+positive diagonal and no positive off-diagonal entry (the condensed interior system on grids:
+4 iterations to 1e-10 at 250,000 nodes), smoothed aggregation otherwise (scattered nodes,
+SSPH boundary rows; Ruge-Stueben diverged on the full system with SSPH boundary rows in our
+trials, and took 45 to 61 iterations on scattered nodes of the disc at 10^5 nodes, against
+11); ``"auto"`` picks the direct solver up to ``AUTO_DIRECT_LIMIT`` unknowns and AMG above.
 
 An AMG solve stops at ``rtol`` or, on large systems, later: where ``rtol``
 would let the algebraic error approach the discretisation error, it goes on
