@@ -5,8 +5,10 @@ Both hierarchies are pyamg's methods built level by level here, with pyamg's com
 kernels for the splitting, aggregation and interpolation: Ruge-Stueben (classical
 strength, RS splitting, direct interpolation) for matrices of M-matrix signs, smoothed
 aggregation otherwise. Here the strength of connection is one compiled pass that marks
-A's strong entries, where pyamg copies the matrix several times (at 10^6 grid nodes its
-classical strength took 0.5 s of a 0.9 s setup, most of it copies). The V-cycle is written
+A's strong entries, where pyamg copies the matrix several times (profiled at 10^6 grid
+nodes, on this project's machine running slow: its classical strength took 2.8 s of a 5.1 s
+setup, half of it in copies; the setup built here took 0.48 s against pyamg's 0.78-1.3 s,
+interleaved in one process). The V-cycle is written
 over the levels: pyamg's ``solve(maxiter=1)`` computes two more fine residuals per
 application than a cycle needs.
 """
@@ -58,8 +60,7 @@ def amg_hierarchy(A):
 def _classical_hierarchy(A):
     """pyamg's ``ruge_stuben_solver(A, interpolation="direct")`` with the options of
     :func:`amg_hierarchy`: the same splittings, and prolongators and coarse matrices to
-    round-off (tested),
-    from one compiled pass over each level for its strong connections
+    round-off (tested), from one compiled pass over each level for its strong connections
     (:func:`_classical_strength`) instead of pyamg's copies of the matrix."""
     from pyamg import amg_core
     from pyamg.multilevel import MultilevelSolver
