@@ -380,15 +380,20 @@ def test_the_discretisation_target_never_loosens_rtol_and_has_a_floor():
     assert discretisation_target(1e-10, 10**9, 1e6) == TARGET_FLOOR
 
 
+def _disc_system():
+    """The system of disc_exp_xy on scattered nodes of spacing 0.02 (smoothed aggregation)."""
+    p = problems.disc_exp_xy()
+    sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
+                                p.dirichlet, solver="direct")
+    return sp.csr_array(sol.matrix), sol.rhs
+
+
 def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     import pyamg
 
     from sspheat.equations import multigrid
 
-    p = problems.disc_exp_xy()
-    sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
-                                p.dirichlet, solver="direct")
-    A, rhs = sol.matrix, sol.rhs
+    A, rhs = _disc_system()
     assert not multigrid._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
     ours = multigrid._aggregation_hierarchy(A)
     theirs = pyamg.smoothed_aggregation_solver(
@@ -486,10 +491,7 @@ def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
         rng = np.random.default_rng(0)
         A, rhs = sp.csr_array(sp.diags(rng.uniform(1, 2, 600))), rng.standard_normal(600)
     else:
-        p = problems.disc_exp_xy()
-        sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
-                                    p.dirichlet, solver="direct")
-        A, rhs = sp.csr_array(sol.matrix), sol.rhs
+        A, rhs = _disc_system()
     hierarchy, kind = multigrid.amg_hierarchy(A)
     assert kind == {"grid": "amg-rs", "disc": "amg-sa", "one level": "amg-rs"}[system]
     assert (len(hierarchy.levels) == 1) == (system == "one level")
