@@ -598,6 +598,63 @@ def solver_agreement(frame):
                              rows) + [""])
 
 
+STALL_FRACTION = 0.5
+"""A size at which a method's error falls, from the size before, at less than this fraction
+of its median rate is one where the error has stopped falling."""
+
+
+def error_stalls(frame):
+    """Does the error keep falling? Per method, the median rate of its Eq. (15) error between
+    consecutive sizes over its smaller half (round-off and the solver's limits grow with N),
+    and the sizes where it falls at less than :data:`STALL_FRACTION` of it (at least 4
+    sizes).
+
+    Such an error measures round-off or the linear solve, not the discretisation; the AMG
+    against direct comparison cannot see it for a method run with one solver only.
+
+    >>> rows = pd.DataFrame(dict(method="fem", variant="P2", solver_setting="auto",
+    ...                          domain="rectangle", nodes=[1e3, 1e4, 1e5, 1e6],
+    ...                          l2_nodal_percent=[1e-3, 1e-5, 1e-7, 2e-7]))
+    >>> [(key[1], rate, list(stalled.nodes)) for key, rate, stalled in error_stalls(rows)]
+    [('P2', 2.0, [1000000.0])]
+    """
+    found = []
+    for key, g in frame.groupby(GROUP, sort=False):
+        g = g.sort_values("nodes")
+        if len(g) < 4:
+            continue
+        # fitted_rate's slope against N, of a pair of sizes: -rate
+        rates = np.array([-fitted_rate(g.nodes.iloc[i:i + 2], g.l2_nodal_percent.iloc[i:i + 2])
+                          for i in range(len(g) - 1)])
+        typical = float(np.nanmedian(rates[:math.ceil(len(rates) / 2)]))
+        found.append((key, round(typical, 2), g.iloc[1:][rates < STALL_FRACTION * typical]))
+    return found
+
+
+def stall_lines(frame):
+    """The report's section on :func:`error_stalls`."""
+    stalls = error_stalls(frame)
+    rows = [[name(*key), f"{rate:.2f} ({2 * rate:.2f} in h)",
+             ", ".join(f"{int(r.nodes):,} ({r.l2_nodal_percent:.2g} %)"
+                       for r in stalled.itertuples()) or "none"]
+            for key, rate, stalled in stalls]
+    if not rows:
+        return []
+    p2 = any(key[:2] == ("fem", "P2") and len(stalled) for key, _, stalled in stalls)
+    return (["## Does the error keep falling?", "",
+             "Median rate of the Eq. (15) error between consecutive sizes, over the smaller "
+             "half of each method's sizes (its slope against 1/N; twice that against the "
+             "spacing h), and the sizes at which it fell, from "
+             f"the size before, at less than {STALL_FRACTION:g} of that rate. An error that "
+             "stops falling measures round-off or the linear solve, not the discretisation: "
+             "at those sizes it is not the method's accuracy."
+             + (" FEM P2's is the round-off floor of its assembled double-precision system, "
+                "which no CG tolerance removes (measured: fem_reference.solver.default_rtol)."
+                if p2 else ""), ""]
+            + markdown_table(["method", "median rate", "sizes where the error stopped falling "
+                              "(its error)"], rows) + [""])
+
+
 def step_table(frame):
     """Each method's steps at the largest size it finished: where the time goes."""
     rows = []
@@ -820,6 +877,7 @@ def report(frame, out, solvers_frame=None):
     lines += goals(everything)
     lines += ratios(frame)
     lines += solver_agreement(frame)
+    lines += stall_lines(frame)
     lines += solver_lines(solvers_frame)
     lines += step_table(frame)
     exps = growth_exponents(frame)

@@ -202,6 +202,28 @@ def test_performance_goals_say_met_or_not_met_from_the_rows():
     assert "peak RSS at 10^7 nodes | **not met**: its process died" in died
 
 
+def _error_rows(variant, errors, method="fem"):
+    sizes = (1e3, 1e4, 1e5, 1e6, 1e7)[:len(errors)]
+    return [dict(method=method, variant=variant, solver_setting="auto", domain="rectangle",
+                 nodes=n, l2_nodal_percent=e) for n, e in zip(sizes, errors)]
+
+
+def test_performance_says_where_an_error_stops_falling():
+    # the shape of FEM P2 in the committed report (rate 2 per decade of N, then a floor),
+    # a steady method with the wobble of the disc's rates (0.96-1.06), and too few sizes
+    frame = pd.DataFrame(_error_rows("P2", [1e-3, 1e-5, 1e-7, 3e-7, 2.9e-7])
+                         + _error_rows("rgf", [1e-2, 1.1e-3, 1e-4, 9.5e-6], method="ssph")
+                         + _error_rows("P1", [1e-2, 1e-3, 1e-3]))
+    stalls = {key[1]: (rate, list(s.nodes)) for key, rate, s in performance.error_stalls(frame)}
+    assert stalls == {"P2": (2.0, [1e6, 1e7]), "rgf": (pytest.approx(1.0, abs=0.05), [])}
+    text = "\n".join(performance.stall_lines(frame))
+    assert "| FEM P2 (auto) | 2.00 (4.00 in h) | 1,000,000 (3e-07 %), 10,000,000 (2.9e-07 %) |" in text
+    assert "| SSPH RGF (auto) |" in text and "| none |" in text
+    assert "round-off floor of its assembled" in text
+    steady = pd.DataFrame(_error_rows("P2", [1e-3, 1e-5, 1e-7, 1e-9]))
+    assert "round-off floor" not in "\n".join(performance.stall_lines(steady))
+
+
 def _out_of_memory_above_2000_nodes(case):
     if case.nodes > 2000:
         raise MemoryError("Unable to allocate 7.6 GiB")
