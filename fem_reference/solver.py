@@ -96,11 +96,12 @@ def default_rtol(degree):
     From about 10^6 DOFs P2's nodal error meets the round-off floor of its assembled
     system, which no tolerance removes: on exp_xy at 300,700 vertices (1,195,831 DOFs),
     where the h^4 rate from 59,685 vertices (1.18e-8 %) predicts 4.6e-10 %, CG to
-    1e-12 gave an Eq. (15) error of 1.29e-9 %, CG to 1e-13 7.5e-10 %, SuperLU 2.0e-9 %,
-    and the solution refined with residuals in extended precision (exact to double
-    precision) 1.19e-9 %: four solutions of one system further apart than the
-    discretisation error. At 10^6 vertices the performance study's P2 error (3.2e-9 %)
-    no longer falls.
+    1e-12 gave an Eq. (15) error of 1.29e-9 % (restarted from its iterate at 1e-11; from
+    a zero start, 6.3e-10 % above: on the floor the result depends on the path), CG to
+    1e-13 7.5e-10 %, SuperLU 2.0e-9 %, and the solution refined with residuals in extended
+    precision (exact to double precision) 1.19e-9 %: four solutions of one system
+    further apart than the discretisation error. At 10^6 vertices the performance
+    study's P2 error (3.2e-9 %) no longer falls.
 
     Examples
     --------

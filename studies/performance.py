@@ -600,59 +600,99 @@ def solver_agreement(frame):
 
 STALL_FRACTION = 0.5
 """A size at which a method's error falls, from the size before, at less than this fraction
-of its median rate is one where the error has stopped falling."""
+of its typical rate is one where the error has stopped falling. In the report generated at
+f54296f the healthy methods' rates between consecutive sizes stayed within 0.98-1.08 of their
+typical rate (:func:`error_stalls`), and FEM P2's fell to -0.69 and 0.08 of its typical rate
+at its floor (0.87 at the size before, where the floor begins: the criterion catches a
+floor, not its onset)."""
+MIN_FALLING_RATE = 0.1
+"""A median rate below this is an error that does not fall (no stall can be told from it)."""
 
 
 def error_stalls(frame):
-    """Does the error keep falling? Per method, the median rate of its Eq. (15) error between
-    consecutive sizes over its smaller half (round-off and the solver's limits grow with N),
-    and the sizes where it falls at less than :data:`STALL_FRACTION` of it (at least 4
-    sizes).
+    """Does the error keep falling? Each method's typical rate and the sizes where it falls
+    at less than :data:`STALL_FRACTION` of it.
 
-    Such an error measures round-off or the linear solve, not the discretisation; the AMG
-    against direct comparison cannot see it for a method run with one solver only.
+    The typical rate is the median, over the first half of a method's steps between
+    consecutive sizes, of the rate of its Eq. (15) error (round-off and the solver's limits
+    grow with N, so the smaller sizes set it). A method needs 4 distinct sizes.
 
+    Parameters
+    ----------
+    frame : DataFrame
+        Rows of performance.csv. Failed rows, and errors that are not finite and positive,
+        are left out; a size given twice within one method raises ValueError.
+
+    Returns
+    -------
+    list of (key, rate, stalled)
+        ``key`` the method's :data:`GROUP` values; ``rate`` its typical rate; ``stalled``
+        the rows of the sizes where the error fell at less than :data:`STALL_FRACTION` of it
+        (empty where ``rate`` is below :data:`MIN_FALLING_RATE`: an error that does not
+        fall).
+
+    Examples
+    --------
     >>> rows = pd.DataFrame(dict(method="fem", variant="P2", solver_setting="auto",
     ...                          domain="rectangle", nodes=[1e3, 1e4, 1e5, 1e6],
     ...                          l2_nodal_percent=[1e-3, 1e-5, 1e-7, 2e-7]))
-    >>> [(key[1], rate, list(stalled.nodes)) for key, rate, stalled in error_stalls(rows)]
+    >>> [(key[1], round(rate, 6), list(stalled.nodes))
+    ...  for key, rate, stalled in error_stalls(rows)]
     [('P2', 2.0, [1000000.0])]
     """
+    if "failure" in frame:
+        frame = finished(frame)
+    errors = frame.l2_nodal_percent
+    frame = frame[np.isfinite(errors) & (errors > 0)]
     found = []
     for key, g in frame.groupby(GROUP, sort=False):
-        g = g.sort_values("nodes")
+        if g.nodes.duplicated().any():
+            twice = int(g.nodes[g.nodes.duplicated()].iloc[0])
+            raise ValueError(f"{name(*key)} has the size {twice:,} twice: a repeated case "
+                             "has no rate; give each size once")
         if len(g) < 4:
             continue
-        # fitted_rate's slope against N, of a pair of sizes: -rate
-        rates = np.array([-fitted_rate(g.nodes.iloc[i:i + 2], g.l2_nodal_percent.iloc[i:i + 2])
-                          for i in range(len(g) - 1)])
-        typical = float(np.nanmedian(rates[:math.ceil(len(rates) / 2)]))
-        found.append((key, round(typical, 2), g.iloc[1:][rates < STALL_FRACTION * typical]))
+        g = g.sort_values("nodes")
+        # the rate of e ~ N^-rate between each pair of consecutive sizes
+        rates = -np.diff(np.log(g.l2_nodal_percent.to_numpy(float))) / np.diff(
+            np.log(g.nodes.to_numpy(float)))
+        rate = float(np.median(rates[:math.ceil(len(rates) / 2)]))
+        falling = rate >= MIN_FALLING_RATE
+        found.append((key, rate, g.iloc[1:][(rates < STALL_FRACTION * rate) & falling]))
     return found
 
 
 def stall_lines(frame):
-    """The report's section on :func:`error_stalls`."""
+    """The report's section on :func:`error_stalls` ([] where no method has 4 sizes)."""
     stalls = error_stalls(frame)
-    rows = [[name(*key), f"{rate:.2f} ({2 * rate:.2f} in h)",
-             ", ".join(f"{int(r.nodes):,} ({r.l2_nodal_percent:.2g} %)"
-                       for r in stalled.itertuples()) or "none"]
-            for key, rate, stalled in stalls]
-    if not rows:
+    if not stalls:
         return []
-    p2 = any(key[:2] == ("fem", "P2") and len(stalled) for key, _, stalled in stalls)
+    rows = []
+    for key, rate, stalled in stalls:
+        if rate < MIN_FALLING_RATE:
+            rows.append([name(*key), f"{rate:.2f}", "its error does not fall"])
+        else:
+            rows.append([name(*key), f"{rate:.2f} ({2 * rate:.2f} in h)",
+                         ", ".join(f"{int(r.nodes):,} ({r.l2_nodal_percent:.2g} %)"
+                                   for r in stalled.itertuples()) or "none"])
+    p2 = any(key == ("fem", "P2", "auto", "rectangle") and len(stalled)
+             for key, _, stalled in stalls)
     return (["## Does the error keep falling?", "",
-             "Median rate of the Eq. (15) error between consecutive sizes, over the smaller "
-             "half of each method's sizes (its slope against 1/N; twice that against the "
-             "spacing h), and the sizes at which it fell, from "
-             f"the size before, at less than {STALL_FRACTION:g} of that rate. An error that "
-             "stops falling measures round-off or the linear solve, not the discretisation: "
-             "at those sizes it is not the method's accuracy."
-             + (" FEM P2's is the round-off floor of its assembled double-precision system, "
-                "which no CG tolerance removes (measured: fem_reference.solver.default_rtol)."
+             "Each method's typical rate: the median, over the first half of its steps between "
+             "consecutive sizes, of the rate of its Eq. (15) error (its slope against 1/N; "
+             "twice that against the spacing h). Then the sizes at which the error fell, from "
+             f"the size before, at less than {STALL_FRACTION:g} of that rate. Such an error "
+             "may measure round-off or the linear solve rather than the discretisation (or a "
+             "change of the method's order): at those sizes it is not to be read as the "
+             "method's accuracy."
+             + (" FEM P2 on the rectangle: fem_reference.solver.default_rtol records that at "
+                "300,700 vertices four solutions of its assembled system (CG to 1e-12 and "
+                "1e-13, SuperLU, and a refinement with residuals in extended precision) lie "
+                "further apart than the error its h^4 rate predicts there, so its error is "
+                "at the round-off floor from that size, which no CG tolerance removes."
                 if p2 else ""), ""]
-            + markdown_table(["method", "median rate", "sizes where the error stopped falling "
-                              "(its error)"], rows) + [""])
+            + markdown_table(["method", "typical rate", "sizes where it fell at less than "
+                              f"{STALL_FRACTION:g} of that rate (error)"], rows) + [""])
 
 
 def step_table(frame):

@@ -202,26 +202,42 @@ def test_performance_goals_say_met_or_not_met_from_the_rows():
     assert "peak RSS at 10^7 nodes | **not met**: its process died" in died
 
 
-def _error_rows(variant, errors, method="fem"):
-    sizes = (1e3, 1e4, 1e5, 1e6, 1e7)[:len(errors)]
-    return [dict(method=method, variant=variant, solver_setting="auto", domain="rectangle",
-                 nodes=n, l2_nodal_percent=e) for n, e in zip(sizes, errors)]
+def _error_rows(variant, rates, method="fem", domain="rectangle", first=1e-2):
+    """Rows of one method at 10^3, 10^4, ... nodes whose error falls at ``rates`` per decade."""
+    errors = first * 10.0 ** -np.concatenate([[0.0], np.cumsum(rates)])
+    return [dict(method=method, variant=variant, solver_setting="auto", domain=domain,
+                 nodes=10.0 ** (3 + i), l2_nodal_percent=e) for i, e in enumerate(errors)]
 
 
 def test_performance_says_where_an_error_stops_falling():
-    # the shape of FEM P2 in the committed report (rate 2 per decade of N, then a floor),
-    # a steady method with the wobble of the disc's rates (0.96-1.06), and too few sizes
-    frame = pd.DataFrame(_error_rows("P2", [1e-3, 1e-5, 1e-7, 3e-7, 2.9e-7])
-                         + _error_rows("rgf", [1e-2, 1.1e-3, 1e-4, 9.5e-6], method="ssph")
-                         + _error_rows("P1", [1e-2, 1e-3, 1e-3]))
-    stalls = {key[1]: (rate, list(s.nodes)) for key, rate, s in performance.error_stalls(frame)}
-    assert stalls == {"P2": (2.0, [1e6, 1e7]), "rgf": (pytest.approx(1.0, abs=0.05), [])}
+    # first half of P2's steps 2.0, 2.6, 2.0: the median 2.0 (a mean, 2.2, would flag 1.05);
+    # then 1.05 (0.53 of it: falling) and 0.8 (0.4 of it: flagged)
+    frame = pd.DataFrame(_error_rows("P2", [2.0, 2.6, 2.0, 1.05, 0.8])
+                         # the wobble of the disc's rates in the committed report
+                         + _error_rows("rsgf", [0.96, 1.04, 1.02], "ssph", "disc")
+                         + _error_rows("rgf", [0.02, 0.0, -0.03, 0.05], "ssph")   # flat
+                         + _error_rows("P1", [1.0, 0.0]))                     # 3 sizes
+    stalls = {key[:2]: (rate, list(s.nodes)) for key, rate, s in performance.error_stalls(frame)}
+    assert stalls == {("fem", "P2"): (pytest.approx(2.0), [1e8]),
+                      ("ssph", "rsgf"): (pytest.approx(1.0, abs=0.05), []),
+                      ("ssph", "rgf"): (pytest.approx(0.01), [])}
     text = "\n".join(performance.stall_lines(frame))
-    assert "| FEM P2 (auto) | 2.00 (4.00 in h) | 1,000,000 (3e-07 %), 10,000,000 (2.9e-07 %) |" in text
-    assert "| SSPH RGF (auto) |" in text and "| none |" in text
-    assert "round-off floor of its assembled" in text
-    steady = pd.DataFrame(_error_rows("P2", [1e-3, 1e-5, 1e-7, 1e-9]))
-    assert "round-off floor" not in "\n".join(performance.stall_lines(steady))
+    assert "| FEM P2 (auto) | 2.00 (4.00 in h) | 100,000,000 (" in text
+    assert "| SSPH RSGF (auto) on disc nodes | 1.00 (2.00 in h) | none |" in text
+    assert "| SSPH RGF (auto) | 0.01 | its error does not fall |" in text
+    assert "round-off floor" in text and "FEM P1" not in text
+    # an SSPH stall beside a steady P2: no word on P2's floor
+    other = pd.DataFrame(_error_rows("P2", [2.0, 2.0, 2.0])
+                         + _error_rows("rgf", [1.0, 1.0, 1.0, 0.1], "ssph"))
+    text = "\n".join(performance.stall_lines(other))
+    assert "| SSPH RGF (auto) | 1.00 (2.00 in h) | 10,000,000 (" in text
+    assert "round-off floor" not in text
+    # failed rows and errors that are not positive are left out; a repeated size is refused
+    broken = pd.DataFrame(_error_rows("P2", [2.0, 2.0, 2.0, 0.2])).assign(failure=None)
+    broken.loc[1, "l2_nodal_percent"], broken.loc[2, "failure"] = 0.0, "its process died"
+    assert performance.error_stalls(broken) == []   # 3 sizes left
+    with pytest.raises(ValueError, match="has the size 1,000 twice"):
+        performance.error_stalls(pd.DataFrame(_error_rows("P2", [2.0, 2.0, 2.0]) * 2))
 
 
 def _out_of_memory_above_2000_nodes(case):
