@@ -653,9 +653,10 @@ def error_stalls(frame):
         if len(g) < 4:
             continue
         g = g.sort_values("nodes")
-        # the rate of e ~ N^-rate between each pair of consecutive sizes
-        rates = -np.diff(np.log(g.l2_nodal_percent.to_numpy(float))) / np.diff(
-            np.log(g.nodes.to_numpy(float)))
+        # e ~ N^-rate between each pair of consecutive sizes: the project's one rate fit
+        # (convergence.rate_table's pairwise rates), against N, negated
+        rates = np.array([-fitted_rate(g.nodes.iloc[i:i + 2], g.l2_nodal_percent.iloc[i:i + 2])
+                          for i in range(len(g) - 1)])
         rate = float(np.median(rates[:math.ceil(len(rates) / 2)]))
         falling = rate >= MIN_FALLING_RATE
         found.append((key, rate, g.iloc[1:][(rates < STALL_FRACTION * rate) & falling]))
