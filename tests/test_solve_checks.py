@@ -510,6 +510,31 @@ def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     assert np.array_equal(multigrid.single_precision_cycle(hierarchy).matvec(rhs), expected)
 
 
+@pytest.mark.parametrize("system", ["grid", "disc"])
+def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(system):
+    # a V-cycle written as a closure that calls itself is a reference cycle: each solve's
+    # single-precision hierarchy stayed alive until Python's cyclic collector ran, and a
+    # 3-repeat case at 10^6 disc nodes peaked at 1.56 GB instead of 1.11
+    import gc
+
+    A, rhs = _grid_system() if system == "grid" else _disc_system()
+
+    def single_precision_matrices():
+        return sum(1 for o in gc.get_objects()
+                   if sp.issparse(o) and o.dtype == np.float32)
+
+    gc.collect()
+    before = single_precision_matrices()
+    gc.disable()
+    try:
+        x, info = solve_linear(A, rhs, solver="amg")
+        left = single_precision_matrices() - before
+    finally:
+        gc.enable()
+    assert info.solver.startswith("amg") and info.iterations > 0
+    assert left == 0
+
+
 def _random_system():
     # a matrix whose unseeded onenormest estimates of ||A^-1|| differ with numpy's global
     # seed (281, 284 and 291 over seeds 0-5)

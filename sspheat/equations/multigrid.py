@@ -276,24 +276,33 @@ def single_precision_cycle(hierarchy):
     restrictions = [_in_single_precision(level.R) for level in hierarchy.levels[:-1]]
     coarsest = coarse_grid_solver("splu")
 
-    def cycle(depth, b):
-        A = matrices[depth]
-        if depth == len(matrices) - 1:
-            # as pyamg: a coarse correction is stored in single precision; a hierarchy of one
-            # level returns SuperLU's solution as it comes
-            x = coarsest(A, b)
-            return x if depth == 0 else np.asarray(x, dtype=np.float32)
-        x = np.zeros_like(b)
-        amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
-        x += prolongators[depth] @ cycle(depth + 1, restrictions[depth] @ (b - A @ x))
-        amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
-        return x
-
     def apply(v):
         # the cycle is linear: scaled near 1, any vector a double holds fits float32's range
         # (1e-38..3e38)
         scale = _unit_scale(v)
-        return cycle(0, (scale * v).astype(np.float32)).astype(float) / scale
+        b = (scale * v).astype(np.float32)
+        # a loop over the levels, not a recursive closure: a function that refers to itself
+        # is a reference cycle, which kept each solve's hierarchy alive until Python's cyclic
+        # collector ran (a 3-repeat case at 10^6 disc nodes peaked at 1.56 GB against 1.11)
+        smoothed, right_hand_sides = [], []
+        for depth in range(len(matrices) - 1):
+            A = matrices[depth]
+            x = np.zeros_like(b)
+            amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
+            smoothed.append(x)
+            right_hand_sides.append(b)
+            b = restrictions[depth] @ (b - A @ x)
+        # as pyamg: a coarse correction is stored in single precision; a hierarchy of one
+        # level returns SuperLU's solution as it comes
+        x = coarsest(matrices[-1], b)
+        if len(matrices) > 1:
+            x = np.asarray(x, dtype=np.float32)
+        for depth in reversed(range(len(matrices) - 1)):
+            A, b = matrices[depth], right_hand_sides[depth]
+            correction, x = prolongators[depth] @ x, smoothed[depth]
+            x += correction
+            amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
+        return x.astype(float) / scale
 
     n = matrices[0].shape[0]
     return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
