@@ -99,10 +99,7 @@ def _classical_hierarchy(A):
                                                connections.data, splitting, indptr, indices,
                                                data)
         del connections
-        level.P = sp.csr_array((data, indices, indptr), shape=(n, coarse))
-        level.R = level.P.T.tocsr()
-        level = MultilevelSolver.Level()
-        level.A = sp.csr_array(levels[-1].R @ fine @ levels[-1].P)
+        level = _coarsened(level, sp.csr_array((data, indices, indptr), shape=(n, coarse)))
         levels.append(level)
     return _multilevel(levels)
 
@@ -145,14 +142,23 @@ def _aggregation_hierarchy(A):
                             where=row_sums != 0)
         scaled = np.repeat(weights, counts)
         scaled *= fine.data
-        level.P = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
-                                                        shape=fine.shape) @ tentative)
+        smoothed = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
+                                                         shape=fine.shape) @ tentative)
         del scaled, tentative
-        level.R = sp.csr_array(level.P.T)
-        level = MultilevelSolver.Level()
-        level.A = sp.csr_array(levels[-1].R @ fine @ levels[-1].P)
+        level = _coarsened(level, smoothed)
         levels.append(level)
     return _multilevel(levels)
+
+
+def _coarsened(level, P):
+    """The level below ``level`` (a pyamg ``MultilevelSolver.Level``), whose matrix is
+    R A P with the restriction R = P^T; ``level`` gets P and R."""
+    from pyamg.multilevel import MultilevelSolver
+
+    level.P, level.R = P, P.T.tocsr()
+    coarser = MultilevelSolver.Level()
+    coarser.A = sp.csr_array(level.R @ level.A @ P)
+    return coarser
 
 
 _SWEEPS = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
