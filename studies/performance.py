@@ -17,6 +17,7 @@ per domain with each linear solver (:func:`solver_comparison`). Writes
 ``figures/performance.png``.
 """
 
+import gc
 import importlib.util
 import math
 import multiprocessing
@@ -294,10 +295,18 @@ def peer_missing(method):
 
 
 def run_case(case):
-    """All repeats of one case in this (fresh) process; medians and the peak RSS."""
+    """All repeats of one case in this (fresh) process; medians and the peak RSS.
+
+    Each repeat starts after a full garbage collection (not timed), so that none runs beside
+    the previous one's cyclic garbage: scikit-fem's mesh caches a mapping that refers back to
+    it, which left about 280 bytes per vertex of each FEM run to the cyclic collector.
+    """
     problem = sspheat.problems.get_problem(PROBLEM if case.domain == "rectangle"
                                            else CURVED_PROBLEM)
-    runs = [_once(problem, case) for _ in range(case.repeats)]
+    runs = []
+    for _ in range(case.repeats):
+        gc.collect()
+        runs.append(_once(problem, case))
     row = case.columns()
     for key in runs[0]:
         values = [r[key] for r in runs]

@@ -510,29 +510,47 @@ def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     assert np.array_equal(multigrid.single_precision_cycle(hierarchy).matvec(rhs), expected)
 
 
-@pytest.mark.parametrize("system", ["grid", "disc"])
-def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(system):
-    # a V-cycle written as a closure that calls itself is a reference cycle: each solve's
-    # single-precision hierarchy stayed alive until Python's cyclic collector ran, and a
-    # 3-repeat case at 10^6 disc nodes peaked at 1.56 GB instead of 1.11
+def _bytes_left_to_the_cyclic_collector(run):
+    """Bytes of the numpy arrays that, after ``run()``, only Python's cyclic collector would
+    free: those referred to by unreachable objects (arrays themselves are not tracked by gc)."""
     import gc
 
-    A, rhs = _grid_system() if system == "grid" else _disc_system()
-
-    def single_precision_matrices():
-        return sum(1 for o in gc.get_objects()
-                   if sp.issparse(o) and o.dtype == np.float32)
-
+    enabled = gc.isenabled()
     gc.collect()
-    before = single_precision_matrices()
     gc.disable()
+    gc.set_debug(gc.DEBUG_SAVEALL)
     try:
-        x, info = solve_linear(A, rhs, solver="amg")
-        left = single_precision_matrices() - before
+        run()
+        gc.collect()
+        arrays = {id(r): r.nbytes for o in gc.garbage for r in gc.get_referents(o)
+                  if isinstance(r, np.ndarray)}
     finally:
-        gc.enable()
+        gc.set_debug(0)
+        gc.garbage.clear()
+        if enabled:
+            gc.enable()
+    return sum(arrays.values())
+
+
+@pytest.mark.parametrize("system", ["grid", "disc", "solve_poisson on the disc"])
+def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(system):
+    # a V-cycle written as a nested function that called itself held itself in its closure
+    # cell: each solve's single-precision hierarchy stayed alive until the cyclic collector
+    # ran, and a 3-repeat case at 10^6 disc nodes peaked at 1,560 MB instead of 1,111
+    if system == "solve_poisson on the disc":
+        p = problems.disc_exp_xy()
+        nodes = sspheat.scattered_nodes(p.domain, 0.02, seed=0)
+        solutions = []
+        assert _bytes_left_to_the_cyclic_collector(lambda: solutions.append(
+            sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="amg"))) == 0
+        info = solutions[0].solve_info
+    else:
+        A, rhs = _grid_system() if system == "grid" else _disc_system()
+        infos = []
+        assert _bytes_left_to_the_cyclic_collector(
+            lambda: infos.append(solve_linear(A, rhs, solver="amg")[1])) == 0
+        info = infos[0]
     assert info.solver.startswith("amg") and info.iterations > 0
-    assert left == 0
 
 
 def _random_system():

@@ -99,7 +99,7 @@ def _classical_hierarchy(A):
                                                connections.data, splitting, indptr, indices,
                                                data)
         del connections
-        level = _coarsened(level, sp.csr_array((data, indices, indptr), shape=(n, coarse)))
+        level = _coarsen(level, sp.csr_array((data, indices, indptr), shape=(n, coarse)))
         levels.append(level)
     return _multilevel(levels)
 
@@ -142,17 +142,17 @@ def _aggregation_hierarchy(A):
                             where=row_sums != 0)
         scaled = np.repeat(weights, counts)
         scaled *= fine.data
-        smoothed = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
-                                                         shape=fine.shape) @ tentative)
+        prolongator = sp.csr_array(tentative - sp.csr_array((scaled, fine.indices, fine.indptr),
+                                                            shape=fine.shape) @ tentative)
         del scaled, tentative
-        level = _coarsened(level, smoothed)
+        level = _coarsen(level, prolongator)
         levels.append(level)
     return _multilevel(levels)
 
 
-def _coarsened(level, P):
-    """The level below ``level`` (a pyamg ``MultilevelSolver.Level``), whose matrix is
-    R A P with the restriction R = P^T; ``level`` gets P and R."""
+def _coarsen(level, P):
+    """Give ``level`` (a pyamg ``MultilevelSolver.Level``) the prolongator P and the
+    restriction R = P^T; return the level below it, whose matrix is R A P."""
     from pyamg.multilevel import MultilevelSolver
 
     level.P, level.R = P, P.T.tocsr()
@@ -287,9 +287,10 @@ def single_precision_cycle(hierarchy):
         # (1e-38..3e38)
         scale = _unit_scale(v)
         b = (scale * v).astype(np.float32)
-        # a loop over the levels, not a recursive closure: a function that refers to itself
-        # is a reference cycle, which kept each solve's hierarchy alive until Python's cyclic
-        # collector ran (a 3-repeat case at 10^6 disc nodes peaked at 1.56 GB against 1.11)
+        # a loop over the levels: a nested function that called itself held itself in its
+        # closure cell, a reference cycle that kept each solve's hierarchy alive until
+        # Python's cyclic collector ran (a 3-repeat case at 10^6 disc nodes peaked at
+        # 1,560 MB against 1,111)
         smoothed, right_hand_sides = [], []
         for depth in range(len(matrices) - 1):
             A = matrices[depth]
@@ -304,9 +305,10 @@ def single_precision_cycle(hierarchy):
         if len(matrices) > 1:
             x = np.asarray(x, dtype=np.float32)
         for depth in reversed(range(len(matrices) - 1)):
-            A, b = matrices[depth], right_hand_sides[depth]
-            correction, x = prolongators[depth] @ x, smoothed[depth]
-            x += correction
+            A, b = matrices[depth], right_hand_sides.pop()
+            fine = smoothed.pop()
+            fine += prolongators[depth] @ x
+            x = fine
             amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
         return x.astype(float) / scale
 
