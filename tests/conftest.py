@@ -1,3 +1,4 @@
+import gc
 import os
 
 import numpy as np
@@ -21,3 +22,16 @@ def fitted_rate(spacing, errors):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20121213)
+
+
+@pytest.fixture
+def without_cyclic_collector():
+    """Python's cyclic garbage collector off for the test, after one full collection, and
+    back to its previous state after: objects in reference cycles stay until collected by
+    hand, as a leak would keep them."""
+    enabled = gc.isenabled()
+    gc.collect()
+    gc.disable()
+    yield
+    if enabled:
+        gc.enable()

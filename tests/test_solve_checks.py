@@ -512,12 +512,10 @@ def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
 
 def _bytes_left_to_the_cyclic_collector(run):
     """Bytes of the numpy arrays that, after ``run()``, only Python's cyclic collector would
-    free: those referred to by unreachable objects (arrays themselves are not tracked by gc)."""
+    free: those referred to by unreachable objects (arrays themselves are not tracked by gc).
+    For tests with the ``without_cyclic_collector`` fixture."""
     import gc
 
-    enabled = gc.isenabled()
-    gc.collect()
-    gc.disable()
     gc.set_debug(gc.DEBUG_SAVEALL)
     try:
         run()
@@ -527,13 +525,12 @@ def _bytes_left_to_the_cyclic_collector(run):
     finally:
         gc.set_debug(0)
         gc.garbage.clear()
-        if enabled:
-            gc.enable()
     return sum(arrays.values())
 
 
 @pytest.mark.parametrize("system", ["grid", "disc", "solve_poisson on the disc"])
-def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(system):
+def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(
+        system, without_cyclic_collector):
     # a V-cycle written as a nested function that called itself held itself in its closure
     # cell: each solve's single-precision hierarchy stayed alive until the cyclic collector
     # ran, and a 3-repeat case at 10^6 disc nodes peaked at 1,560 MB instead of 1,111

@@ -240,10 +240,10 @@ def test_performance_says_where_an_error_stops_falling():
         performance.error_stalls(pd.DataFrame(_error_rows("P2", [2.0, 2.0, 2.0]) * 2))
 
 
-def test_performance_runs_each_repeat_without_the_previous_ones_cyclic_garbage(monkeypatch):
+def test_performance_runs_each_repeat_without_the_previous_ones_cyclic_garbage(
+        monkeypatch, without_cyclic_collector):
     # scikit-fem's mesh and its cached mapping refer to each other: without a collection
     # between repeats, each FEM repeat ran beside the previous one's mesh
-    import gc
     import weakref
 
     class Cycle:
@@ -259,13 +259,7 @@ def test_performance_runs_each_repeat_without_the_previous_ones_cyclic_garbage(m
         return dict(end_to_end_seconds=1.0, nodes=case.nodes)
 
     monkeypatch.setattr(performance, "_once", once_leaving_a_cycle)
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        row = performance.run_case(performance.Case("fem-tensor-P1-amg", 1e3, 3))
-    finally:
-        if enabled:
-            gc.enable()
+    row = performance.run_case(performance.Case("fem-tensor-P1-amg", 1e3, 3))
     assert alive == [False, False, False] and row["end_to_end_seconds"] == 1.0
 
 
