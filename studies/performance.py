@@ -335,30 +335,44 @@ def run_study(sizes, methods, repeats, progress=True, worker=run_case, curved_me
     cases = [Case(m, n, repeats, domain) for n in sizes
              for domain, names in (("rectangle", methods), ("disc", curved_methods))
              for m in names]
-    context = multiprocessing.get_context("spawn")
     rows, failed = [], {}
     for case in tqdm(cases, desc="performance", disable=None if progress else True,
                      leave=False):
         case = with_planned_repeats(rows, case)
-        columns = dict(case.columns(), estimated_peak_mb=estimated_peak_mb(case.method,
-                                                                            case.nodes))
-        reason = _reason_not_to_run(case, failed, rows, columns["estimated_peak_mb"])
-        if reason:
-            rows.append(dict(columns, failure=reason))
-            continue
-        # one fresh process per case: peak memory is per case, and no case warms another's
-        # caches; a pool of its own, so that a killed process does not end the study
-        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
-            try:
-                rows.append(dict(columns, **pool.submit(attempt, worker, case).result()))
-                if str(rows[-1].get("failure", "")).startswith("MemoryError"):
-                    # as a killed process: a larger size would not fit either
-                    failed[case.method, case.domain] = case.nodes
-            except BrokenProcessPool:
-                failed[case.method, case.domain] = case.nodes
-                rows.append(dict(columns, failure="its process died (most likely killed for "
-                                                  "running out of memory)"))
+        row = in_fresh_process(case, worker, failed, rows)
+        if out_of_memory(row):
+            failed[case.method, case.domain] = case.nodes
+        rows.append(row)
     return pd.DataFrame(rows).reindex(columns=COLUMNS)
+
+
+DIED = "its process died (most likely killed for running out of memory)"
+
+
+def in_fresh_process(case, worker=run_case, failed=None, rows=()):
+    """``case``'s row: its columns, its estimated peak and ``worker(case)``, run in a fresh
+    process of its own; or, with its ``failure``, a case that raised, whose process died
+    (:data:`DIED`), or that is not run (:func:`_reason_not_to_run`, given the sizes that
+    ``failed`` and the ``rows`` so far)."""
+    columns = dict(case.columns(), estimated_peak_mb=estimated_peak_mb(case.method, case.nodes))
+    reason = _reason_not_to_run(case, failed or {}, rows, columns["estimated_peak_mb"])
+    if reason:
+        return dict(columns, failure=reason)
+    # one fresh process per case: peak memory is per case, and no case warms another's
+    # caches; a pool of its own, so that a killed process does not end the study
+    with ProcessPoolExecutor(max_workers=1,
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        try:
+            return dict(columns, **pool.submit(attempt, worker, case).result())
+        except BrokenProcessPool:
+            return dict(columns, failure=DIED)
+
+
+def out_of_memory(row):
+    """Did the case run out of memory (its process died, or it raised MemoryError)? Then
+    a larger size of its method would not fit either."""
+    failure = str(row.get("failure", ""))
+    return failure == DIED or failure.startswith("MemoryError")
 
 
 def _reason_not_to_run(case, failed, rows, estimate):
