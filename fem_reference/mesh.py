@@ -34,6 +34,18 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     >>> m.p.shape, m.t.shape
     ((2, 12), (3, 12))
     """
+    points, cells = tensor_cells(nx, ny, a, b, cell)
+    return (MeshQuad if cell == "quad" else MeshTri)(points, cells)
+
+
+def tensor_cells(nx, ny, a=1.0, b=1.0, cell="tri"):
+    """The vertices (2, nx ny) and cells (3 or 4, K) of :func:`tensor_mesh`, as arrays: for a
+    code other than scikit-fem to mesh the same grid (the performance study's NGSolve peer).
+
+    >>> points, cells = tensor_cells(3, 2)
+    >>> points[:, 4].tolist(), cells[:, 0].tolist(), cells[:, 2].tolist()
+    ([0.5, 1.0], [0, 1, 4], [0, 4, 3])
+    """
     nx, ny = integer_at_least(nx, 2, "nx"), integer_at_least(ny, 2, "ny")
     if nx * ny > MAX_MESH_VERTICES:
         raise ValueError(f"a {nx} x {ny} mesh has {nx * ny:,} vertices, more than "
@@ -47,8 +59,8 @@ def tensor_mesh(nx, ny, a=1.0, b=1.0, cell="tri"):
     v0 = (j * nx + i).ravel()
     v1, v2, v3 = v0 + 1, v0 + nx + 1, v0 + nx
     if cell == "quad":
-        return MeshQuad(points, np.vstack([v0, v1, v2, v3]))
-    return MeshTri(points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])]))
+        return points, np.vstack([v0, v1, v2, v3])
+    return points, np.hstack([np.vstack([v0, v1, v2]), np.vstack([v0, v2, v3])])
 
 
 MIN_ANGLE_SINE = 1e-8

@@ -271,18 +271,15 @@ def ngsolve_source(problem, ngsolve):
 
 
 def _tensor_grid(nx, ny, a, b):
-    """Vertices (in the order of ``sspheat.uniform_grid``), triangles (each cell split from
-    its lower-left to its upper-right corner, as :func:`fem_reference.tensor_mesh`) and the
+    """The vertices (N, 2) and triangles (K, 3) of :func:`fem_reference.tensor_mesh`, and the
     boundary segments counterclockwise, as int32 arrays."""
-    x, y = np.meshgrid(np.linspace(0.0, a, nx), np.linspace(0.0, b, ny))
-    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1))
-    corner = (j * nx + i).ravel()
-    triangles = np.vstack([np.column_stack([corner, corner + 1, corner + nx + 1]),
-                           np.column_stack([corner, corner + nx + 1, corner + nx])])
+    from fem_reference.mesh import tensor_cells
+
+    points, triangles = tensor_cells(nx, ny, a, b)
     ring = np.concatenate([np.arange(nx - 1), nx - 1 + nx * np.arange(ny - 1),
                            nx * ny - 1 - np.arange(nx - 1), nx * (ny - 1) - nx * np.arange(ny - 1)])
     segments = np.column_stack([ring, np.roll(ring, -1)])
-    return (np.column_stack([x.ravel(), y.ravel()]), triangles.astype(np.int32),
+    return (np.ascontiguousarray(points.T), np.ascontiguousarray(triangles.T, dtype=np.int32),
             segments.astype(np.int32))
 
 
