@@ -380,11 +380,16 @@ def test_the_discretisation_target_never_loosens_rtol_and_has_a_floor():
     assert discretisation_target(1e-10, 10**9, 1e6) == TARGET_FLOOR
 
 
-def _disc_system():
-    """The system of disc_exp_xy on scattered nodes of spacing 0.02 (smoothed aggregation)."""
+def _disc_nodes():
+    """disc_exp_xy and scattered nodes of the disc at spacing 0.02."""
     p = problems.disc_exp_xy()
-    sol = sspheat.solve_poisson(sspheat.scattered_nodes(p.domain, 0.02, seed=0), p.source,
-                                p.dirichlet, solver="direct")
+    return p, sspheat.scattered_nodes(p.domain, 0.02, seed=0)
+
+
+def _disc_system():
+    """The system of disc_exp_xy on :func:`_disc_nodes` (smoothed aggregation)."""
+    p, nodes = _disc_nodes()
+    sol = sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="direct")
     return sp.csr_array(sol.matrix), sol.rhs
 
 
@@ -520,8 +525,10 @@ def _bytes_left_to_the_cyclic_collector(run):
     try:
         run()
         gc.collect()
+        # type(), not isinstance: numba compiling on first use leaves weak proxies, whose
+        # referents may be gone (isinstance would raise ReferenceError)
         arrays = {id(r): r.nbytes for o in gc.garbage for r in gc.get_referents(o)
-                  if isinstance(r, np.ndarray)}
+                  if issubclass(type(r), np.ndarray)}
     finally:
         gc.set_debug(0)
         gc.garbage.clear()
@@ -533,10 +540,9 @@ def test_an_amg_solve_frees_its_preconditioner_without_the_cyclic_collector(
         system, without_cyclic_collector):
     # a V-cycle written as a nested function that called itself held itself in its closure
     # cell: each solve's single-precision hierarchy stayed alive until the cyclic collector
-    # ran, and a 3-repeat case at 10^6 disc nodes peaked at 1,560 MB instead of 1,111
+    # ran, and a 3-repeat case at 10^6 disc nodes peaked 40 % higher (docs/scale.md)
     if system == "solve_poisson on the disc":
-        p = problems.disc_exp_xy()
-        nodes = sspheat.scattered_nodes(p.domain, 0.02, seed=0)
+        p, nodes = _disc_nodes()
         solutions = []
         assert _bytes_left_to_the_cyclic_collector(lambda: solutions.append(
             sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="amg"))) == 0

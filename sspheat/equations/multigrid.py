@@ -289,8 +289,7 @@ def single_precision_cycle(hierarchy):
         b = (scale * v).astype(np.float32)
         # a loop over the levels: a nested function that called itself held itself in its
         # closure cell, a reference cycle that kept each solve's hierarchy alive until
-        # Python's cyclic collector ran (a 3-repeat case at 10^6 disc nodes peaked at
-        # 1,560 MB against 1,111)
+        # Python's cyclic collector ran (measured in docs/scale.md)
         smoothed, right_hand_sides = [], []
         for depth in range(len(matrices) - 1):
             A = matrices[depth]
