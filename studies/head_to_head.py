@@ -15,6 +15,7 @@ is the median of the rounds' ratios against :data:`studies.performance.RATIO_TAR
 
 import math
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -35,6 +36,16 @@ MIN_ROUNDS = 3
 """Rounds with a ratio that a verdict needs: with fewer, one slow moment decides it."""
 MAX_NODES = 4e6
 """The largest ``--nodes``: FEM P1 with SuperLU needs about 15 GB there."""
+WARM_UP_NODES = 1e3
+"""Before its timed run, each process runs its method once on a grid of about this many
+nodes, untimed: loading compiled code and imports is a cost per process, not per solve (at
+1,035 nodes a cold run of SSPH took 0.34-0.47 s, FEM P1 with AMG 0.21-0.31 s)."""
+
+
+def warm_then_run(case):
+    """``run_case(case)`` after one untimed run of the same method at :data:`WARM_UP_NODES`."""
+    run_case(replace(case, target=WARM_UP_NODES))
+    return run_case(case)
 
 
 def order_of(round_number, methods=METHODS):
@@ -48,8 +59,9 @@ def order_of(round_number, methods=METHODS):
     return tuple(methods[shift:] + methods[:shift])
 
 
-def run_rounds(nodes, rounds, methods=METHODS, worker=run_case):
-    """Every method once per round, each run in a fresh process, in :func:`order_of`'s order.
+def run_rounds(nodes, rounds, methods=METHODS, worker=warm_then_run):
+    """Every method once per round, each run in a fresh process (``worker``, by default
+    :func:`warm_then_run`), in :func:`order_of`'s order.
 
     A run that raises, dies or is not run (its estimated peak above the memory available)
     gives a row with its ``failure``; the rounds go on. Returns the rows, with ``round`` (from
@@ -86,9 +98,11 @@ def round_ratios(frame):
 
 def verdicts(frame):
     """Per SSPH method: the rounds with a ratio, their median and range, and the verdict
-    against :data:`RATIO_TARGET` (not checked with fewer than :data:`MIN_ROUNDS` rounds)."""
+    against :data:`RATIO_TARGET` (not checked with fewer than :data:`MIN_ROUNDS` rounds, or
+    at a size other than the target's 10^6 nodes)."""
     rows = []
     ratios = round_ratios(frame)
+    at_target = bool(((frame.nodes >= 0.9e6) & (frame.nodes <= 1.1e6)).all())
     for (method, variant, solver), g in frame[frame.method == "ssph"].groupby(
             ["method", "variant", "solver_setting"], sort=False):
         r = ratios[(ratios.variant == variant) & (ratios.solver_setting == solver)].ratio
@@ -101,7 +115,8 @@ def verdicts(frame):
         met = "met" if median <= RATIO_TARGET else "**not met**"
         rows.append([name(method, variant, solver), f"{len(r)}", f"{median:.2f}",
                      f"{r.min():.2f}–{r.max():.2f}",
-                     f"{met}: median {median:.2f} (target ≤ {RATIO_TARGET})"])
+                     f"{met}: median {median:.2f} (target ≤ {RATIO_TARGET})" if at_target
+                     else "not checked (the target is at 10^6 nodes)"])
     return rows
 
 
@@ -114,9 +129,9 @@ def report(frame, out):
         f"Problem {PROBLEM} (T = e^(xy)) on the {nodes:,}-node grid of [0, 1] × [0, 2], the "
         "cases of studies.performance (the same methods, solvers, steps and end to end), "
         f"in {rounds} rounds. Each round runs every method once, each run in a fresh process, "
-        "in an order rotated by one from round to round; the first run of a process is its "
-        "only one, so every time here is a first run (performance.md's are medians of "
-        "repeats in one process). A round's ratio is each SSPH method's end to end over "
+        "in an order rotated by one from round to round; each process first runs its method "
+        f"once on about {WARM_UP_NODES:,.0f} nodes, untimed (loading compiled code and "
+        "imports), then the timed run at the full size. A round's ratio is each SSPH method's end to end over "
         "the best FEM P1 end to end (of its solvers) in the same round, so that a machine "
         "whose speed drifts between rounds moves both sides of it; the verdict is the "
         f"median of the rounds' ratios (issue 12: at most {RATIO_TARGET} at 10^6 nodes), "
@@ -132,7 +147,7 @@ def report(frame, out):
     rows = []
     for r, g in frame.groupby("round", sort=True):
         seconds = {(x.method, x.variant, x.solver_setting):
-                   ("failed" if isinstance(x.failure, str) else f"{x.end_to_end_seconds:.2f}")
+                   ("failed" if isinstance(x.failure, str) else f"{x.end_to_end_seconds:.3g}")
                    for x in g.itertuples()}
         of_round = ratios[ratios["round"] == r].set_index(["variant", "solver_setting"]).ratio
         rows.append([f"{r}", ", ".join(labels[(x.method, x.variant, x.solver_setting)]
@@ -151,7 +166,7 @@ def report(frame, out):
         g = done[(done.method == m[0]) & (done.variant == m[1]) & (done.solver_setting == m[2])]
         if len(g):
             t = g.end_to_end_seconds
-            spread.append([label, f"{len(g)}", f"{t.min():.2f}–{t.max():.2f}",
+            spread.append([label, f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
                            f"{t.max() / t.min():.2f}", f"{g.iterations.median():.0f}",
                            f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
     lines += ["## How much each method's time moved", "",

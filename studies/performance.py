@@ -509,7 +509,9 @@ def ratios(frame):
              "(of its solvers), NGSolve P1 where it ran, and each SSPH method's operators "
              "(nodes + search + weights + matrices) and end to end, as ratios to FEM's. "
              f"Targets: end to end at most {RATIO_TARGET} of best FEM P1 at 10^6 nodes, "
-             "operators at most 0.5 of FEM setup.", ""]
+             "operators at most 0.5 of FEM setup. The cases here run minutes apart; "
+             "studies.head_to_head measures the same ratio in alternating rounds "
+             "(head_to_head.md).", ""]
     rows = []
     for n in sizes:
         top = rect[rect.nodes == n]

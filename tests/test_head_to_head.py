@@ -18,7 +18,7 @@ def _rounds(ssph_seconds, fem_seconds, fem_failure=None):
         for method in ("ssph-rsgf-amg", "fem-tensor-P1-amg"):
             seconds = s if method.startswith("ssph") else f
             failure = fem_failure if method.startswith("fem") and np.isnan(f) else None
-            rows.append(dict(performance.Case(method, 1e3, 1).columns(), round=r,
+            rows.append(dict(performance.Case(method, 1e6, 1).columns(), round=r,
                              position=1 + method.startswith("fem"), end_to_end_seconds=seconds,
                              iterations=5.0, peak_rss_mb=300.0, l2_nodal_percent=1e-3,
                              failure=failure))
@@ -40,6 +40,9 @@ def test_the_verdict_is_the_median_of_the_rounds_ratios():
     assert row[1:4] == ["3", "0.20", "0.20–0.22"] and row[4].startswith("met: median 0.20")
     [row] = head_to_head.verdicts(_rounds([3.0, 2.0, 3.0], [10.0, 10.0, 10.0]))
     assert row[4] == f"**not met**: median 0.30 (target ≤ {performance.RATIO_TARGET})"
+    # the target is at 10^6 nodes: at another size, the ratio without a verdict
+    smaller = frame.assign(nodes=300_000)
+    assert head_to_head.verdicts(smaller)[0][4] == "not checked (the target is at 10^6 nodes)"
 
 
 def test_a_round_without_fem_has_no_ratio_and_too_few_rounds_no_verdict(tmp_path):
@@ -49,7 +52,7 @@ def test_a_round_without_fem_has_no_ratio_and_too_few_rounds_no_verdict(tmp_path
     assert row[4] == "not checked (2 round(s) with a ratio; a verdict needs 3)"
     head_to_head.report(frame, tmp_path)
     text = (tmp_path / "head_to_head.md").read_text()
-    assert "| 2 | SSPH RSGF (amg), FEM P1 (amg) | 2.00 | failed | — |" in text
+    assert "| 2 | SSPH RSGF (amg), FEM P1 (amg) | 2 | failed | — |" in text
     assert "| 2 | FEM P1 (amg) | MemoryError: ... |" in text
 
 
@@ -63,7 +66,8 @@ def test_a_small_run_writes_its_rows_and_report(tmp_path):
     assert list(zip(frame.position, frame.method + "-" + frame.variant)) == [
         (1, "ssph-rsgf"), (2, "ssph-rgf"), (3, "fem-P1"), (4, "fem-P1")]
     assert (frame.nodes == 1035).all() and (frame.end_to_end_seconds > 0).all()
-    # every run is a first run in its own process
+    # one timed run per process (after the untimed warm-up)
+    assert (frame.repeats == 1).all()
     assert np.allclose(frame.first_run_seconds, frame.end_to_end_seconds)
     text = (tmp_path / "head_to_head.md").read_text()
     assert "not checked (1 round(s) with a ratio; a verdict needs 3)" in text
