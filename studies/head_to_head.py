@@ -22,7 +22,7 @@ import pandas as pd
 
 from ._common import (markdown_table, prepare_out, run_header, staged_output, study_parser,
                       write_csv, write_text)
-from .performance import (COLUMNS, MAX_REPEATS, MIN_NODES, PROBLEM, RATIO_TARGET, Case,
+from .performance import (COLUMNS, GROUP, MAX_REPEATS, MIN_NODES, PROBLEM, RATIO_TARGET, Case,
                           in_fresh_process, name, run_case)
 
 METHODS = ("ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-amg", "fem-tensor-P1-direct")
@@ -32,6 +32,8 @@ NODES = 1e6
 """The size of issue 12's ratio (``--nodes``)."""
 ROUNDS = 5
 """Rounds by default (``--rounds``)."""
+KEY = [column for column in GROUP if column != "domain"]
+"""The columns that name a method's rows (the grid is the one domain here)."""
 MIN_ROUNDS = 3
 """Rounds with a ratio that a verdict needs: with fewer, one slow moment decides it."""
 MAX_NODES = 4e6
@@ -96,25 +98,30 @@ def round_ratios(frame):
     return ssph.assign(ratio=ssph.end_to_end_seconds / ssph.fem_p1_best_seconds)
 
 
+def labels_of(frame):
+    """Each method of ``frame`` (its :data:`KEY`) and its name, in the order of the rows."""
+    return {m: name(*m) for m in frame[KEY].drop_duplicates().itertuples(index=False, name=None)}
+
+
 def verdicts(frame):
     """Per SSPH method: the rounds with a ratio, their median and range, and the verdict
     against :data:`RATIO_TARGET` (not checked with fewer than :data:`MIN_ROUNDS` rounds, or
     at a size other than the target's 10^6 nodes)."""
     rows = []
-    ratios = round_ratios(frame)
+    ratios = {m: g.ratio for m, g in round_ratios(frame).groupby(KEY, sort=False)}
     at_target = bool(((frame.nodes >= 0.9e6) & (frame.nodes <= 1.1e6)).all())
-    for (method, variant, solver), g in frame[frame.method == "ssph"].groupby(
-            ["method", "variant", "solver_setting"], sort=False):
-        r = ratios[(ratios.variant == variant) & (ratios.solver_setting == solver)].ratio
+    for m, label in labels_of(frame).items():
+        if m[0] != "ssph":
+            continue
+        r = ratios.get(m, pd.Series(dtype=float))
         if len(r) < MIN_ROUNDS:
-            rows.append([name(method, variant, solver), f"{len(r)}", "—", "—",
+            rows.append([label, f"{len(r)}", "—", "—",
                          f"not checked ({len(r)} round(s) with a ratio; a verdict needs "
                          f"{MIN_ROUNDS})"])
             continue
         median = float(np.median(r))
         met = "met" if median <= RATIO_TARGET else "**not met**"
-        rows.append([name(method, variant, solver), f"{len(r)}", f"{median:.2f}",
-                     f"{r.min():.2f}–{r.max():.2f}",
+        rows.append([label, f"{len(r)}", f"{median:.2f}", f"{r.min():.2f}–{r.max():.2f}",
                      f"{met}: median {median:.2f} (target ≤ {RATIO_TARGET})" if at_target
                      else "not checked (the target is at 10^6 nodes)"])
     return rows
@@ -141,8 +148,7 @@ def report(frame, out):
     ]
     lines += markdown_table(["SSPH", "rounds with a ratio", "median ratio to best FEM P1",
                              "range over the rounds", "verdict"], verdicts(frame)) + [""]
-    labels = {m: name(*m) for m in frame[["method", "variant", "solver_setting"]]
-              .drop_duplicates().itertuples(index=False, name=None)}
+    labels = labels_of(frame)
     ratios = round_ratios(frame)
     rows = []
     for r, g in frame.groupby("round", sort=True):
@@ -162,13 +168,11 @@ def report(frame, out):
                             rows) + [""]
     done = frame[frame.failure.isna()]
     spread = []
-    for m, label in labels.items():
-        g = done[(done.method == m[0]) & (done.variant == m[1]) & (done.solver_setting == m[2])]
-        if len(g):
-            t = g.end_to_end_seconds
-            spread.append([label, f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
-                           f"{t.max() / t.min():.2f}", f"{g.iterations.median():.0f}",
-                           f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
+    for m, g in done.groupby(KEY, sort=False):
+        t = g.end_to_end_seconds
+        spread.append([labels[m], f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
+                       f"{t.max() / t.min():.2f}", f"{g.iterations.median():.0f}",
+                       f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
     lines += ["## How much each method's time moved", "",
               "The same run of the same code, from round to round: the machine's drift, which "
               "the ratios of one round share.", ""]
