@@ -649,9 +649,9 @@ def error_stalls(frame):
     -------
     list of (key, rate, stalled)
         ``key`` the method's :data:`GROUP` values; ``rate`` its typical rate; ``stalled``
-        the rows of the sizes where the error fell at less than :data:`STALL_FRACTION` of it
-        (empty where ``rate`` is below :data:`MIN_FALLING_RATE`: an error that does not
-        fall).
+        the rows of the sizes where the error fell at less than :data:`STALL_FRACTION` of it,
+        or None where ``rate`` is below :data:`MIN_FALLING_RATE` (an error that does not
+        fall has no stall to tell).
 
     Examples
     --------
@@ -680,8 +680,9 @@ def error_stalls(frame):
         rates = np.array([-fitted_rate(g.nodes.iloc[i:i + 2], g.l2_nodal_percent.iloc[i:i + 2])
                           for i in range(len(g) - 1)])
         rate = float(np.median(rates[:math.ceil(len(rates) / 2)]))
-        falling = rate >= MIN_FALLING_RATE
-        found.append((key, rate, g.iloc[1:][(rates < STALL_FRACTION * rate) & falling]))
+        stalled = (g.iloc[1:][rates < STALL_FRACTION * rate] if rate >= MIN_FALLING_RATE
+                   else None)
+        found.append((key, rate, stalled))
     return found
 
 
@@ -692,13 +693,13 @@ def stall_lines(frame):
         return []
     rows = []
     for key, rate, stalled in stalls:
-        if rate < MIN_FALLING_RATE:
+        if stalled is None:
             rows.append([name(*key), f"{rate:.2f}", "its error does not fall"])
         else:
             rows.append([name(*key), f"{rate:.2f} ({2 * rate:.2f} in h)",
                          ", ".join(f"{int(r.nodes):,} ({r.l2_nodal_percent:.2g} %)"
                                    for r in stalled.itertuples()) or "none"])
-    p2 = any(key == ("fem", "P2", "auto", "rectangle") and len(stalled)
+    p2 = any(key == ("fem", "P2", "auto", "rectangle") and stalled is not None and len(stalled)
              for key, _, stalled in stalls)
     return (["## Does the error keep falling?", "",
              "Each method's typical rate: the median, over the first half of its steps between "

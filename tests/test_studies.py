@@ -217,10 +217,11 @@ def test_performance_says_where_an_error_stops_falling():
                          + _error_rows("rsgf", [0.96, 1.04, 1.02], "ssph", "disc")
                          + _error_rows("rgf", [0.02, 0.0, -0.03, 0.05], "ssph")   # flat
                          + _error_rows("P1", [1.0, 0.0]))                     # 3 sizes
-    stalls = {key[:2]: (rate, list(s.nodes)) for key, rate, s in performance.error_stalls(frame)}
+    stalls = {key[:2]: (rate, None if s is None else list(s.nodes))
+              for key, rate, s in performance.error_stalls(frame)}
     assert stalls == {("fem", "P2"): (pytest.approx(2.0), [1e8]),
                       ("ssph", "rsgf"): (pytest.approx(1.0, abs=0.05), []),
-                      ("ssph", "rgf"): (pytest.approx(0.01), [])}
+                      ("ssph", "rgf"): (pytest.approx(0.01), None)}
     text = "\n".join(performance.stall_lines(frame))
     assert "| FEM P2 (auto) | 2.00 (4.00 in h) | 100,000,000 (" in text
     assert "| SSPH RSGF (auto) on disc nodes | 1.00 (2.00 in h) | none |" in text
