@@ -104,24 +104,29 @@ def labels_of(frame):
 
 
 def verdicts(frame):
-    """Per SSPH method: the rounds with a ratio, their median and range, and the verdict
-    against :data:`RATIO_TARGET` (not checked with fewer than :data:`MIN_ROUNDS` rounds, or
-    at a size other than the target's 10^6 nodes)."""
+    """Per SSPH method: the rounds with a ratio, their median and range, the ratio of the
+    medians (SSPH's median end to end over the median of the rounds' best FEM P1, a check
+    that the verdict does not hang on how the rounds pair up), and the verdict: the median
+    ratio against :data:`RATIO_TARGET` (not checked with fewer than :data:`MIN_ROUNDS`
+    rounds, or at a size other than the target's 10^6 nodes)."""
     rows = []
-    ratios = {m: g.ratio for m, g in round_ratios(frame).groupby(KEY, sort=False)}
+    ratios = dict(tuple(round_ratios(frame).groupby(KEY, sort=False)))
     at_target = bool(((frame.nodes >= 0.9e6) & (frame.nodes <= 1.1e6)).all())
     for m, label in labels_of(frame).items():
         if m[0] != "ssph":
             continue
-        r = ratios.get(m, pd.Series(dtype=float))
-        if len(r) < MIN_ROUNDS:
-            rows.append([label, f"{len(r)}", "—", "—",
-                         f"not checked ({len(r)} round(s) with a ratio; a verdict needs "
+        g = ratios.get(m)
+        rounds = 0 if g is None else len(g)
+        if rounds < MIN_ROUNDS:
+            rows.append([label, f"{rounds}", "—", "—", "—",
+                         f"not checked ({rounds} round(s) with a ratio; a verdict needs "
                          f"{MIN_ROUNDS})"])
             continue
-        median = float(np.median(r))
+        median = float(g.ratio.median())
+        of_medians = g.end_to_end_seconds.median() / g.fem_p1_best_seconds.median()
         met = "met" if median <= RATIO_TARGET else "**not met**"
-        rows.append([label, f"{len(r)}", f"{median:.2f}", f"{r.min():.2f}–{r.max():.2f}",
+        rows.append([label, f"{len(g)}", f"{median:.2f}",
+                     f"{g.ratio.min():.2f}–{g.ratio.max():.2f}", f"{of_medians:.2f}",
                      f"{met}: median {median:.2f} (target ≤ {RATIO_TARGET})" if at_target
                      else "not checked (the target is at 10^6 nodes)"])
     return rows
@@ -142,12 +147,15 @@ def report(frame, out):
         "the best FEM P1 end to end (of its solvers) in the same round, so that a machine "
         "whose speed drifts between rounds moves both sides of it; the verdict is the "
         f"median of the rounds' ratios (issue 12: at most {RATIO_TARGET} at 10^6 nodes), "
-        f"and needs {MIN_ROUNDS} rounds with a ratio.",
+        f"and needs {MIN_ROUNDS} rounds with a ratio. Beside it, the ratio of the medians "
+        "(SSPH's median end to end over the median of the rounds' best FEM P1): where the "
+        "two differ much, the verdict hangs on how the rounds pair up.",
         "",
         "## The ratio", "",
     ]
     lines += markdown_table(["SSPH", "rounds with a ratio", "median ratio to best FEM P1",
-                             "range over the rounds", "verdict"], verdicts(frame)) + [""]
+                             "range over the rounds", "ratio of the medians", "verdict"],
+                            verdicts(frame)) + [""]
     labels = labels_of(frame)
     ratios = round_ratios(frame)
     rows = []

@@ -37,19 +37,21 @@ def test_the_verdict_is_the_median_of_the_rounds_ratios():
     frame = _rounds([2.0, 2.2, 8.0], [10.0, 10.0, 40.0])
     assert head_to_head.round_ratios(frame).ratio.tolist() == pytest.approx([0.2, 0.22, 0.2])
     [row] = head_to_head.verdicts(frame)
-    assert row[1:4] == ["3", "0.20", "0.20–0.22"] and row[4].startswith("met: median 0.20")
+    # beside it the ratio of the medians, 2.2 / 10, which pairing the rounds up does not enter
+    assert row[1:5] == ["3", "0.20", "0.20–0.22", "0.22"]
+    assert row[5].startswith("met: median 0.20")
     [row] = head_to_head.verdicts(_rounds([3.0, 2.0, 3.0], [10.0, 10.0, 10.0]))
-    assert row[4] == f"**not met**: median 0.30 (target ≤ {performance.RATIO_TARGET})"
+    assert row[5] == f"**not met**: median 0.30 (target ≤ {performance.RATIO_TARGET})"
     # the target is at 10^6 nodes: at another size, the ratio without a verdict
     smaller = frame.assign(nodes=300_000)
-    assert head_to_head.verdicts(smaller)[0][4] == "not checked (the target is at 10^6 nodes)"
+    assert head_to_head.verdicts(smaller)[0][5] == "not checked (the target is at 10^6 nodes)"
 
 
 def test_a_round_without_fem_has_no_ratio_and_too_few_rounds_no_verdict(tmp_path):
     frame = _rounds([2.0, 2.0, 2.0], [10.0, np.nan, 10.0], fem_failure="MemoryError: ...")
     assert head_to_head.round_ratios(frame)["round"].tolist() == [1, 3]
     [row] = head_to_head.verdicts(frame)
-    assert row[4] == "not checked (2 round(s) with a ratio; a verdict needs 3)"
+    assert row[5] == "not checked (2 round(s) with a ratio; a verdict needs 3)"
     head_to_head.report(frame, tmp_path)
     text = (tmp_path / "head_to_head.md").read_text()
     assert "| 2 | SSPH RSGF (amg), FEM P1 (amg) | 2 | failed | — |" in text
