@@ -56,9 +56,11 @@ ERROR_COLUMNS = ("l2_nodal_percent", "max_error", "l2_continuous", "h1_seminorm"
 TIMING_COLUMNS = ("setup_seconds", "solve_seconds", "total_seconds")
 """Setup (SSPH: stencils, weights, assembly; FEM: mesh, basis, assembly), the linear
 solve, and their sum: the same keys for every method."""
-INFO_COLUMNS = ("dofs", "solver", "iterations", "condition", "grown_nodes")
-"""Unknowns, linear solver used, its iterations, the condition number estimate of the
-system (NaN where the method does not estimate one), nodes whose SSPH support was grown."""
+INFO_COLUMNS = ("dofs", "solver", "iterations", "residual", "condition", "grown_nodes")
+"""Unknowns, linear solver used, its iterations, the relative residual ``||b - A x|| / ||b||``
+of the system it solved (every solve checks it before returning), the condition number
+estimate of the system (NaN where the method does not estimate one), nodes whose SSPH
+support was grown."""
 ROW_COLUMNS = ERROR_COLUMNS + TIMING_COLUMNS + INFO_COLUMNS + ("measure_seconds",)
 """The columns :func:`measure` returns."""
 STEP_COLUMNS = ("step_search", "step_weights", "step_matrices", "step_assembly", "step_mesh",
@@ -293,7 +295,8 @@ class SSPH:
         return MethodResult(
             self.name, sol.temperature, ssph_field, ssph_field.gradient,
             dict(dofs=len(nodes), solver=info.solver, iterations=info.iterations,
-                 condition=info.condition, grown_nodes=int(sol.grown.size)),
+                 residual=info.residual, condition=info.condition,
+                 grown_nodes=int(sol.grown.size)),
             _timings(t["operators"] + t["assembly"], t["solve"]),
             {f"step_{s}": t[s] for s in ("search", "weights", "matrices", "assembly")})
 
@@ -341,8 +344,8 @@ class FEM:
         fem_field = FEMField(res.basis, res.solution)
         return MethodResult(
             self.name, res.nodal_temperature, fem_field, fem_field.gradient,
-            dict(dofs=res.dofs, solver=res.solver, iterations=res.iterations, condition=np.nan,
-                 grown_nodes=0),
+            dict(dofs=res.dofs, solver=res.solver, iterations=res.iterations,
+                 residual=res.residual, condition=np.nan, grown_nodes=0),
             _timings(t["mesh"] + t["basis"] + t["assembly"], t["solve"]),
             {f"step_{s}": t[s] for s in ("mesh", "basis", "assembly")}, res.basis.mesh)
 

@@ -55,6 +55,10 @@ its P1 error was 6.8e-3 % against 4.4e-3 % on the grid itself), so the peer runs
 grid alone, one level, where "multigrid" factorises it directly. Measured on the 10^6-node
 grid (wall, shared machine): 49 s end to end, against 63 s with "bddc" and 83 s with "h1amg"
 (41 CG iterations)."""
+NGSOLVE_RTOL = 1e-10
+"""NGSolve's CG tolerance, and the largest true relative residual of the condensed system its
+peer accepts (scikit-fem's AMG CG accepts its rtol the same way). Measured with the one-level
+"multigrid": 2 iterations and 5.7e-16 to 3.3e-15 from 10^3 to 3 x 10^5 nodes."""
 METHODS = ("ssph-rsgf-direct", "ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-direct",
            "fem-tensor-P1-amg", "fem-tensor-P2", "ngsolve-P1")
 """The methods this study times on the rectangle: those of :data:`studies._measure.METHODS`
@@ -200,8 +204,9 @@ def _once(problem, case):
 def ngsolve_p1(problem, nx, ny):
     """NGSolve P1 on the tensor mesh of the nx by ny grid (the triangles of
     :func:`fem_reference.tensor_mesh`), Dirichlet data at the boundary vertices, CG with
-    :data:`NGSOLVE_PRECONDITIONER` to relative residual 1e-10, on every core (its
-    TaskManager). Steps: mesh (vertices and triangles handed to netgen), basis (space,
+    :data:`NGSOLVE_PRECONDITIONER` to :data:`NGSOLVE_RTOL`, on every core (its
+    TaskManager); RuntimeError unless the true relative residual of the free DOFs' rows is
+    within it. Steps: mesh (vertices and triangles handed to netgen), basis (space,
     forms, preconditioner registered), assembly (matrix and preconditioner, load vector,
     Dirichlet data), solve."""
     import netgen.meshing as meshing
@@ -235,11 +240,20 @@ def ngsolve_p1(problem, nx, ny):
         residual = load.vec.CreateVector()
         residual.data = load.vec - stiffness.mat * field.vec
         clock.append(time.perf_counter())
-        cg = CGSolver(stiffness.mat, preconditioner.mat, tol=1e-10, maxiter=200)
+        cg = CGSolver(stiffness.mat, preconditioner.mat, tol=NGSOLVE_RTOL, maxiter=200)
         field.vec.data += cg * residual
         clock.append(time.perf_counter())
-    if cg.iterations >= 200:
-        raise RuntimeError("NGSolve's CG did not reach 1e-10 in 200 iterations")
+        # CG's tol is on the preconditioned residual: the true one of the condensed system
+        # (the free DOFs' rows) is measured, as scikit-fem's and SSPH's solves measure theirs
+        free = ~fixed
+        start = residual.FV().NumPy()[free].copy()
+        residual.data = load.vec - stiffness.mat * field.vec
+        relative = float(np.linalg.norm(residual.FV().NumPy()[free])
+                         / (np.linalg.norm(start) or 1.0))
+    if cg.iterations >= 200 or not relative <= NGSOLVE_RTOL:
+        raise RuntimeError(f"NGSolve's CG stopped at a relative residual of {relative:.2g} "
+                           f"after {cg.iterations} iterations (at most 200), above "
+                           f"{NGSOLVE_RTOL:g}: its solution is not a solve of the system")
     temperature, exact = values.copy(), problem.exact(*points.T)
     steps = np.diff(clock)
     setup = float(steps[:3].sum())
@@ -249,7 +263,7 @@ def ngsolve_p1(problem, nx, ny):
                h1_seminorm=np.nan, setup_seconds=setup, solve_seconds=float(steps[3]),
                total_seconds=setup + float(steps[3]), dofs=len(points),
                solver=f"ngsolve-{NGSOLVE_PRECONDITIONER}", iterations=cg.iterations,
-               condition=np.nan, grown_nodes=0, step_mesh=float(steps[0]),
+               residual=relative, condition=np.nan, grown_nodes=0, step_mesh=float(steps[0]),
                step_basis=float(steps[1]), step_assembly=float(steps[2]))
     row["measure_seconds"] = time.perf_counter() - measured
     row["end_to_end_seconds"] = row["total_seconds"]
@@ -730,7 +744,8 @@ def step_table(frame):
         else:
             steps = [r.step_mesh, np.nan, r.step_basis, np.nan, r.step_assembly]
         rows.append([name(*key), f"{int(r.nodes):,}", *(_seconds(v) for v in steps),
-                     _seconds(r.solve_seconds), f"{r.solver} ({int(r.iterations)})",
+                     _seconds(r.solve_seconds),
+                     f"{r.solver} ({int(r.iterations)}, {r.residual:.1e})",
                      _seconds(r.measure_seconds), _seconds(r.end_to_end_seconds),
                      f"{r.peak_rss_mb:,.0f}", f"{r.estimated_peak_mb:,.0f}"])
     return (["## Steps at the largest size of each method", "",
@@ -740,7 +755,8 @@ def step_table(frame):
              "weights column), assembly, solve. Error norms: the exact solution and "
              "Eq. (15) at the nodes.", ""]
             + markdown_table(["method", "nodes", "nodes / mesh", "search", "weights / basis",
-                              "matrices", "assembly", "solve", "solver (iterations)",
+                              "matrices", "assembly", "solve",
+                              "solver (iterations, relative residual)",
                               "error norms", "end to end", "peak RSS (MB)",
                               "estimated peak (MB)"], rows) + [""])
 
@@ -925,7 +941,8 @@ def report(frame, out, solvers_frame=None):
         "(sspheat.equations.solvers.discretisation_target); FEM "
         "smoothed aggregation + CG to 1e-10 (P1) or 1e-12 (P2). NGSolve (an optional peer, "
         f"`pip install sspheat[peers]`): P1 on the same triangles, CG with its "
-        f"'{NGSOLVE_PRECONDITIONER}' preconditioner to 1e-10 (a single level: see "
+        f"'{NGSOLVE_PRECONDITIONER}' preconditioner to {NGSOLVE_RTOL:g}, its true residual "
+        "checked as every method's is (a single level: see "
         "studies.performance.NGSOLVE_PRECONDITIONER).",
         "",
         f"Threads: on this {os.cpu_count()}-core machine the SSPH neighbour search and weights "

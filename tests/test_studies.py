@@ -92,6 +92,9 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     ran = frame[frame.failure.isna()]
     assert (ran.peak_rss_mb > 50).all() and (ran.l2_nodal_percent < 1).all()
     assert (frame.estimated_peak_mb > 200).all()
+    # every finished solve records the true relative residual it was accepted with (SSPH:
+    # AMG at most 10 rtol, direct MAX_DIRECT_RESIDUAL, both 1e-9; FEM's CG its rtol)
+    assert (ran.residual > 0).all() and (ran.residual <= 1e-9).all()
     ssph = frame[frame.method == "ssph"]
     assert (ssph.step_search > 0).all() and (ssph.step_weights > 0).all()
     assert (ssph.search_structure == "BucketGrid").all() and (ran.first_run_seconds > 0).all()
@@ -100,6 +103,7 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     assert "BucketGrid (8 of 8 SSPH cases)" in report
     assert "| SSPH RSGF (amg) | 1,035–3,003 |" in report   # AMG against direct
     assert "## Steps at the largest size of each method" in report
+    assert "| solver (iterations, relative residual) |" in report
     assert "| SSPH RSGF (auto) on disc nodes | 3,0" in report
     solvers = pd.read_csv(tmp_path / "performance_solvers.csv")
     assert set(solvers.domain) == {"rectangle", "disc"} and (solvers.nodes <= 3100).all()
@@ -113,6 +117,7 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
                         & (rectangle.solver_setting == "direct")]
         np.testing.assert_allclose(sorted(peer.l2_nodal_percent),
                                    sorted(fem.l2_nodal_percent), rtol=1e-3)
+        assert (peer.residual <= performance.NGSOLVE_RTOL).all()
     else:
         assert peer.failure.str.contains("ngsolve is not installed").all()
 
