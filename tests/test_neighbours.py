@@ -110,9 +110,12 @@ def test_parallel_and_serial_scans_agree(monkeypatch):
 
 
 @pytest.mark.parametrize("k", [1, 2, 8])
-def test_kth_nearest_other_particle_agrees(cloud, k):
+def test_nearest_and_kth_nearest_other_particle_agree(cloud, k):
     points, grid, tree = cloud
     k = min(k, len(points) - 1)
-    expected = np.sort(np.hypot(*(points[:, None, :] - points[None, :, :]).T), axis=0)[k]
-    np.testing.assert_allclose(grid.kth_nearest_other(k), expected, rtol=1e-14)
-    np.testing.assert_allclose(tree.kth_nearest_other(k), expected, rtol=1e-14)
+    ranked = np.sort(np.hypot(*(points[:, None, :] - points[None, :, :]).T), axis=0)
+    for search in (grid, tree):
+        nearest, index, kth = search.nearest_and_kth_other(k)
+        np.testing.assert_allclose(kth, ranked[k], rtol=1e-14)
+        np.testing.assert_allclose(nearest, ranked[1], rtol=1e-14)
+        np.testing.assert_allclose(np.hypot(*(points[index] - points).T), nearest, rtol=1e-14)

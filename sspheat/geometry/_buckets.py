@@ -112,30 +112,32 @@ def nearest(queries, skip, points, order, start, origin, cell, ncx, ncy):
 
     Returns the distances and the indices.
     """
-    return _kth_nearest(1, queries, skip, points, order, start, origin, cell, ncx, ncy)
+    return _scan_rings(1, queries, skip, points, order, start, origin, cell, ncx, ncy)[:2]
 
 
-def kth_nearest_other(k, points, order, start, origin, cell, ncx, ncy):
-    """For every particle, the distance to its k-th nearest other particle (k >= 1, at most
-    the number of other particles)."""
-    return _kth_nearest(k, points, np.arange(len(points)), points, order, start, origin, cell,
-                        ncx, ncy)[0]
+def nearest_and_kth_other(k, points, order, start, origin, cell, ncx, ncy):
+    """For every particle, the distance to and index of its nearest other particle, and the
+    distance to its k-th nearest (k >= 1, at most the number of other particles): one scan."""
+    return _scan_rings(k, points, np.arange(len(points)), points, order, start, origin, cell,
+                       ncx, ncy)
 
 
-def _kth_nearest(k, queries, skip, points, order, start, origin, cell, ncx, ncy):
-    """Distance to, and index of, each query's k-th nearest particle leaving out ``skip[i]``."""
+def _scan_rings(k, queries, skip, points, order, start, origin, cell, ncx, ncy):
+    """Distance to and index of each query's nearest particle, and distance to its k-th
+    nearest, leaving out ``skip[i]``."""
     n = len(queries)
-    distance = np.full(n, np.inf)
+    nearest, kth = np.full(n, np.inf), np.full(n, np.inf)
     index = np.full(n, -1, dtype=np.int64)
     in_blocks(_rings, _rings_in_blocks, n, k, queries, skip, points, order, start, origin,
-              cell, ncx, ncy, distance, index)
-    return distance, index
+              cell, ncx, ncy, nearest, index, kth)
+    return nearest, index, kth
 
 
 @njit(cache=True)
 def _rings(first, last, k, queries, skip, points, order, start, origin, cell, ncx, ncy,
-           distance, index):
-    """The k-th nearest particles of queries first..last-1 into ``distance`` and ``index``.
+           nearest, index, kth):
+    """The nearest particles of queries first..last-1 into ``nearest`` and ``index``, the
+    distances to their k-th nearest into ``kth``.
 
     Scans rings of cells outwards from the query's cell, keeping the k best so far in
     ascending order by insertion (ties: the first found); once the k-th best distance is
@@ -174,7 +176,7 @@ def _rings(first, last, k, queries, skip, points, order, start, origin, cell, nc
                             best[m], which[m] = d, j
             if best[k - 1] < ring * cell:
                 break
-        distance[i], index[i] = best[k - 1], which[k - 1]
+        nearest[i], index[i], kth[i] = best[0], which[0], best[k - 1]
 
 
 @njit(cache=True, parallel=True)

@@ -75,11 +75,12 @@ class BucketGrid:
 
     def nearest_other(self):
         """For every particle, the distance to and index of its nearest other particle."""
-        return _buckets.nearest(self.points, np.arange(len(self.points)), *self._grid())
+        return self.nearest_and_kth_other(1)[:2]
 
-    def kth_nearest_other(self, k):
-        """For every particle, the distance to its ``k``-th nearest other particle."""
-        return _buckets.kth_nearest_other(k, *self._grid())
+    def nearest_and_kth_other(self, k):
+        """For every particle, the distance to and index of its nearest other particle, and
+        the distance to its ``k``-th nearest other particle, in one scan."""
+        return _buckets.nearest_and_kth_other(k, *self._grid())
 
     def within(self, queries, radius):
         """Particles strictly within ``radius[i]`` of ``queries[i]``.
@@ -105,16 +106,18 @@ class KDTree:
 
     def nearest_other(self):
         """For every particle, the distance to and index of its nearest other particle."""
-        distance, index = self.tree.query(self.tree.data, k=2, workers=-1)
+        return self.nearest_and_kth_other(1)[:2]
+
+    def nearest_and_kth_other(self, k):
+        """For every particle, the distance to and index of its nearest other particle, and
+        the distance to its ``k``-th nearest other particle (of distinct particles), in one
+        query."""
+        distance, index = self.tree.query(self.tree.data, k=k + 1, workers=-1)
         # among coincident particles the query may list the particle itself second
         rows = np.arange(self.tree.n)
         other = (index[:, 0] == rows).astype(int)
-        return distance[rows, other], index[rows, other]
-
-    def kth_nearest_other(self, k):
-        """For every particle, the distance to its ``k``-th nearest other particle."""
-        # the particle itself comes first, at distance 0 (particles are distinct)
-        return self.tree.query(self.tree.data, k=k + 1, workers=-1)[0][:, k]
+        # distinct particles: the particle itself comes first, at distance 0
+        return distance[rows, other], index[rows, other], distance[:, k]
 
     def within(self, queries, radius):
         """Particles strictly within ``radius[i]`` of ``queries[i]`` (see BucketGrid.within).

@@ -412,7 +412,8 @@ def _refuse_degenerate_cells(cells, unit):
 def _unit_spacing(search, unit, points, rule):
     """Nearest-particle distance and Delta per particle in normalised coordinates, refusing
     duplicate particles."""
-    nearest, index = search.nearest_other()
+    rank = min(NEIGHBOUR_RANK, len(unit) - 1) if rule == "neighbours" else 1
+    nearest, index, kth = search.nearest_and_kth_other(rank)
     close = nearest <= DUPLICATE_TOLERANCE
     if close.any():
         i = int(np.flatnonzero(close)[0])
@@ -428,10 +429,7 @@ def _unit_spacing(search, unit, points, rule):
         raise ValueError(f"duplicate nodes: points {i} and {j} {where}, closer than "
                          f"{DUPLICATE_TOLERANCE:g} of the node set's extent ({extent:.3g}); "
                          f"remove one of them{fix}")
-    if rule == "nearest":
-        return nearest, nearest
-    rank = min(NEIGHBOUR_RANK, len(unit) - 1)
-    return nearest, search.kth_nearest_other(rank) / np.sqrt(2.0)
+    return nearest, (nearest if rule == "nearest" else kth / np.sqrt(2.0))
 
 
 def uniform_grid(nx, ny, a=1.0, b=1.0):
