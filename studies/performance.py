@@ -57,8 +57,11 @@ grid (wall, shared machine): 49 s end to end, against 63 s with "bddc" and 83 s 
 (41 CG iterations)."""
 NGSOLVE_RTOL = 1e-10
 """NGSolve's CG tolerance, and the largest true relative residual of the condensed system its
-peer accepts (scikit-fem's AMG CG accepts its rtol the same way). Measured with the one-level
-"multigrid": 2 iterations and 5.7e-16 to 3.3e-15 from 10^3 to 3 x 10^5 nodes."""
+peer accepts, as scikit-fem's AMG CG accepts its rtol. Measured with the one-level
+"multigrid": 2 iterations and 5.7e-16 to 3.3e-15 from 10^3 to 3 x 10^5 nodes. CG's tol is on
+the preconditioned residual and the peer does not restart (scikit-fem restarts twice), so
+with a weaker preconditioner ("bddc", "h1amg") the true residual may end above it: the case
+then fails, saying so, rather than publish the numbers."""
 METHODS = ("ssph-rsgf-direct", "ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-direct",
            "fem-tensor-P1-amg", "fem-tensor-P2", "ngsolve-P1")
 """The methods this study times on the rectangle: those of :data:`studies._measure.METHODS`
@@ -236,24 +239,30 @@ def ngsolve_p1(problem, nx, ny):
         field = ngsolve.GridFunction(space)
         values = field.vec.FV().NumPy()
         fixed = ~np.array(space.FreeDofs(), dtype=bool)   # P1: DOF i is vertex i
-        values[fixed] = problem.exact(*points[fixed].T)
+        dirichlet = problem.exact(*points[fixed].T)
+        values[fixed] = dirichlet
         residual = load.vec.CreateVector()
         residual.data = load.vec - stiffness.mat * field.vec
         clock.append(time.perf_counter())
+        # the free values are zero here: these rows are the condensed system's b
+        rhs_norm = float(np.linalg.norm(residual.FV().NumPy()[~fixed])) or 1.0
         cg = CGSolver(stiffness.mat, preconditioner.mat, tol=NGSOLVE_RTOL, maxiter=200)
         field.vec.data += cg * residual
-        clock.append(time.perf_counter())
-        # CG's tol is on the preconditioned residual: the true one of the condensed system
-        # (the free DOFs' rows) is measured, as scikit-fem's and SSPH's solves measure theirs
-        free = ~fixed
-        start = residual.FV().NumPy()[free].copy()
+        # CG's tol is on the preconditioned residual: the true one is checked, inside the
+        # solve's time as scikit-fem's and SSPH's solves check theirs
         residual.data = load.vec - stiffness.mat * field.vec
-        relative = float(np.linalg.norm(residual.FV().NumPy()[free])
-                         / (np.linalg.norm(start) or 1.0))
-    if cg.iterations >= 200 or not relative <= NGSOLVE_RTOL:
-        raise RuntimeError(f"NGSolve's CG stopped at a relative residual of {relative:.2g} "
-                           f"after {cg.iterations} iterations (at most 200), above "
+        relative = float(np.linalg.norm(residual.FV().NumPy()[~fixed])) / rhs_norm
+        clock.append(time.perf_counter())
+    if cg.iterations >= 200:
+        raise RuntimeError(f"NGSolve's CG did not converge in 200 iterations (true relative "
+                           f"residual {relative:.2g}): its solution is not a solve of the system")
+    if not relative <= NGSOLVE_RTOL:
+        raise RuntimeError(f"NGSolve's CG stopped after {cg.iterations} iterations at a true "
+                           f"relative residual of {relative:.2g}, above NGSOLVE_RTOL = "
                            f"{NGSOLVE_RTOL:g}: its solution is not a solve of the system")
+    if not np.array_equal(values[fixed], dirichlet):
+        raise RuntimeError("NGSolve's solve changed the Dirichlet values: its solution is "
+                           "not one of this problem")
     temperature, exact = values.copy(), problem.exact(*points.T)
     steps = np.diff(clock)
     setup = float(steps[:3].sum())

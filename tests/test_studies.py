@@ -122,6 +122,19 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
         assert peer.failure.str.contains("ngsolve is not installed").all()
 
 
+@pytest.mark.skipif(not importlib.util.find_spec("ngsolve"),
+                    reason="the optional peer ngsolve is not installed")
+def test_ngsolve_peer_refuses_a_solve_above_its_tolerance(monkeypatch):
+    problem = problems.get_problem(performance.PROBLEM)
+    row = performance.ngsolve_p1(problem, 11, 21)
+    assert 0 < row["residual"] <= performance.NGSOLVE_RTOL and row["iterations"] < 200
+    # a tolerance below what CG reaches: the peer raises instead of returning the numbers
+    monkeypatch.setattr(performance, "NGSOLVE_RTOL", row["residual"] / 10)
+    refusal = "at a true relative residual of .* above NGSOLVE_RTOL"
+    with pytest.raises(RuntimeError, match=refusal):
+        performance.ngsolve_p1(problem, 11, 21)
+
+
 def _quick_row(case):
     return dict(end_to_end_seconds=1e-3 * case.nodes, nodes=case.nodes, l2_nodal_percent=1.0)
 
