@@ -38,10 +38,12 @@ MIN_ROUNDS = 3
 """Rounds with a ratio that a verdict needs: with fewer, one slow moment decides it."""
 MAX_NODES = 4e6
 """The largest ``--nodes``: FEM P1 with SuperLU needs about 15 GB there."""
-WARM_UP_NODES = 1e3
+WARM_UP_NODES = 3e4
 """Before its timed run, each process runs its method once on a grid of about this many
 nodes, untimed: loading compiled code and imports is a cost per process, not per solve (at
-1,035 nodes a cold run of SSPH took 0.34-0.47 s, FEM P1 with AMG 0.21-0.31 s)."""
+1,035 nodes a cold run of SSPH took 0.34-0.47 s, FEM P1 with AMG 0.21-0.31 s). Above
+:data:`sspheat._parallel.PARALLEL_MIN`, so that the kernels' multi-core variants are loaded
+(and, on a fresh clone, compiled) in the warm-up too, not in the timed run."""
 
 
 def warm_then_run(case):
@@ -143,8 +145,9 @@ def report(frame, out):
         f"in {rounds} rounds. Each round runs every method once, each run in a fresh process, "
         "in an order rotated by one from round to round; each process first runs its method "
         f"once on about {WARM_UP_NODES:,.0f} nodes, untimed (loading compiled code and "
-        "imports), then the timed run at the full size. A round's ratio is each SSPH method's end to end over "
-        "the best FEM P1 end to end (of its solvers) in the same round, so that a machine "
+        "imports), then the timed run at the full size. A round's ratio is each SSPH "
+        "method's end to end over the best FEM P1 end to end (of its solvers) in the same "
+        "round, so that a machine "
         "whose speed drifts between rounds moves both sides of it; the verdict is the "
         f"median of the rounds' ratios (issue 12: at most {RATIO_TARGET} at 10^6 nodes), "
         f"and needs {MIN_ROUNDS} rounds with a ratio. Beside it, the ratio of the medians "
@@ -160,14 +163,14 @@ def report(frame, out):
     ratios = round_ratios(frame)
     rows = []
     for r, g in frame.groupby("round", sort=True):
-        seconds = {(x.method, x.variant, x.solver_setting):
-                   ("failed" if isinstance(x.failure, str) else f"{x.end_to_end_seconds:.3g}")
-                   for x in g.itertuples()}
-        of_round = ratios[ratios["round"] == r].set_index(["variant", "solver_setting"]).ratio
-        rows.append([f"{r}", ", ".join(labels[(x.method, x.variant, x.solver_setting)]
-                                       for x in g.sort_values("position").itertuples()),
+        g = g.sort_values("position")
+        order = list(g[KEY].itertuples(index=False, name=None))
+        seconds = {m: "failed" if isinstance(failure, str) else f"{t:.3g}"
+                   for m, failure, t in zip(order, g.failure, g.end_to_end_seconds)}
+        of_round = ratios[ratios["round"] == r].set_index(KEY).ratio
+        rows.append([f"{r}", ", ".join(labels[m] for m in order),
                      *(seconds.get(m, "—") for m in labels),
-                     *(f"{of_round[m[1:]]:.2f}" if m[1:] in of_round.index else "—"
+                     *(f"{of_round[m]:.2f}" if m in of_round.index else "—"
                        for m in labels if m[0] == "ssph")])
     lines += ["## Every round", "", "End to end (s) of each run, in the order of the round, "
               "and each SSPH method's ratio to the round's best FEM P1.", ""]
@@ -190,9 +193,10 @@ def report(frame, out):
     failures = frame[frame.failure.notna()]
     if len(failures):
         lines += ["## Runs that did not finish or were not run", ""]
+        methods = failures[KEY].itertuples(index=False, name=None)
         lines += markdown_table(["round", "method", "what happened"],
-                                [[f"{x.round}", labels[(x.method, x.variant, x.solver_setting)],
-                                  x.failure] for x in failures.itertuples()]) + [""]
+                                [[f"{r}", labels[m], failure] for r, m, failure
+                                 in zip(failures["round"], methods, failures.failure)]) + [""]
     write_text(out / "head_to_head.md", "\n".join(lines))
 
 
