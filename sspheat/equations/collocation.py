@@ -36,6 +36,7 @@ from ..approximation.basis import (SSPHSettings, _evaluation_points, _operators,
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
 from .forcing import forcing_values
+from ..geometry._bounds import bounding_box
 from ..geometry.nodes import MIN_SEPARATION, NodeSet
 from .solvers import SolveError, check_solver_options, solve_checked
 
@@ -208,7 +209,8 @@ class Solution:
                                  "would extrapolate there; evaluate inside the domain")
             return
         outside = np.flatnonzero(np.any((unit < -1e-9)
-                                        | (unit > self.nodes.search.points.max(axis=0) + 1e-9),
+                                        | (unit > bounding_box(self.nodes.search.points)[1]
+                                           + 1e-9),
                                         axis=1))
         if outside.size:
             i = int(outside[0])

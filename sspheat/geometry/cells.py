@@ -46,6 +46,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from . import _voronoi
+from ._bounds import bounding_box
 from ..equations.triangle_quadrature import triangle_areas
 from .domains import CircleLoop
 
@@ -126,7 +127,7 @@ def node_region(nodes):
     """
     domain = nodes.domain
     unit = nodes.search.points
-    low, high = unit.min(axis=0), unit.max(axis=0)
+    low, high = bounding_box(unit)
     if domain is None:
         if tensor_axes(unit) is None:
             raise ValueError("the cells and supports of these nodes cannot be clipped without "

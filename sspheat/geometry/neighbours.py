@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import _buckets
+from ._bounds import bounding_box
 
 CLUSTERING_LIMIT = 8.0
 """Largest mean number of particles that a particle shares its cell with (the sum of squared
@@ -51,8 +52,8 @@ class BucketGrid:
 
     def __init__(self, points):
         self.points = points
-        self.origin = points.min(axis=0)
-        extent = points.max(axis=0) - self.origin
+        self.origin, highest = bounding_box(points)
+        extent = highest - self.origin
         n = len(points)
         # about one particle per cell; the second term keeps the cell count near N when the
         # particles lie along a line, the third keeps it positive when they all coincide

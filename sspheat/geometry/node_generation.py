@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from ._bounds import bounding_box
 from ._buckets import sort_into_cells
 from .._validation import integer_at_least
 from .domains import Domain, Spacing, _mesh_domain, corner_normals, mesh_boundary
@@ -253,8 +254,8 @@ def _in_cell_order(points):
     """
     if len(points) < 2:
         return points
-    origin = points.min(axis=0)
-    extent = points.max(axis=0) - origin
+    origin, highest = bounding_box(points)
+    extent = highest - origin
     cell = float(max(np.sqrt(extent[0] * extent[1] / len(points)), extent.max() / len(points)))
     if cell == 0.0:
         return points

@@ -24,6 +24,7 @@ import numpy as np
 
 from .._validation import (as_points, integer_at_least, one_of, positive_number,
                            refuse_booleans, refuse_masked)
+from ._bounds import bounding_box
 from .neighbours import BucketGrid, KDTree, neighbour_search
 
 MIN_SEPARATION = 0.05
@@ -315,9 +316,9 @@ def _corner_mask(corners, boundary):
 
 def _normalisation(points):
     """Origin and power-of-two scale that map the bounding box into [0, 1]^2."""
-    origin = points.min(axis=0)
+    origin, highest = bounding_box(points)
     with np.errstate(over="ignore"):
-        extent = float(np.max(points.max(axis=0) - origin))
+        extent = float(np.max(highest - origin))
     if extent == 0.0:
         raise ValueError(f"duplicate nodes: all {len(points)} points are at ({points[0, 0]:.12g}, "
                          f"{points[0, 1]:.12g}); remove all but one")

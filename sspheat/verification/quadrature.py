@@ -26,6 +26,7 @@ from skfem.quadrature import get_quadrature
 
 from .._validation import (check_finite, evaluate_field, field_values, integer_at_least,
                           real_array)
+from ..geometry._bounds import bounding_box
 from .problems import Problem
 
 AREA_TOLERANCE = 0.03
@@ -99,7 +100,7 @@ class ErrorQuadrature:
         and an export of the error, need the problem the mesh was made for."""
         x0, y0, x1, y1 = problem.domain.bounding_box
         margin = 1e-9 * max(x1 - x0, y1 - y0)
-        (px0, py0), (px1, py1) = self.points.min(axis=0), self.points.max(axis=0)
+        (px0, py0), (px1, py1) = bounding_box(self.points)
         if px0 < x0 - margin or py0 < y0 - margin or px1 > x1 + margin or py1 > y1 + margin:
             raise ValueError(f"the mesh spans [{px0:.6g}, {px1:.6g}] x [{py0:.6g}, {py1:.6g}], "
                              f"outside problem {problem.name!r}'s domain "
