@@ -40,16 +40,18 @@ MAX_NODES = 4e6
 """The largest ``--nodes``: FEM P1 with SuperLU needs about 15 GB there."""
 WARM_UP_NODES = 3e4
 """Before its timed run, each process runs its method once on a grid of about this many
-nodes, untimed: loading compiled code and imports is a cost per process, not per solve (at
-1,035 nodes a cold run of SSPH took 0.34-0.47 s, FEM P1 with AMG 0.21-0.31 s). Above
+nodes (or of the timed run's size, if smaller; rows record it as ``warm_up_nodes``),
+untimed: loading compiled code and imports is a cost per process, not per solve (at 1,035
+nodes a cold run of SSPH took 0.34-0.47 s, FEM P1 with AMG 0.21-0.31 s). Above
 :data:`sspheat._parallel.PARALLEL_MIN`, so that the kernels' multi-core variants are loaded
 (and, on a fresh clone, compiled) in the warm-up too, not in the timed run."""
 
 
 def warm_then_run(case):
-    """``run_case(case)`` after one untimed run of the same method at :data:`WARM_UP_NODES`."""
-    run_case(replace(case, target=WARM_UP_NODES))
-    return run_case(case)
+    """``run_case(case)`` after one untimed run of the same method at :data:`WARM_UP_NODES`
+    (or the case's size, if smaller), with ``warm_up_nodes`` the nodes of that run."""
+    warm = run_case(replace(case, target=min(case.target, WARM_UP_NODES)))
+    return dict(run_case(case), warm_up_nodes=warm["nodes"])
 
 
 def order_of(round_number, methods=METHODS):
@@ -69,7 +71,7 @@ def run_rounds(nodes, rounds, methods=METHODS, worker=warm_then_run):
 
     A run that raises, dies or is not run (its estimated peak above the memory available)
     gives a row with its ``failure``; the rounds go on. Returns the rows, with ``round`` (from
-    1) and ``position`` (from 1) besides the columns of ``performance.csv``.
+    1), ``position`` (from 1) and ``warm_up_nodes`` besides the columns of ``performance.csv``.
     """
     from tqdm import tqdm
 
@@ -79,7 +81,7 @@ def run_rounds(nodes, rounds, methods=METHODS, worker=warm_then_run):
     for r, position, method in tqdm(plan, desc="head to head", disable=None, leave=False):
         row = in_fresh_process(Case(method, nodes, repeats=1), worker)
         rows.append(dict(row, round=r + 1, position=position + 1))
-    return pd.DataFrame(rows).reindex(columns=["round", "position", *COLUMNS])
+    return pd.DataFrame(rows).reindex(columns=["round", "position", *COLUMNS, "warm_up_nodes"])
 
 
 def round_ratios(frame):
@@ -138,13 +140,14 @@ def report(frame, out):
     """Write head_to_head.md from the rounds' rows, finished and not."""
     nodes = int(frame.nodes.iloc[0])
     rounds = int(frame["round"].max())
+    warm = " or ".join(f"{n:,}" for n in sorted(set(frame.warm_up_nodes.dropna().astype(int))))
     lines = run_header("Head to head: SSPH against FEM P1 in alternating rounds", "head_to_head")
     lines += [
         f"Problem {PROBLEM} (T = e^(xy)) on the {nodes:,}-node grid of [0, 1] × [0, 2], the "
         "cases of studies.performance (the same methods, solvers, steps and end to end), "
         f"in {rounds} rounds. Each round runs every method once, each run in a fresh process, "
         "in an order rotated by one from round to round; each process first runs its method "
-        f"once on about {WARM_UP_NODES:,.0f} nodes, untimed (loading compiled code and "
+        f"once on {warm or 'fewer'} nodes, untimed (loading compiled code and "
         "imports), then the timed run at the full size. A round's ratio is each SSPH "
         "method's end to end over the best FEM P1 end to end (of its solvers) in the same "
         "round, so that a machine "

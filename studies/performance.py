@@ -253,12 +253,10 @@ def ngsolve_p1(problem, nx, ny):
         residual.data = load.vec - stiffness.mat * field.vec
         relative = float(np.linalg.norm(residual.FV().NumPy()[~fixed])) / rhs_norm
         clock.append(time.perf_counter())
-    if cg.iterations >= 200:
-        raise RuntimeError(f"NGSolve's CG did not converge in 200 iterations (true relative "
-                           f"residual {relative:.2g}): its solution is not a solve of the system")
     if not relative <= NGSOLVE_RTOL:
-        raise RuntimeError(f"NGSolve's CG stopped after {cg.iterations} iterations at a true "
-                           f"relative residual of {relative:.2g}, above NGSOLVE_RTOL = "
+        limit = " (its limit)" if cg.iterations >= cg.maxiter else ""
+        raise RuntimeError(f"NGSolve's CG stopped after {cg.iterations} iterations{limit} at "
+                           f"a true relative residual of {relative:.2g}, above NGSOLVE_RTOL = "
                            f"{NGSOLVE_RTOL:g}: its solution is not a solve of the system")
     if not np.array_equal(values[fixed], dirichlet):
         raise RuntimeError("NGSolve's solve changed the Dirichlet values: its solution is "

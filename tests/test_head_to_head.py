@@ -21,8 +21,9 @@ def _rounds(ssph_seconds, fem_seconds, fem_failure=None):
             rows.append(dict(performance.Case(method, 1e6, 1).columns(), round=r,
                              position=1 + method.startswith("fem"), end_to_end_seconds=seconds,
                              iterations=5.0, peak_rss_mb=300.0, l2_nodal_percent=1e-3,
-                             failure=failure))
-    return pd.DataFrame(rows).reindex(columns=["round", "position", *performance.COLUMNS])
+                             failure=failure, warm_up_nodes=None if failure else 30135))
+    return pd.DataFrame(rows).reindex(columns=["round", "position", *performance.COLUMNS,
+                                               "warm_up_nodes"])
 
 
 def test_each_method_runs_once_in_each_position():

@@ -107,6 +107,10 @@ def test_parallel_and_serial_scans_agree(monkeypatch):
     np.testing.assert_array_equal(i, expected[0][1])
     np.testing.assert_array_equal(nb, expected[1][0])
     np.testing.assert_array_equal(dist, expected[1][1])
+    # the NodeSet's spacing scan (k = 8): the same on every core, and its nearest is k = 1's
+    for got, want in zip(parallel.nearest_and_kth_other(8), serial.nearest_and_kth_other(8)):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(parallel.nearest_and_kth_other(8)[1], i)
 
 
 @pytest.mark.parametrize("k", [1, 2, 8])
@@ -119,3 +123,6 @@ def test_nearest_and_kth_nearest_other_particle_agree(cloud, k):
         np.testing.assert_allclose(kth, ranked[k], rtol=1e-14)
         np.testing.assert_allclose(nearest, ranked[1], rtol=1e-14)
         np.testing.assert_allclose(np.hypot(*(points[index] - points).T), nearest, rtol=1e-14)
+    # the bucket grid's nearest particle is the one its k = 1 scan finds (ties: the first
+    # found); cKDTree may break ties differently for another k
+    np.testing.assert_array_equal(grid.nearest_and_kth_other(k)[1], grid.nearest_other()[1])

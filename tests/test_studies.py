@@ -128,10 +128,10 @@ def test_ngsolve_peer_refuses_a_solve_above_its_tolerance(monkeypatch):
     problem = problems.get_problem(performance.PROBLEM)
     row = performance.ngsolve_p1(problem, 11, 21)
     assert 0 < row["residual"] <= performance.NGSOLVE_RTOL and row["iterations"] < 200
-    # a tolerance below what CG reaches: the peer raises instead of returning the numbers
+    # a tolerance below what CG reaches (here it stopped after 3 iterations at 3.3e-16; on
+    # another build it may run to its limit): the peer raises instead of returning the numbers
     monkeypatch.setattr(performance, "NGSOLVE_RTOL", row["residual"] / 10)
-    refusal = "at a true relative residual of .* above NGSOLVE_RTOL"
-    with pytest.raises(RuntimeError, match=refusal):
+    with pytest.raises(RuntimeError, match="true relative residual of .* above NGSOLVE_RTOL"):
         performance.ngsolve_p1(problem, 11, 21)
 
 

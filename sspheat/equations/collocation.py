@@ -390,7 +390,8 @@ def _warn_if_weak(nodes, edge, value_rows):
 
 def _alpha_extent(nodes, alpha):
     """``alpha L`` with L the node set's extent (the larger side of its bounding box)."""
-    extent = float(np.max(np.ptp(nodes.search.points, axis=0)))
+    low, high = bounding_box(nodes.search.points)
+    extent = float(np.max(high - low))
     with np.errstate(over="ignore"):
         return alpha * nodes.scale * extent
 

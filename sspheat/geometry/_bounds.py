@@ -14,6 +14,9 @@ def bounding_box(points):
     >>> low.tolist(), high.tolist()
     ([0.0, -1.0], [2.0, 3.0])
     """
-    columns = np.asarray(points).T
+    points = np.asarray(points)
+    if points.ndim != 2:
+        raise ValueError(f"bounding_box needs an (N, d) array of points, not shape {points.shape}")
+    columns = points.T
     return (np.array([column.min() for column in columns]),
             np.array([column.max() for column in columns]))

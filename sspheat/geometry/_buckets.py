@@ -126,18 +126,18 @@ def _scan_rings(k, queries, skip, points, order, start, origin, cell, ncx, ncy):
     """Distance to and index of each query's nearest particle, and distance to its k-th
     nearest, leaving out ``skip[i]``."""
     n = len(queries)
-    nearest, kth = np.full(n, np.inf), np.full(n, np.inf)
+    closest, kth = np.full(n, np.inf), np.full(n, np.inf)
     index = np.full(n, -1, dtype=np.int64)
     in_blocks(_rings, _rings_in_blocks, n, k, queries, skip, points, order, start, origin,
-              cell, ncx, ncy, nearest, index, kth)
-    return nearest, index, kth
+              cell, ncx, ncy, closest, index, kth)
+    return closest, index, kth
 
 
 @njit(cache=True)
 def _rings(first, last, k, queries, skip, points, order, start, origin, cell, ncx, ncy,
-           nearest, index, kth):
-    """The nearest particles of queries first..last-1 into ``nearest`` and ``index``, the
-    distances to their k-th nearest into ``kth``.
+           closest, index, kth):
+    """The distances to and indices of the nearest particles of queries first..last-1 into
+    ``closest`` and ``index``, the distances to their k-th nearest into ``kth``.
 
     Scans rings of cells outwards from the query's cell, keeping the k best so far in
     ascending order by insertion (ties: the first found); once the k-th best distance is
@@ -176,7 +176,7 @@ def _rings(first, last, k, queries, skip, points, order, start, origin, cell, nc
                             best[m], which[m] = d, j
             if best[k - 1] < ring * cell:
                 break
-        nearest[i], index[i], kth[i] = best[0], which[0], best[k - 1]
+        closest[i], index[i], kth[i] = best[0], which[0], best[k - 1]
 
 
 @njit(cache=True, parallel=True)

@@ -1,7 +1,7 @@
 """Neighbour search over a set of particles: nearest particles and the particles within a radius.
 
-Two structures answer the same two questions, and :func:`neighbour_search`
-picks one:
+Two structures answer the same questions (nearest particles, k-th nearest, particles
+within a radius), and :func:`neighbour_search` picks one:
 
 - :class:`BucketGrid`: the particles sorted into square cells about one mean
   spacing wide, scanned around each query point by compiled kernels on every
@@ -111,13 +111,12 @@ class KDTree:
 
     def nearest_and_kth_other(self, k):
         """For every particle, the distance to and index of its nearest other particle, and
-        the distance to its ``k``-th nearest other particle (of distinct particles), in one
-        query."""
+        the distance to its ``k``-th nearest other particle, in one query."""
         distance, index = self.tree.query(self.tree.data, k=k + 1, workers=-1)
         # among coincident particles the query may list the particle itself second
         rows = np.arange(self.tree.n)
         other = (index[:, 0] == rows).astype(int)
-        # distinct particles: the particle itself comes first, at distance 0
+        # the particle itself is one of the k + 1 at distance 0, wherever it is listed
         return distance[rows, other], index[rows, other], distance[:, k]
 
     def within(self, queries, radius):

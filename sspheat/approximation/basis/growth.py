@@ -41,17 +41,18 @@ class _Entries:
 
         The entries are taken by index straight into the buffers: a boolean mask over the
         batch's (points, neighbours, operators) array took six times as long (24 ms
-        against 4 ms per batch of 32,768 points). ``mode="clip"`` (``at`` is in range by
-        construction) because with the default ``"raise"`` numpy takes into a temporary
-        copy of ``out`` and copies it back: 14.3 ms against 3.5 ms for the weights of such a
-        batch.
+        against 4 ms per batch of 32,768 points). The weights with ``mode="clip"`` (``at``
+        is in range by construction): with the default ``"raise"`` numpy takes into a
+        temporary copy of ``out`` and copies it back, 14.3 ms against 3.5 ms for such a
+        batch. The columns change type (int64 to the buffer's), which takes a temporary
+        whatever the mode.
         """
         end = self.size + at.size
         if end > self.cols.size:
             capacity = max(end, self.cols.size + self.cols.size // 2)
             self.cols = _grown(self.cols, self.size, capacity)
             self.vals = _grown(self.vals, self.size, capacity)
-        np.take(cols, at, out=self.cols[self.size:end], mode="clip")
+        self.cols[self.size:end] = cols[at]
         np.take(vals, at, axis=0, out=self.vals[self.size:end], mode="clip")
         self.size = end
         stop = self.rows_size + rows.size
