@@ -52,6 +52,28 @@ def test_contains_agrees_with_a_formula(name):
     assert 0.2 < expected.mean() < 1.0   # the sample probes both sides
 
 
+@pytest.mark.parametrize("vertices", [[[0, 0], [1, 0], [1, 2], [0, 2]],
+                                      [[0.3, -1.7], [0.3, 0.1], [-2.5, 0.1], [-2.5, -1.7]]])
+def test_an_axis_aligned_rectangle_answers_as_shapely_does(vertices):
+    import shapely
+    loop = PolygonLoop(vertices, "edge")
+    assert loop._rectangle is not None
+    x0, y0, x1, y1 = loop.bounds
+    # its sides, its corners and a rounding unit either side of them
+    xs = np.concatenate([np.linspace(x0, x1, 7), np.nextafter([x0, x0, x1, x1], [-9, 9, -9, 9])])
+    ys = np.concatenate([np.linspace(y0, y1, 7), np.nextafter([y0, y0, y1, y1], [-9, 9, -9, 9])])
+    points = np.column_stack([a.ravel() for a in np.meshgrid(xs, ys)])
+    for closed, test in ((False, shapely.contains_xy), (True, shapely.intersects_xy)):
+        expected = test(loop._shape, points[:, 0], points[:, 1])
+        assert np.array_equal(loop.inside(points, closed), expected)
+        assert 0 < expected.sum() < len(points)
+
+
+def test_other_quadrilaterals_are_not_taken_for_rectangles():
+    assert PolygonLoop([[0, 0], [1, 1], [0, 2], [-1, 1]], "edge")._rectangle is None   # rotated
+    assert PolygonLoop([[0, 0], [2, 0], [1, 1], [0, 1]], "edge")._rectangle is None   # trapezoid
+
+
 @pytest.mark.parametrize("name", DOMAINS)
 @pytest.mark.parametrize("spacing", [0.1, lambda x, y: 0.03 + 0.1 * np.abs(x)])
 def test_normals_are_unit_and_outward(name, spacing):
