@@ -396,7 +396,7 @@ def _disc_system():
 def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     import pyamg
 
-    from sspheat.equations import multigrid
+    from sspheat.equations import _csr, multigrid
 
     A, rhs = _disc_system()
     assert not multigrid._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
@@ -488,7 +488,7 @@ def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
 def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     from pyamg.multilevel import MultilevelSolver
 
-    from sspheat.equations import multigrid
+    from sspheat.equations import _csr, multigrid
 
     if system == "grid":
         A, rhs = _grid_system()
@@ -605,3 +605,56 @@ def test_amg_solves_a_matrix_of_integers():
     x, info = solve_linear(A, np.ones(900), solver="amg")
     assert info.solver == "amg-rs" and info.residual < 1e-9
     assert np.allclose(x, solve_linear(A.astype(float), np.ones(900), solver="direct")[0])
+
+
+@pytest.mark.parametrize("system", ["grid", "disc"])
+@pytest.mark.parametrize("start", ["zero", "iterate"])
+def test_the_bicgstab_is_pyamgs_digit_for_digit(system, start):
+    from pyamg.krylov import bicgstab as pyamg_bicgstab
+
+    from sspheat.equations import _bicgstab, multigrid
+
+    A, rhs = _grid_system() if system == "grid" else _disc_system()
+    cycle = multigrid.single_precision_cycle(multigrid.amg_hierarchy(A)[0])
+    x0 = None if start == "zero" else np.linspace(-1.0, 1.0, rhs.size)
+    residuals = []
+    expected, _ = pyamg_bicgstab(A, rhs, x0=x0, tol=1e-11, maxiter=30, M=cycle,
+                                 residuals=residuals)
+    x, norms = _bicgstab.bicgstab(A, rhs, x0, 1e-11, 30, cycle)
+    assert len(residuals) >= 4   # several iterations compared, not a start that converged
+    assert norms == residuals
+    assert np.array_equal(x, expected)
+
+
+@pytest.mark.parametrize("precision", [np.float32, np.float64])
+@pytest.mark.parametrize("index", [np.int32, np.int64])
+def test_the_products_into_given_vectors_are_scipys(precision, index):
+    from sspheat.equations import _csr
+
+    rng = np.random.default_rng(3)
+    A = sp.random_array((300, 200), density=0.05, format="csr", rng=rng, dtype=precision)
+    A = sp.csr_array((A.data, A.indices.astype(index), A.indptr.astype(index)), shape=A.shape)
+    x, b = rng.standard_normal(200).astype(precision), rng.standard_normal(300).astype(precision)
+    out = np.empty(300, dtype=precision)
+    assert np.array_equal(_csr.product(A, x, out), A @ x)
+    assert np.array_equal(_csr.residual(A, x, b, out), b - A @ x)
+    assert out.dtype == precision
+    expected = b + 0   # out += A @ x, as scipy computes it
+    expected += A @ x
+    added = b.copy()
+    assert np.array_equal(_csr.add_product(A, x, added, np.empty_like(b)), expected)
+
+
+@pytest.mark.parametrize("index", [np.int32, np.int64])
+def test_the_column_selection_in_one_pass_is_scipys(index):
+    from sspheat.equations import _csr
+
+    rng = np.random.default_rng(4)
+    A = sp.random_array((300, 200), density=0.05, format="csr", rng=rng)
+    A = sp.csr_array((A.data, A.indices.astype(index), A.indptr.astype(index)), shape=A.shape)
+    columns = np.sort(rng.choice(200, 120, replace=False))
+    mine, scipys = _csr.column_selection(A, columns), A[:, columns]
+    assert mine.shape == scipys.shape == (300, 120)
+    for part in ("indptr", "indices", "data"):
+        assert np.array_equal(getattr(mine, part), getattr(scipys, part))
+    assert mine.indices.dtype == index

@@ -33,6 +33,7 @@ import scipy.sparse as sp
 from .._validation import as_points, one_of, warn_caller
 from ..approximation.basis import (SSPHSettings, _evaluation_points, _operators,
                     _resolve_derivatives, settings_from)
+from . import _csr
 from .boundary_rows import (FLUX_ROWS, boundary_parts, constrained_gradient, flux_matrix,
                             ghost_particles, node_rows, normal_derivative)
 from .forcing import forcing_values
@@ -687,10 +688,11 @@ def _assemble(nodes, particles, pde_rows, blocks, parts, nodal):
         known = np.zeros(len(particles))
         known[parts.dirichlet] = parts.t_bar
         columns = np.concatenate([unknowns, np.arange(len(nodes), len(particles))])
-        pde_block = L[:, columns]
+        pde_block = _csr.column_selection(L, columns)
         pde_block.data *= -1.0   # in place: scipy's negation copies slowly
         stacked = [(pde, pde_block, L @ known - p)]
-        stacked += [(at, rows[:, columns], data - rows @ known) for at, rows, data in blocks]
+        stacked += [(at, _csr.column_selection(rows, columns), data - rows @ known)
+                    for at, rows, data in blocks]
     else:
         unknowns = np.arange(len(nodes))
         stacked = [(pde, L, p)] + list(blocks)

@@ -16,6 +16,9 @@ application than a cycle needs.
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from scipy.sparse.linalg import LinearOperator
+
+from . import _csr
 
 AMG_MAX_COARSE = 500
 """Unknowns at which coarsening stops (the coarsest level, solved directly by SuperLU, has
@@ -261,7 +264,8 @@ def _off_diagonal(indptr, indices, where):
 
 def single_precision_cycle(hierarchy):
     """One V-cycle of ``hierarchy`` in single precision, from zero, as a preconditioner of
-    double-precision vectors (a ``scipy.sparse.linalg.LinearOperator``).
+    double-precision vectors (a ``scipy.sparse.linalg.LinearOperator``, whose ``apply(v,
+    out)`` writes the result into ``out``).
 
     The cycle moves half the bytes, and the Krylov iteration around it, in double
     precision, still reaches residuals of 1e-14 (a preconditioner is only ever an
@@ -270,49 +274,67 @@ def single_precision_cycle(hierarchy):
     14.5 s on 10^6 scattered disc nodes, with the same iterations and residuals. It gives
     the values of pyamg's ``solve(maxiter=1)`` (tested) without the two fine residuals more
     that this computes per application: one cycle on the 10^6-node grid took 58 ms instead
-    of 74 ms (medians of 15, interleaved). Its products are scipy's, on one core (compiled
-    products on both cores made the whole BiCGStab solve slower: 1.27 s against 0.89-0.95 s).
+    of 74 ms (medians of 15, interleaved). Its products run on one core (compiled products
+    on both cores made the whole BiCGStab solve slower: 1.27 s against 0.89-0.95 s), into
+    vectors of each level allocated once (:mod:`._csr`); so one operator must not
+    be applied by two threads at once.
     """
-    import scipy.sparse.linalg as linalg
-    from pyamg import amg_core
-    from pyamg.multilevel import coarse_grid_solver
+    return _SinglePrecisionCycle(hierarchy)
 
-    matrices = [_in_single_precision(level.A) for level in hierarchy.levels]
-    prolongators = [_in_single_precision(level.P) for level in hierarchy.levels[:-1]]
-    restrictions = [_in_single_precision(level.R) for level in hierarchy.levels[:-1]]
-    coarsest = coarse_grid_solver("splu")
 
-    def apply(v):
+class _SinglePrecisionCycle(LinearOperator):
+    """The operator of :func:`single_precision_cycle`."""
+
+    def __init__(self, hierarchy):
+        from pyamg.multilevel import coarse_grid_solver
+
+        self._matrices = [_in_single_precision(level.A) for level in hierarchy.levels]
+        self._prolongators = [_in_single_precision(level.P) for level in hierarchy.levels[:-1]]
+        self._restrictions = [_in_single_precision(level.R) for level in hierarchy.levels[:-1]]
+        self._coarsest = coarse_grid_solver("splu")
+        # per level: its right-hand side, and but on the coarsest its smoothed iterate and
+        # its residual
+        sizes = [A.shape[0] for A in self._matrices]
+        self._right_hand_sides = [np.empty(n, dtype=np.float32) for n in sizes]
+        self._iterates = [np.empty(n, dtype=np.float32) for n in sizes[:-1]]
+        self._residuals = [np.empty(n, dtype=np.float32) for n in sizes[:-1]]
+        n = self._matrices[0].shape[0]
+        super().__init__(dtype=np.float64, shape=(n, n))
+
+    def _matvec(self, v):
+        return self.apply(np.ravel(v), np.empty(self.shape[0]))
+
+    def apply(self, v, out):
+        """``out`` = the cycle applied to ``v`` (float64 vectors); returns ``out``."""
+        from pyamg import amg_core
+
+        matrices = self._matrices
         # the cycle is linear: scaled near 1, any vector a double holds fits float32's range
-        # (1e-38..3e38)
+        # (1e-38..3e38); the product is rounded once, to float32, as (scale * v).astype would
         scale = _unit_scale(v)
-        b = (scale * v).astype(np.float32)
+        b = np.multiply(v, scale, out=self._right_hand_sides[0], casting="same_kind")
         # a loop over the levels: a nested function that called itself held itself in its
         # closure cell, a reference cycle that kept each solve's hierarchy alive until
         # Python's cyclic collector ran (measured in docs/scale.md)
-        smoothed, right_hand_sides = [], []
         for depth in range(len(matrices) - 1):
-            A = matrices[depth]
-            x = np.zeros_like(b)
+            A, x = matrices[depth], self._iterates[depth]
+            x.fill(0)
             amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
-            smoothed.append(x)
-            right_hand_sides.append(b)
-            b = restrictions[depth] @ (b - A @ x)
+            r = _csr.residual(A, x, b, self._residuals[depth])
+            b = _csr.product(self._restrictions[depth], r,
+                                      self._right_hand_sides[depth + 1])
         # as pyamg: a coarse correction is stored in single precision; a hierarchy of one
         # level returns SuperLU's solution as it comes
-        x = coarsest(matrices[-1], b)
+        x = self._coarsest(matrices[-1], b)
         if len(matrices) > 1:
             x = np.asarray(x, dtype=np.float32)
         for depth in reversed(range(len(matrices) - 1)):
-            A, b = matrices[depth], right_hand_sides.pop()
-            fine = smoothed.pop()
-            fine += prolongators[depth] @ x
-            x = fine
+            A, b = matrices[depth], self._right_hand_sides[depth]
+            # the residual's vector is free again: it takes the prolonged correction
+            x = _csr.add_product(self._prolongators[depth], x, self._iterates[depth],
+                                          self._residuals[depth])
             amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
-        return x.astype(float) / scale
-
-    n = matrices[0].shape[0]
-    return linalg.LinearOperator((n, n), matvec=apply, dtype=float)
+        return np.divide(x, scale, out=out, dtype=np.float64)
 
 
 def _unit_scale(v):
@@ -326,7 +348,9 @@ def _unit_scale(v):
     >>> bool(np.isfinite(_unit_scale(np.array([1e-315]))))
     True
     """
-    largest = float(np.abs(v).max()) if v.size else 0.0
+    # the largest |v| from the extremes: np.abs(v) would be a new vector (0.9 s in the 19
+    # calls of a 10^7-node solve)
+    largest = float(max(v.max(), -v.min())) if v.size else 0.0
     if not 0 < largest < np.inf:
         return 1.0
     return float(np.ldexp(1.0, min(-int(np.frexp(largest)[1]), 1023)))

@@ -31,6 +31,7 @@ from numba import njit
 
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
+from ._bicgstab import bicgstab
 from .multigrid import AMG_MAX_COARSE, _unit_scale, amg_hierarchy, single_precision_cycle
 
 SOLVERS = ("direct", "amg", "auto")
@@ -254,6 +255,7 @@ def _amg(A, rhs, rtol, maxiter):
     """BiCGStab with the :func:`amg_hierarchy` to ``rtol``, then on to the
     :func:`discretisation_target` in rounds of :data:`CONTINUATION_ITERATIONS` until it is
     reached, the residual stagnates or ``maxiter`` iterations are spent."""
+    A = A.astype(float, copy=False)   # the products sum in the matrix's type
     hierarchy, kind = amg_hierarchy(A)
     preconditioner = single_precision_cycle(hierarchy)
     del hierarchy   # the cycle has its own copy, in single precision
@@ -313,16 +315,13 @@ def _norm(v):
 
 
 def _bicgstab(A, preconditioner, rhs, x0, rtol, maxiter, norm_rhs):
-    """pyamg's preconditioned BiCGStab from ``x0`` to relative residual ``rtol``; returns
-    the iterate, the iterations and its relative residual as pyamg measured it."""
-    from pyamg.krylov import bicgstab
-
-    residuals = []
+    """BiCGStab (pyamg's iteration, :mod:`._bicgstab`) from ``x0`` to relative residual
+    ``rtol``; returns the iterate, the iterations and its relative residual as the
+    recurrence measured it."""
     with np.errstate(all="ignore"):   # a breakdown shows in the checks of _checked
-        x, _ = bicgstab(A, rhs, x0=x0, tol=rtol, maxiter=maxiter, M=preconditioner,
-                        residuals=residuals)
-    reached = residuals[-1] / norm_rhs if residuals and norm_rhs > 0 else 0.0
-    return x, max(len(residuals) - 1, 0), reached
+        x, norms = bicgstab(A, rhs, x0, rtol, maxiter, preconditioner)
+    reached = norms[-1] / norm_rhs if norm_rhs > 0 else 0.0
+    return x, len(norms) - 1, reached
 
 
 def _checked(A, rhs, x, kind, iterations, condition, detail, target, max_residual):
