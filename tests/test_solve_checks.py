@@ -396,7 +396,7 @@ def _disc_system():
 def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     import pyamg
 
-    from sspheat.equations import _csr, multigrid
+    from sspheat.equations import multigrid
 
     A, rhs = _disc_system()
     assert not multigrid._m_matrix_signs(A)   # scattered nodes: smoothed aggregation
@@ -488,7 +488,7 @@ def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
 def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     from pyamg.multilevel import MultilevelSolver
 
-    from sspheat.equations import _csr, multigrid
+    from sspheat.equations import multigrid
 
     if system == "grid":
         A, rhs = _grid_system()
@@ -658,3 +658,16 @@ def test_the_column_selection_in_one_pass_is_scipys(index):
     for part in ("indptr", "indices", "data"):
         assert np.array_equal(getattr(mine, part), getattr(scipys, part))
     assert mine.indices.dtype == index
+    assert type(_csr.column_selection(sp.csr_matrix(A), columns)) is sp.csr_matrix
+
+
+def test_the_condensed_matrix_keeps_its_documented_class():
+    import sspheat
+
+    problem = sspheat.problems.get_problem("example3")
+    nodes = sspheat.uniform_grid(9, 17, problem.a, problem.b)
+    # nodal rows: the condensed matrix, a column selection; SSPH rows: the full system
+    for rows, settings in (("nodal", {}), ("ssph", {"support_factor": 2.2})):
+        solution = sspheat.solve_poisson(nodes, problem.source, problem.dirichlet,
+                                         boundary_rows=rows, **settings)
+        assert type(solution.matrix) is sp.csr_matrix   # Solution documents csr_matrix

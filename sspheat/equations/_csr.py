@@ -14,7 +14,6 @@ ms against 4.5-5.6 ms for 5 x 10^6 entries).
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
-from scipy.sparse._sparsetools import csr_matvec
 
 
 def product(A, x, out):
@@ -26,6 +25,10 @@ def product(A, x, out):
     >>> product(A, np.array([1.0, 1.0]), np.empty(2)).tolist()
     [1.0, 3.0]
     """
+    # imported here, where it is used: a scipy that moved its private kernel breaks the AMG
+    # solve with this import's error, not the import of sspheat
+    from scipy.sparse._sparsetools import csr_matvec
+
     out.fill(0)
     csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, x, out)
     return out
@@ -56,24 +59,27 @@ def add_product(A, x, out, work):
 
 
 def column_selection(A, columns):
-    """``A[:, columns]`` for increasing ``columns`` without repeats: the same matrix, in one
-    pass (profiled on the 10^7-node grid's Laplacian: 0.70 s, where scipy's ``csr_column_index2``
-    took 2.07 s).
+    """``A[:, columns]`` for ``columns`` without repeats: the same matrix, of the same class
+    (``csr_matrix`` or ``csr_array``), in one pass (profiled on the 10^7-node grid's Laplacian:
+    0.70 s, where scipy's ``csr_column_index2`` took 2.07 s).
 
     >>> import numpy as np, scipy.sparse as sp
     >>> A = sp.csr_array(np.array([[4.0, -1.0, 0.5], [-2.0, 3.0, 0.0]]))
     >>> column_selection(A, np.array([0, 2])).toarray().tolist()
     [[4.0, 0.5], [-2.0, 0.0]]
     """
-    A = sp.csr_array(A)
+    kind = sp.csr_matrix if isinstance(A, sp.spmatrix) else sp.csr_array
+    A = A.tocsr()
     position = np.full(A.shape[1], -1, dtype=A.indices.dtype)
     position[columns] = np.arange(columns.size, dtype=A.indices.dtype)
     indptr, indices, data = _selected(A.indptr, A.indices, A.data, position)
-    return sp.csr_array((data, indices, indptr), shape=(A.shape[0], columns.size))
+    return kind((data, indices, indptr), shape=(A.shape[0], columns.size))
 
 
 @njit(cache=True)
 def _selected(indptr, indices, data, position):
+    """The CSR arrays of the entries whose column has a ``position`` (>= 0), renumbered to it:
+    a count per row, then one copy in storage order."""
     n = indptr.size - 1
     kept_indptr = np.zeros_like(indptr)
     for i in range(n):

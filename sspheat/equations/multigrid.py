@@ -292,8 +292,8 @@ class _SinglePrecisionCycle(LinearOperator):
         self._prolongators = [_in_single_precision(level.P) for level in hierarchy.levels[:-1]]
         self._restrictions = [_in_single_precision(level.R) for level in hierarchy.levels[:-1]]
         self._coarsest = coarse_grid_solver("splu")
-        # per level: its right-hand side, and but on the coarsest its smoothed iterate and
-        # its residual
+        # every level's right-hand side; every level's but the coarsest's smoothed iterate
+        # and residual
         sizes = [A.shape[0] for A in self._matrices]
         self._right_hand_sides = [np.empty(n, dtype=np.float32) for n in sizes]
         self._iterates = [np.empty(n, dtype=np.float32) for n in sizes[:-1]]
@@ -321,8 +321,7 @@ class _SinglePrecisionCycle(LinearOperator):
             x.fill(0)
             amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, b.size, 1)
             r = _csr.residual(A, x, b, self._residuals[depth])
-            b = _csr.product(self._restrictions[depth], r,
-                                      self._right_hand_sides[depth + 1])
+            b = _csr.product(self._restrictions[depth], r, self._right_hand_sides[depth + 1])
         # as pyamg: a coarse correction is stored in single precision; a hierarchy of one
         # level returns SuperLU's solution as it comes
         x = self._coarsest(matrices[-1], b)
@@ -332,7 +331,7 @@ class _SinglePrecisionCycle(LinearOperator):
             A, b = matrices[depth], self._right_hand_sides[depth]
             # the residual's vector is free again: it takes the prolonged correction
             x = _csr.add_product(self._prolongators[depth], x, self._iterates[depth],
-                                          self._residuals[depth])
+                                 self._residuals[depth])
             amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, b.size - 1, -1, -1)
         return np.divide(x, scale, out=out, dtype=np.float64)
 
