@@ -398,3 +398,19 @@ def test_a_corner_mask_that_disagrees_with_the_domain_is_refused():
                                          "not a corner"):
         g.replace(corners=wrong)
     assert g.replace(corners=None).corners is None   # the geometric rule, by choice
+
+
+@pytest.mark.parametrize("slots", [1, 2])
+def test_the_cells_lists_beyond_their_slots_give_the_same_nodes(slots, monkeypatch):
+    # a cell stores CELL_SLOTS nodes side by side and lists the rest: with fewer slots most
+    # checks read the lists (a graded spacing puts many nodes in the cells of its fine part),
+    # and the conflict checks, hence the nodes, must not change
+    from sspheat.geometry import node_generation
+
+    def graded(x, y):
+        return 0.004 + 0.3 * np.hypot(x, y) ** 2
+
+    expected = sspheat.scattered_nodes(domains.l_shape(), graded, seed=1).points
+    monkeypatch.setattr(node_generation, "CELL_SLOTS", slots)
+    assert np.array_equal(sspheat.scattered_nodes(domains.l_shape(), graded, seed=1).points,
+                          expected)

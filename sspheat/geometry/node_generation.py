@@ -48,6 +48,11 @@ DIRTY_REACH = 4.0
 exclusion radii of the nodes just added."""
 MAX_CELLS = 4 * 10 ** 6
 """Most cells of the grid that holds the nodes during the conflict checks (its memory bound)."""
+CELL_SLOTS = 6
+"""Nodes a cell of that grid stores side by side (coordinates and spacing, 144 bytes a cell);
+further nodes of the cell go to a list of its own. The candidates come in a random order, so
+the nodes a check reads lie anywhere in memory: read from a few neighbouring cells' slots,
+they are a few cache lines, where a list per cell is a miss per node."""
 MAX_NODES = 2 * 10 ** 7
 """Largest node count :func:`scattered_nodes` will attempt (about area / spacing^2): twice
 the performance study's largest size, 10^7 nodes of the unit disc."""
@@ -288,10 +293,13 @@ class _Grid:
         self.cell = max(cell, np.sqrt((xmax - xmin) * (ymax - ymin) / MAX_CELLS))
         self.shape = (int((xmax - xmin) // self.cell) + 1, int((ymax - ymin) // self.cell) + 1)
         self.points, self.spacing, self.count = fixed.copy(), fixed_spacing.copy(), len(fixed)
-        self.head = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
+        cells = self.shape[0] * self.shape[1]
+        self.slots = np.empty((cells, CELL_SLOTS, 3))
+        self.filled = np.zeros(cells, dtype=np.int32)
+        self.head = np.full(cells, -1, dtype=np.int64)
         self.next = np.full(len(fixed), -1, dtype=np.int64)
-        _insert(self.points, self.origin, self.cell, self.shape[0], self.shape[1], self.head,
-                self.next, 0, len(fixed))
+        _insert(self.points, self.spacing, self.origin, self.cell, self.shape[0], self.shape[1],
+                self.slots, self.filled, self.head, self.next, 0, len(fixed))
 
     def gap_corners(self, since=0):
         """Candidates where two nodes' exclusion circles cross outside all the others'.
@@ -328,7 +336,8 @@ class _Grid:
         accepted = np.zeros(len(candidates), dtype=bool)
         self.count = _add_greedily(candidates, candidate_spacing, self.points, self.spacing,
                                    self.count, self.origin, self.cell, self.shape[0],
-                                   self.shape[1], self.head, self.next, MIN_DISTANCE, accepted)
+                                   self.shape[1], self.slots, self.filled, self.head, self.next,
+                                   MIN_DISTANCE, accepted)
         return accepted
 
 
@@ -375,19 +384,25 @@ def _cell_range(v, r, origin, cell, n):
 
 
 @njit(cache=True)
-def _insert(points, origin, cell, ncx, ncy, head, nxt, first, last):
-    """Link nodes first..last-1 into the cells' lists."""
+def _insert(points, spacing, origin, cell, ncx, ncy, slots, filled, head, nxt, first, last):
+    """Store nodes first..last-1 in their cells: in the cell's slots while it has room, then
+    in its list."""
     for i in range(first, last):
         cx = min(max(int(math.floor((points[i, 0] - origin[0]) / cell)), 0), ncx - 1)
         cy = min(max(int(math.floor((points[i, 1] - origin[1]) / cell)), 0), ncy - 1)
         b = cy * ncx + cx
-        nxt[i] = head[b]
-        head[b] = i
+        k = filled[b]
+        if k < slots.shape[1]:
+            slots[b, k, 0], slots[b, k, 1], slots[b, k, 2] = points[i, 0], points[i, 1], spacing[i]
+            filled[b] = k + 1
+        else:
+            nxt[i] = head[b]
+            head[b] = i
 
 
 @njit(cache=True)
 def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin, cell, ncx,
-                  ncy, head, nxt, beta, accepted):
+                  ncy, slots, filled, head, nxt, beta, accepted):
     """Append, in order, each candidate with no node y such that |x - y| < beta min(s_x, s_y).
 
     Every node y that could conflict lies within beta s_x of x, so scanning
@@ -402,7 +417,13 @@ def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin,
         free = True
         for cy in range(y0, y1 + 1):
             for cx in range(x0, x1 + 1):
-                j = head[cy * ncx + cx]
+                b = cy * ncx + cx
+                for k in range(filled[b]):
+                    limit = beta * min(s, slots[b, k, 2])
+                    if (slots[b, k, 0] - x) ** 2 + (slots[b, k, 1] - y) ** 2 < limit * limit:
+                        free = False
+                        break
+                j = head[b] if free else -1
                 while j >= 0:
                     limit = beta * min(s, spacing[j])
                     if (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2 < limit * limit:
@@ -415,7 +436,8 @@ def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin,
                 break
         if free:
             points[count, 0], points[count, 1], spacing[count] = x, y, s
-            _insert(points, origin, cell, ncx, ncy, head, nxt, count, count + 1)
+            _insert(points, spacing, origin, cell, ncx, ncy, slots, filled, head, nxt, count,
+                    count + 1)
             accepted[c] = True
             count += 1
     return count
