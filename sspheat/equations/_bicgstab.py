@@ -4,9 +4,10 @@ The iteration is pyamg's ``pyamg.krylov.bicgstab`` (Saad, Iterative Methods for 
 Linear Systems, 2nd ed., algorithm 7.7, with ``x`` updated through the preconditioned
 directions), operation for operation, so that its iterates and residual norms are pyamg's
 digit for digit (tested), on systems of more than one unknown (pyamg divides on a 1 x 1
-system; :func:`~sspheat.equations.solvers.solve_checked` solves systems that small directly). pyamg allocates about fifteen new vectors per iteration; at 10^7
-unknowns each is 80 MB of fresh pages (docs/scale.md). Here the ten vectors of the
-recurrence are allocated once, and every update writes into them.
+system; :func:`~sspheat.equations.solvers.solve_checked` solves systems that small
+directly). pyamg allocates about fifteen new vectors per iteration; at 10^7 unknowns each
+is 80 MB of fresh pages (docs/scale.md). Here the ten vectors of the recurrence are
+allocated once, and every update writes into them.
 """
 
 import numpy as np

@@ -298,8 +298,7 @@ class _SinglePrecisionCycle(LinearOperator):
         self._right_hand_sides = [np.empty(n, dtype=np.float32) for n in sizes]
         self._iterates = [np.empty(n, dtype=np.float32) for n in sizes[:-1]]
         self._residuals = [np.empty(n, dtype=np.float32) for n in sizes[:-1]]
-        n = self._matrices[0].shape[0]
-        super().__init__(dtype=np.float64, shape=(n, n))
+        super().__init__(dtype=np.float64, shape=(sizes[0], sizes[0]))
 
     def _matvec(self, v):
         return self.apply(np.ravel(v), np.empty(self.shape[0]))
