@@ -626,14 +626,20 @@ def test_the_bicgstab_is_pyamgs_digit_for_digit(system, start):
     assert np.array_equal(x, expected)
 
 
+def _random_csr(rng, index, precision=np.float64):
+    """A random 300 x 200 CSR matrix with ``index`` indices and ``precision`` values."""
+    A = sp.random_array((300, 200), density=0.05, format="csr", rng=rng, dtype=precision)
+    return sp.csr_array((A.data, A.indices.astype(index), A.indptr.astype(index)),
+                        shape=A.shape)
+
+
 @pytest.mark.parametrize("precision", [np.float32, np.float64])
 @pytest.mark.parametrize("index", [np.int32, np.int64])
 def test_the_products_into_given_vectors_are_scipys(precision, index):
     from sspheat.equations import _csr
 
     rng = np.random.default_rng(3)
-    A = sp.random_array((300, 200), density=0.05, format="csr", rng=rng, dtype=precision)
-    A = sp.csr_array((A.data, A.indices.astype(index), A.indptr.astype(index)), shape=A.shape)
+    A = _random_csr(rng, index, precision)
     x, b = rng.standard_normal(200).astype(precision), rng.standard_normal(300).astype(precision)
     out = np.empty(300, dtype=precision)
     assert np.array_equal(_csr.product(A, x, out), A @ x)
@@ -650,8 +656,7 @@ def test_the_column_selection_in_one_pass_is_scipys(index):
     from sspheat.equations import _csr
 
     rng = np.random.default_rng(4)
-    A = sp.random_array((300, 200), density=0.05, format="csr", rng=rng)
-    A = sp.csr_array((A.data, A.indices.astype(index), A.indptr.astype(index)), shape=A.shape)
+    A = _random_csr(rng, index)
     columns = np.sort(rng.choice(200, 120, replace=False))
     mine, scipys = _csr.column_selection(A, columns), A[:, columns]
     assert mine.shape == scipys.shape == (300, 120)

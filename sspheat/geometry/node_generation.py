@@ -401,6 +401,13 @@ def _insert(points, spacing, origin, cell, ncx, ncy, slots, filled, head, nxt, f
 
 
 @njit(cache=True)
+def _in_conflict(x, y, s, xj, yj, sj, beta):
+    """Whether (x, y) of spacing s lies closer than beta min(s, sj) to (xj, yj) of spacing sj."""
+    limit = beta * min(s, sj)
+    return (xj - x) ** 2 + (yj - y) ** 2 < limit * limit
+
+
+@njit(cache=True)
 def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin, cell, ncx,
                   ncy, slots, filled, head, nxt, beta, accepted):
     """Append, in order, each candidate with no node y such that |x - y| < beta min(s_x, s_y).
@@ -419,14 +426,13 @@ def _add_greedily(candidates, candidate_spacing, points, spacing, count, origin,
             for cx in range(x0, x1 + 1):
                 b = cy * ncx + cx
                 for k in range(filled[b]):
-                    limit = beta * min(s, slots[b, k, 2])
-                    if (slots[b, k, 0] - x) ** 2 + (slots[b, k, 1] - y) ** 2 < limit * limit:
+                    if _in_conflict(x, y, s, slots[b, k, 0], slots[b, k, 1], slots[b, k, 2],
+                                    beta):
                         free = False
                         break
                 j = head[b] if free else -1
                 while j >= 0:
-                    limit = beta * min(s, spacing[j])
-                    if (points[j, 0] - x) ** 2 + (points[j, 1] - y) ** 2 < limit * limit:
+                    if _in_conflict(x, y, s, points[j, 0], points[j, 1], spacing[j], beta):
                         free = False
                         break
                     j = nxt[j]
