@@ -184,15 +184,21 @@ def report(frame, out):
     spread = []
     for m, g in done.groupby(KEY, sort=False):
         t = g.end_to_end_seconds
+        system = g.system_cpu_seconds
         spread.append([labels[m], f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
-                       f"{t.max() / t.min():.2f}", f"{g.iterations.median():.0f}",
+                       f"{t.max() / t.min():.2f}", f"{system.min():.3g}–{system.max():.3g}",
+                       f"{g.iterations.median():.0f}",
                        f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
     lines += ["## How much each method's time moved", "",
               "The same run of the same code, from round to round: the machine's drift, which "
-              "the ratios of one round share.", ""]
+              "the ratios of one round share as far as it slows both sides alike. System CPU: "
+              "the seconds the run's process spent in the kernel over its end to end (on this "
+              "machine mostly the first writes to memory fresh from the operating system, "
+              "whose cost moves from minute to minute and weighs on the method that writes "
+              "more fresh memory: docs/scale.md).", ""]
     lines += markdown_table(["method", "runs finished", "end to end (s)", "largest over "
-                             "smallest", "iterations", "peak RSS (MB)", "Eq. (15) error (%)"],
-                            spread) + [""]
+                             "smallest", "system CPU (s)", "iterations", "peak RSS (MB)",
+                             "Eq. (15) error (%)"], spread) + [""]
     failures = frame[frame.failure.notna()]
     if len(failures):
         lines += ["## Runs that did not finish or were not run", ""]

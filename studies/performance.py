@@ -161,12 +161,14 @@ class Case:
 COLUMNS = (["method", "variant", "solver_setting", "domain", "nx", "ny", "nodes", "repeats"]
            + list(_measure.ROW_COLUMNS) + ["step_nodes", *_measure.STEP_COLUMNS,
                                            "end_to_end_seconds", "first_run_seconds",
+                                           "user_cpu_seconds", "system_cpu_seconds",
                                            "search_structure", "peak_rss_mb",
                                            "estimated_peak_mb", "failure"])
 """The columns of performance.csv: the case (``method`` and ``variant`` as in convergence.csv,
 the solver it asks for, the domain), the measuring step's columns (``solver`` is the solver
 used; ``measure_seconds`` the error norms), the steps, end to end (SSPH: from the
-coordinates, building the NodeSet included), memory (measured, and estimated before the
+coordinates, building the NodeSet included), the process's user and system CPU seconds over
+the end to end (:func:`_cpu_seconds_since`), memory (measured, and estimated before the
 case ran)."""
 
 
@@ -188,20 +190,35 @@ def make_nodes(problem, case):
 def _once(problem, case):
     """One run from the coordinates: the NodeSet (timed for SSPH, which needs its neighbour
     search; FEM builds its mesh from nx and ny), the solve, the errors at the nodes."""
+    before = os.times()
     if case.method in PEERS:
-        return ngsolve_p1(problem, *case.grid)
+        return dict(ngsolve_p1(problem, *case.grid), **_cpu_seconds_since(before))
     start = time.perf_counter()
     nodes = make_nodes(problem, case)
     built = time.perf_counter() - start
+    ssph = _measure.METHODS[case.method].kind == "ssph"
+    if not ssph:
+        before = os.times()   # FEM is given its nodes: its end to end starts from its mesh
     result = _measure.solve(case.method, problem, nodes)
-    row = dict(_measure.measure(problem, nodes, result, None), **result.steps)
+    cpu = _cpu_seconds_since(before)
+    row = dict(_measure.measure(problem, nodes, result, None), **result.steps, **cpu)
     row["nodes"] = len(nodes)
-    if _measure.METHODS[case.method].kind == "ssph":
+    if ssph:
         row.update(step_nodes=built, end_to_end_seconds=built + row["total_seconds"],
                    search_structure=type(nodes.search).__name__)
     else:
         row["end_to_end_seconds"] = row["total_seconds"]
     return row
+
+
+def _cpu_seconds_since(before):
+    """CPU seconds of this process (every thread) since ``before``, an ``os.times()``: in
+    user code, and in the kernel on its behalf (the first write to memory fresh from the
+    operating system, mostly: docs/scale.md measures how much that costs on a virtual
+    machine)."""
+    now = os.times()
+    return dict(user_cpu_seconds=now.user - before.user,
+                system_cpu_seconds=now.system - before.system)
 
 
 def ngsolve_p1(problem, nx, ny):
@@ -530,7 +547,9 @@ def ratios(frame):
              "(of its solvers), NGSolve P1 where it ran, and each SSPH method's operators "
              "(nodes + search + weights + matrices) and end to end, as ratios to FEM's. "
              f"Targets: end to end at most {RATIO_TARGET} of best FEM P1 at 10^6 nodes, "
-             "operators at most 0.5 of FEM setup. The cases here run minutes apart; "
+             "operators at most 0.5 of FEM setup. System CPU: the seconds each run's "
+             "process spent in the kernel over its end to end (SSPH's, then best FEM P1's). "
+             "The cases here run minutes apart; "
              "studies.head_to_head measures the same ratio in alternating rounds "
              "(head_to_head.md).", ""]
     rows = []
@@ -548,11 +567,14 @@ def ratios(frame):
                          f"{best.end_to_end_seconds:.2f} ({best.solver_setting})",
                          f"{r.end_to_end_seconds / best.end_to_end_seconds:.2f}", peer_text,
                          (f"{r.end_to_end_seconds / peer.end_to_end_seconds.iloc[0]:.2f}"
-                          if len(peer) else "—"), f"{r.peak_rss_mb:.0f}"])
+                          if len(peer) else "—"),
+                         f"{_seconds(r.system_cpu_seconds)} / "
+                         f"{_seconds(best.system_cpu_seconds)}", f"{r.peak_rss_mb:.0f}"])
     lines += markdown_table(["nodes", "SSPH", "operators (s)", "ratio to FEM setup",
                              "end to end (s)", "best FEM P1 end to end (s)",
                              "ratio to best FEM P1", "NGSolve P1 end to end (s)",
-                             "ratio to NGSolve", "peak RSS (MB)"], rows) + [""]
+                             "ratio to NGSolve", "system CPU, SSPH / FEM (s)",
+                             "peak RSS (MB)"], rows) + [""]
     return lines
 
 
@@ -958,7 +980,11 @@ def report(frame, out, solvers_frame=None):
         "its peak "
         f"memory is estimated and compared with {MEMORY_FRACTION:.0%} of the memory then "
         f"available, and its time extrapolated and compared with {CASE_SECONDS:.0f} s: cases "
-        "beyond either are listed below as not run, with the estimate. First runs at the "
+        "beyond either are listed below as not run, with the estimate. Each run's CPU "
+        "seconds (every thread) over its end to end are recorded, in user code and in the "
+        "kernel (system CPU: on this machine mostly the first writes to memory fresh from "
+        "the operating system, whose cost moved from run to run; docs/scale.md measures "
+        "it). First runs at the "
         f"largest size: {first}.",
         "",
     ]
@@ -995,12 +1021,12 @@ def report(frame, out, solvers_frame=None):
                      f"{r.step_assembly:.3g}")
         rows.append([_name(r), f"{int(r.nodes):,}",
                      f"{int(r.dofs):,}", steps, f"{r.solve_seconds:.3g}",
-                     f"{r.end_to_end_seconds:.3g}", f"{r.solver} ({int(r.iterations)})",
-                     f"{r.peak_rss_mb:.0f}",
+                     f"{r.end_to_end_seconds:.3g}", _seconds(r.system_cpu_seconds),
+                     f"{r.solver} ({int(r.iterations)})", f"{r.peak_rss_mb:.0f}",
                      fmt(r.l2_nodal_percent)])
     lines += markdown_table(["method", "nodes", "DOFs", "setup steps (s)", "solve (s)",
-                             "end to end (s)", "solver (iterations)", "peak RSS (MB)",
-                             "Eq. (15) error (%)"], rows) + [""]
+                             "end to end (s)", "system CPU (s)", "solver (iterations)",
+                             "peak RSS (MB)", "Eq. (15) error (%)"], rows) + [""]
     write_text(out / "performance.md", "\n".join(lines))
 
 

@@ -72,6 +72,8 @@ def test_a_small_run_writes_its_rows_and_report(tmp_path):
     # one timed run per process (after the untimed warm-up)
     assert (frame.repeats == 1).all()
     assert np.allclose(frame.first_run_seconds, frame.end_to_end_seconds)
+    # each run's CPU seconds over its end to end, in user code and in the kernel
+    assert (frame.user_cpu_seconds > 0).all() and (frame.system_cpu_seconds >= 0).all()
     text = (tmp_path / "head_to_head.md").read_text()
     assert "not checked (1 round(s) with a ratio; a verdict needs 3)" in text
     fem = frame[frame.method == "fem"].end_to_end_seconds.min()

@@ -91,6 +91,8 @@ def test_performance_small_run_reports_steps_memory_and_error(tmp_path):
     assert len(disc) == 2 and np.allclose(sorted(disc.nodes), [1e3, 3e3], rtol=0.1)
     ran = frame[frame.failure.isna()]
     assert (ran.peak_rss_mb > 50).all() and (ran.l2_nodal_percent < 1).all()
+    assert (ran.user_cpu_seconds > 0).all() and (ran.system_cpu_seconds >= 0).all()
+    assert "| system CPU (s) |" in (tmp_path / "performance.md").read_text()
     assert (frame.estimated_peak_mb > 200).all()
     # every finished solve records the true relative residual it was accepted with (SSPH:
     # AMG at most 10 rtol, direct MAX_DIRECT_RESIDUAL, both 1e-9; FEM's CG its rtol)
@@ -352,3 +354,14 @@ def test_fem_fields_on_their_own_mesh_are_interpolated_as_if_located(method):
     with pytest.raises(ValueError, match="not on this field's mesh"):
         result.evaluate.at_quadrature(_measure.quadrature_on(
             sspheat.uniform_grid(5, 9, 1.0, 2.0), p.domain))
+
+
+def test_cpu_seconds_are_the_process_user_and_system_time_since_a_moment():
+    import time
+
+    before, start = os.times(), time.perf_counter()
+    while time.perf_counter() - start < 0.3:   # user code only
+        sum(range(1000))
+    cpu = performance._cpu_seconds_since(before)
+    assert set(cpu) == {"user_cpu_seconds", "system_cpu_seconds"}
+    assert cpu["user_cpu_seconds"] >= 0.1 and cpu["system_cpu_seconds"] < cpu["user_cpu_seconds"]
