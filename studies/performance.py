@@ -190,7 +190,7 @@ def make_nodes(problem, case):
 def _once(problem, case):
     """One run from the coordinates: the NodeSet (timed for SSPH, which needs its neighbour
     search; FEM builds its mesh from nx and ny), the solve, the errors at the nodes."""
-    before = os.times()
+    before = _cpu_now()
     if case.method in PEERS:
         return dict(ngsolve_p1(problem, *case.grid), **_cpu_seconds_since(before))
     start = time.perf_counter()
@@ -198,7 +198,7 @@ def _once(problem, case):
     built = time.perf_counter() - start
     ssph = _measure.METHODS[case.method].kind == "ssph"
     if not ssph:
-        before = os.times()   # FEM is given its nodes: its end to end starts from its mesh
+        before = _cpu_now()   # FEM is given its nodes: its end to end starts from its mesh
     result = _measure.solve(case.method, problem, nodes)
     cpu = _cpu_seconds_since(before)
     row = dict(_measure.measure(problem, nodes, result, None), **result.steps, **cpu)
@@ -211,14 +211,19 @@ def _once(problem, case):
     return row
 
 
+def _cpu_now():
+    """This process's user and system CPU seconds so far (every thread), to the
+    microsecond."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime, usage.ru_stime
+
+
 def _cpu_seconds_since(before):
-    """CPU seconds of this process (every thread) since ``before``, an ``os.times()``: in
-    user code, and in the kernel on its behalf (the first write to memory fresh from the
-    operating system, mostly: docs/scale.md measures how much that costs on a virtual
-    machine)."""
-    now = os.times()
-    return dict(user_cpu_seconds=now.user - before.user,
-                system_cpu_seconds=now.system - before.system)
+    """CPU seconds of this process since ``before`` (a :func:`_cpu_now`): in user code, and
+    in the kernel on its behalf (the first write to memory fresh from the operating system,
+    mostly: docs/scale.md measures how much that costs on a virtual machine)."""
+    user, system = _cpu_now()
+    return dict(user_cpu_seconds=user - before[0], system_cpu_seconds=system - before[1])
 
 
 def ngsolve_p1(problem, nx, ny):

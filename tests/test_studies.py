@@ -359,7 +359,7 @@ def test_fem_fields_on_their_own_mesh_are_interpolated_as_if_located(method):
 def test_cpu_seconds_are_the_process_user_and_system_time_since_a_moment():
     import time
 
-    before, start = os.times(), time.perf_counter()
+    before, start = performance._cpu_now(), time.perf_counter()
     while time.perf_counter() - start < 0.3:   # user code only
         sum(range(1000))
     cpu = performance._cpu_seconds_since(before)
