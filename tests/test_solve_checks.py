@@ -484,6 +484,30 @@ def test_the_classical_hierarchy_is_pyamgs_ruge_stueben(system):
     assert abs(coarsest[0] - coarsest[1]).max() <= 1e-14 * abs(coarsest[1]).max()
 
 
+def test_strong_connections_are_the_matrix_itself_only_where_all_are_strong_and_canonical():
+    from sspheat.equations import multigrid
+
+    A = _grid_system()[0]
+    strong = multigrid._classical_strength(A.indptr, A.indices, A.data,
+                                           multigrid.CLASSICAL_THRESHOLD)
+    assert strong.all() and A.has_canonical_format   # SSPH's grid system: every entry strong
+    assert multigrid._strong_connections(A, strong) is A
+    # one weak entry, or entries out of order: a canonical copy of the strong ones
+    weak = strong.copy()
+    weak[1] = False
+    some = multigrid._strong_connections(A, weak)
+    assert some is not A and some.nnz == A.nnz - 1 and some.has_canonical_format
+    # each row's entries reversed: the same matrix, not sorted
+    unsorted = sp.csr_array((np.concatenate([A.data[a:b][::-1] for a, b in
+                                             zip(A.indptr[:-1], A.indptr[1:])]),
+                             np.concatenate([A.indices[a:b][::-1] for a, b in
+                                             zip(A.indptr[:-1], A.indptr[1:])]),
+                             A.indptr.copy()), shape=A.shape)
+    copy = multigrid._strong_connections(unsorted, strong)
+    assert copy is not unsorted and copy.has_canonical_format
+    assert (copy != A).nnz == 0
+
+
 @pytest.mark.parametrize("system", ["grid", "disc", "one level"])
 def test_the_single_precision_cycle_is_one_pyamg_v_cycle(system):
     from pyamg.multilevel import MultilevelSolver

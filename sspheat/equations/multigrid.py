@@ -88,9 +88,7 @@ def _classical_hierarchy(A):
         coarse = int(splitting.sum())
         if coarse in (0, n):
             break
-        # direct interpolation reads A's values at its strong connections, diagonal included
-        connections = _entries(fine, strong)
-        connections.sum_duplicates()
+        connections = _strong_connections(fine, strong)
         del strong
         indptr = np.empty_like(fine.indptr)
         amg_core.rs_direct_interpolation_pass1(n, connections.indptr, connections.indices,
@@ -162,6 +160,18 @@ def _coarsen(level, P):
     coarser = MultilevelSolver.Level()
     coarser.A = sp.csr_array(level.R @ level.A @ P)
     return coarser
+
+
+def _strong_connections(A, strong):
+    """A's entries where ``strong`` (one per stored entry) is true, canonical (sorted, no
+    duplicates), which is what direct interpolation reads, diagonal included: A itself if
+    every entry is strong and A is canonical (the finest level on grids, whose copy was 9e6
+    entries, 108 MB of fresh memory, at 10^6 nodes), else a copy of those entries."""
+    if strong.all() and A.has_canonical_format:
+        return A
+    connections = _entries(A, strong)
+    connections.sum_duplicates()
+    return connections
 
 
 _SWEEPS = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
