@@ -23,7 +23,7 @@ import pandas as pd
 from ._common import (markdown_table, prepare_out, run_header, staged_output, study_parser,
                       write_csv, write_text)
 from .performance import (COLUMNS, GROUP, MAX_REPEATS, MIN_NODES, PROBLEM, RATIO_TARGET, Case,
-                          in_fresh_process, name, run_case)
+                          _seconds, in_fresh_process, name, run_case)
 
 METHODS = ("ssph-rsgf-amg", "ssph-rgf", "fem-tensor-P1-amg", "fem-tensor-P1-direct")
 """The SSPH methods of issue 12's ratio and FEM P1 with each of its solvers (the ratio is to
@@ -186,7 +186,7 @@ def report(frame, out):
         t = g.end_to_end_seconds
         system = g.system_cpu_seconds
         spread.append([labels[m], f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
-                       f"{t.max() / t.min():.2f}", f"{system.min():.3g}–{system.max():.3g}",
+                       f"{t.max() / t.min():.2f}", f"{_seconds(system.min())}–{_seconds(system.max())}",
                        f"{g.iterations.median():.0f}",
                        f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
     lines += ["## How much each method's time moved", "",

@@ -168,8 +168,11 @@ COLUMNS = (["method", "variant", "solver_setting", "domain", "nx", "ny", "nodes"
 the solver it asks for, the domain), the measuring step's columns (``solver`` is the solver
 used; ``measure_seconds`` the error norms), the steps, end to end (SSPH: from the
 coordinates, building the NodeSet included), the process's user and system CPU seconds over
-the end to end (:func:`_cpu_seconds_since`), memory (measured, and estimated before the
-case ran)."""
+the end to end (:func:`_cpu_seconds_since`; FEM's also the untimed preparation of
+:func:`studies._measure.solve`, a process's first run the import of fem_reference: 0.08 s
+at 1,035 nodes), memory (measured, and estimated before the case ran). Each is the median
+over the repeats on its own, so the CPU seconds and end to end may come from different
+repeats."""
 
 
 def grid_for(nodes):
@@ -190,9 +193,9 @@ def make_nodes(problem, case):
 def _once(problem, case):
     """One run from the coordinates: the NodeSet (timed for SSPH, which needs its neighbour
     search; FEM builds its mesh from nx and ny), the solve, the errors at the nodes."""
-    before = _cpu_now()
     if case.method in PEERS:
-        return dict(ngsolve_p1(problem, *case.grid), **_cpu_seconds_since(before))
+        return ngsolve_p1(problem, *case.grid)
+    before = _cpu_now()
     start = time.perf_counter()
     nodes = make_nodes(problem, case)
     built = time.perf_counter() - start
@@ -239,6 +242,7 @@ def ngsolve_p1(problem, nx, ny):
     from ngsolve.krylovspace import CGSolver
 
     source = ngsolve_source(problem, ngsolve)
+    cpu = _cpu_now()
     clock = [time.perf_counter()]
     points, triangles, segments = _tensor_grid(nx, ny, problem.a, problem.b)
     mesh = meshing.Mesh(dim=2)
@@ -275,6 +279,7 @@ def ngsolve_p1(problem, nx, ny):
         residual.data = load.vec - stiffness.mat * field.vec
         relative = float(np.linalg.norm(residual.FV().NumPy()[~fixed])) / rhs_norm
         clock.append(time.perf_counter())
+        cpu = _cpu_seconds_since(cpu)
     if not relative <= NGSOLVE_RTOL:
         limit = " (its limit)" if cg.iterations >= cg.maxiter else ""
         raise RuntimeError(f"NGSolve's CG stopped after {cg.iterations} iterations{limit} at "
@@ -293,7 +298,7 @@ def ngsolve_p1(problem, nx, ny):
                total_seconds=setup + float(steps[3]), dofs=len(points),
                solver=f"ngsolve-{NGSOLVE_PRECONDITIONER}", iterations=cg.iterations,
                residual=relative, condition=np.nan, grown_nodes=0, step_mesh=float(steps[0]),
-               step_basis=float(steps[1]), step_assembly=float(steps[2]))
+               step_basis=float(steps[1]), step_assembly=float(steps[2]), **cpu)
     row["measure_seconds"] = time.perf_counter() - measured
     row["end_to_end_seconds"] = row["total_seconds"]
     return row

@@ -359,9 +359,35 @@ def test_fem_fields_on_their_own_mesh_are_interpolated_as_if_located(method):
 def test_cpu_seconds_are_the_process_user_and_system_time_since_a_moment():
     import time
 
-    before, start = performance._cpu_now(), time.perf_counter()
-    while time.perf_counter() - start < 0.3:   # user code only
+    before, start = performance._cpu_now(), time.process_time()
+    while time.process_time() - start < 0.3:   # user code only, 0.3 s of this process's CPU
         sum(range(1000))
     cpu = performance._cpu_seconds_since(before)
     assert set(cpu) == {"user_cpu_seconds", "system_cpu_seconds"}
-    assert cpu["user_cpu_seconds"] >= 0.1 and cpu["system_cpu_seconds"] < cpu["user_cpu_seconds"]
+    assert cpu["user_cpu_seconds"] >= 0.2 and cpu["system_cpu_seconds"] < cpu["user_cpu_seconds"]
+
+
+@pytest.mark.parametrize("method, user", [("ssph-rsgf-amg", 4 - 1), ("fem-tensor-P1-amg", 9 - 4)])
+def test_a_runs_cpu_window_is_its_end_to_end(method, user, monkeypatch):
+    # a clock whose k-th reading is (k^2, 10 k^2): SSPH's window runs from before its
+    # NodeSet (reading 1) to after its solve (2); FEM's from after the NodeSet it is given
+    # (2) to after its solve (3)
+    readings = iter(range(1, 10))
+    monkeypatch.setattr(performance, "_cpu_now", lambda: (lambda k: (k * k, 10 * k * k))(
+        next(readings)))
+    row = performance._once(problems.get_problem(performance.PROBLEM),
+                            performance.Case(method, 1e3, 1))
+    assert (row["user_cpu_seconds"], row["system_cpu_seconds"]) == (user, 10 * user)
+
+
+@pytest.mark.skipif(not importlib.util.find_spec("ngsolve"),
+                    reason="the optional peer ngsolve is not installed")
+def test_ngsolve_cpu_window_is_its_end_to_end(monkeypatch):
+    # its clock starts after the imports and the source's translation, stops after the check
+    # of its residual (readings 1 and 2 of a clock that reads (k^2, 10 k^2))
+    readings = iter(range(1, 10))
+    monkeypatch.setattr(performance, "_cpu_now", lambda: (lambda k: (k * k, 10 * k * k))(
+        next(readings)))
+    row = performance._once(problems.get_problem(performance.PROBLEM),
+                            performance.Case("ngsolve-P1", 1e3, 1))
+    assert (row["user_cpu_seconds"], row["system_cpu_seconds"]) == (3, 30)

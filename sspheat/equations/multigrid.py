@@ -166,7 +166,8 @@ def _strong_connections(A, strong):
     """A's entries where ``strong`` (one per stored entry) is true, canonical (sorted, no
     duplicates), which is what direct interpolation reads, diagonal included: A itself if
     every entry is strong and A is canonical (the finest level on grids, whose copy was 9e6
-    entries, 108 MB of fresh memory, at 10^6 nodes), else a copy of those entries."""
+    entries, 108 MB of fresh memory, at 10^6 nodes), else a copy of those entries. A's
+    ``has_canonical_format`` is trusted, as scipy trusts it (nothing here sets it)."""
     if strong.all() and A.has_canonical_format:
         return A
     connections = _entries(A, strong)
