@@ -186,7 +186,8 @@ def report(frame, out):
         t = g.end_to_end_seconds
         system = g.system_cpu_seconds
         spread.append([labels[m], f"{len(g)}", f"{t.min():.3g}–{t.max():.3g}",
-                       f"{t.max() / t.min():.2f}", f"{_seconds(system.min())}–{_seconds(system.max())}",
+                       f"{t.max() / t.min():.2f}",
+                       f"{_seconds(system.min())}–{_seconds(system.max())}",
                        f"{g.iterations.median():.0f}",
                        f"{g.peak_rss_mb.max():.0f}", f"{g.l2_nodal_percent.median():.4g}"])
     lines += ["## How much each method's time moved", "",
