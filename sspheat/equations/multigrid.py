@@ -31,8 +31,19 @@ CLASSICAL_THRESHOLD = 0.25
 """Strength threshold of Ruge-Stueben (pyamg's default)."""
 AGGREGATION_THRESHOLD = 0.05
 """Strength threshold of the aggregation (see :func:`amg_hierarchy`)."""
-JACOBI_WEIGHT = 4.0 / 3.0
-"""Weight of the Jacobi step that smooths the tentative prolongator (pyamg's default)."""
+JACOBI_WEIGHT = 1.8
+"""Weight omega of the Jacobi step that smooths the tentative prolongator, P = (I - omega D^-1 A)
+T, D the absolute row sums (pyamg's "local" weighting, whose default omega is 4/3).
+
+pyamg's 4/3 is its ``4/3 / rho(D^-1 A)`` with the spectral radius taken as 1, its value for
+a Laplacian's rows (absolute sum twice the diagonal). SSPH's rows sum to 1.4-3.7 times their
+diagonal, and rho(D^-1 A) was about 0.77 (40 power iterations, 10^6 disc nodes): 1.8 is
+4/3 / 0.74. Measured on scattered nodes of the disc, iterations to the discretisation
+target: 9 instead of 12 at 10^6 nodes, 9 instead of 15 at 4 x 10^6 (1.6: 12, 2.0: 10,
+2.2: 14), 10 instead of 21 at 10^7 (BiCGStab 20.5 s instead of 43.5 s). On the other
+problems' scattered nodes at 10^6 (L-shape, annulus, plate with a hole, insulated pipe,
+convective plate; RGF; order 4) 101 iterations instead of 140 in all, none more than one
+more; at 10^5 the two with flux conditions took more (12 and 17 instead of 11 and 12)."""
 
 
 def amg_hierarchy(A):
@@ -45,8 +56,9 @@ def amg_hierarchy(A):
     3.0 s with pyamg's defaults (classical interpolation, symmetric sweeps), for one
     more iteration. Any other gets smoothed aggregation with strength threshold
     0.05, the same sweeps, restriction P^T, and the Jacobi prolongation smoother
-    weighted by each row's own sum ("local") instead of a spectral-radius estimate.
-    Measured on scattered nodes of the disc: setup 0.3-0.5 s of CPU at 10^5 nodes
+    weighted by each row's own sum ("local") instead of a spectral-radius estimate,
+    with the weight :data:`JACOBI_WEIGHT`. Measured on scattered nodes of the disc (with
+    pyamg's weight 4/3 still): setup 0.3-0.5 s of CPU at 10^5 nodes
     instead of 8-11 s with pyamg's nonsymmetric defaults (Arnoldi estimates, candidate
     smoothing); at 10^6, setup and solve to 7e-13 took 17 s of CPU, against 43 s for the
     defaults to 1e-10; 11 iterations to 1e-12 (20 with threshold 0; 35, at three times the
