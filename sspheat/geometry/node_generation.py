@@ -62,6 +62,8 @@ it floating point cannot place nodes distinctly (a disc of radius 1 at x = 1e15,
 coordinates step by 0.125, gave coincident nodes at spacing 0.1)."""
 PROBES = 4096
 """Random points at which the spacing is sampled before the nodes are placed."""
+POOL_CHUNK = 2 ** 18
+"""Candidates of the first pass drawn and tested at a time (4 MB of coordinates)."""
 
 
 def scattered_nodes(domain, spacing, seed=0):
@@ -272,16 +274,31 @@ def _in_cell_order(points):
 def _gap_candidates(domain, spacing, grid, since, rng):
     """A random point into each gap from each of its corners, then the corners, in random orders."""
     corners, away = grid.gap_corners(since)
-    inside = domain.contains(corners)
+    inside = _contains(domain, corners)
     corners, away = corners[inside], away[inside]
     corner_spacing = spacing(corners)
-    step = JITTER * MIN_DISTANCE * corner_spacing * rng.random(len(corners))
-    jittered = corners + step[:, None] * away
-    jittered = jittered[domain.contains(jittered)]
-    order = np.concatenate([rng.permutation(len(jittered)),
-                            len(jittered) + rng.permutation(len(corners))])
-    return (np.concatenate([jittered, corners])[order],
-            np.concatenate([spacing(jittered), corner_spacing])[order])
+    step = np.multiply(corner_spacing, JITTER * MIN_DISTANCE)
+    step *= rng.random(len(corners))
+    jittered = np.multiply(away, step[:, None], out=away)
+    jittered += corners
+    jittered = jittered[_contains(domain, jittered)]
+    first, then = rng.permutation(len(jittered)), rng.permutation(len(corners))
+    # gathered into one array each, the order of the jittered points first
+    candidates = np.empty((len(first) + len(then), 2))
+    candidate_spacing = np.empty(len(candidates))
+    np.take(jittered, first, axis=0, out=candidates[:len(first)])
+    np.take(corners, then, axis=0, out=candidates[len(first):])
+    np.take(spacing(jittered), first, out=candidate_spacing[:len(first)])
+    np.take(corner_spacing, then, out=candidate_spacing[len(first):])
+    return candidates, candidate_spacing
+
+
+def _contains(domain, points):
+    """``domain.contains(points)``, :data:`POOL_CHUNK` points at a time: its temporaries are
+    several arrays of a coordinate each (five on a circle), which at 10^7 nodes are fresh
+    memory from the operating system each time (docs/scale.md, "Why the times drift")."""
+    return np.concatenate([domain.contains(points[start:start + POOL_CHUNK])
+                           for start in range(0, len(points), POOL_CHUNK)] or [np.zeros(0, bool)])
 
 
 class _Grid:
@@ -315,7 +332,10 @@ class _Grid:
                     self.origin, self.cell, ncx, ncy, dirty)
         args = (self.points[order], MIN_DISTANCE * self.spacing[order], start, dirty,
                 self.origin, self.cell, ncx, ncy)
-        out = np.empty((max(self.count - since, 16), 4))
+        # a first gap pass finds about 1.7 corners per node (measured on the disc, the L-shape
+        # and the plate with a hole), later ones fewer; a second count would scan all again.
+        # np.empty commits memory only where it is written
+        out = np.empty((4 * (self.count - since) + 16, 4))
         found = _gap_corners(*args, out)
         if found > len(out):
             out = np.empty((found, 4))
@@ -348,7 +368,8 @@ def _first_pass_pool(domain, spacing, probes, probe_spacing, rng):
     draws a Poisson number of uniform points for the smallest spacing s_b of
     the probes in it (or of the probe nearest to it), and keeps those inside
     the domain with probability (s_b / s)^2, so that a graded spacing costs
-    draws in proportion to its nodes, not to its finest part.
+    draws in proportion to its nodes, not to its finest part. The points are
+    drawn and tested for the domain :data:`POOL_CHUNK` at a time.
     """
     xmin, ymin, xmax, ymax = domain.bounding_box
     width, height = xmax - xmin, ymax - ymin
@@ -363,15 +384,33 @@ def _first_pass_pool(domain, spacing, probes, probe_spacing, rng):
     centres = (np.column_stack([empty % nx, empty // nx]) + 0.5) * size + [xmin, ymin]
     finest[empty] = probe_spacing[cKDTree(probes).query(centres)[1]]
     counts = rng.poisson(POOL_DENSITY * size.prod() / (MIN_DISTANCE * finest) ** 2)
-    block = np.repeat(np.arange(nx * ny), counts)
-    corner = np.column_stack([block % nx, block // nx]) * size + [xmin, ymin]
-    pool = corner + rng.random((len(block), 2)) * size
-    inside = domain.contains(pool)
-    pool, block = pool[inside], block[inside]
+    blocks = np.arange(nx * ny)
+    corners = np.column_stack([blocks % nx, blocks // nx]) * size + [xmin, ymin]
+    # the draws are one stream whatever the chunks: the points block after block, then one
+    # draw per point inside; np.empty commits no memory until written, so only the points
+    # inside take pages
+    ends = np.cumsum(counts)
+    total = int(ends[-1])
+    pool, block, found = np.empty((total, 2)), np.empty(total, np.int32), 0
+    for start in range(0, total, POOL_CHUNK):
+        drawn = np.searchsorted(ends, np.arange(start, min(start + POOL_CHUNK, total)),
+                                side="right")
+        points = rng.random((len(drawn), 2)) * size + corners[drawn]
+        inside = domain.contains(points)
+        kept = int(np.count_nonzero(inside))
+        pool[found:found + kept], block[found:found + kept] = points[inside], drawn[inside]
+        found += kept
+    pool, block = pool[:found], block[:found]
     pool_spacing = spacing(pool)
-    keep = rng.random(len(pool)) < (finest[block] / pool_spacing) ** 2
+    keep = np.empty(found, dtype=bool)
+    for start in range(0, found, POOL_CHUNK):
+        chunk = slice(start, min(start + POOL_CHUNK, found))
+        keep[chunk] = (rng.random(chunk.stop - start)
+                       < (finest[block[chunk]] / pool_spacing[chunk]) ** 2)
     order = rng.permutation(int(keep.sum()))
-    return pool[keep][order], pool_spacing[keep][order]
+    # on a constant spacing every point is kept
+    chosen = order if keep.all() else np.flatnonzero(keep)[order]
+    return pool[chosen], pool_spacing[chosen]
 
 
 @njit(cache=True)
