@@ -416,17 +416,29 @@ def test_the_cells_lists_beyond_their_slots_give_the_same_nodes(slots, monkeypat
                           expected)
 
 
-@pytest.mark.parametrize("chunk", [1000, 4096])
+@pytest.mark.parametrize("chunk", [100, 4096])
 def test_the_candidates_drawn_in_chunks_give_the_same_nodes(chunk, monkeypatch):
-    # the first pass draws its candidates POOL_CHUNK at a time and the gap passes test theirs
-    # for the domain as many at a time: the random stream, hence the nodes, must not depend
-    # on it (the annulus: points fall in its hole; the graded L-shape: some are thinned out)
+    # the first pass draws its candidates CANDIDATE_CHUNK at a time and the gap passes test
+    # theirs for the domain as many at a time: the random stream, hence the nodes, must not
+    # depend on it (the annulus: points fall in its hole; the graded L-shape: some are thinned
+    # out; with 100, the gap passes of both come in several chunks)
     from sspheat.geometry import node_generation
 
     annulus = sspheat.problems.get_problem("annulus_smooth").domain
     cases = [(annulus, 0.03), (domains.l_shape(), graded)]
     expected = [sspheat.scattered_nodes(domain, spacing, seed=2).points
                 for domain, spacing in cases]
-    monkeypatch.setattr(node_generation, "POOL_CHUNK", chunk)
+    monkeypatch.setattr(node_generation, "CANDIDATE_CHUNK", chunk)
     for (domain, spacing), points in zip(cases, expected):
         assert np.array_equal(sspheat.scattered_nodes(domain, spacing, seed=2).points, points)
+
+
+def test_gap_corners_beyond_their_room_are_counted_and_found_again(monkeypatch):
+    # with no room for corners every gap pass overflows, counts them and scans again: the
+    # nodes must be the same
+    from sspheat.geometry import node_generation
+
+    expected = sspheat.scattered_nodes(domains.l_shape(), graded, seed=3).points
+    monkeypatch.setattr(node_generation, "GAP_CORNERS_PER_NODE", 0)
+    assert np.array_equal(sspheat.scattered_nodes(domains.l_shape(), graded, seed=3).points,
+                          expected)

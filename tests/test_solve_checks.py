@@ -419,7 +419,6 @@ def test_the_aggregation_hierarchy_is_pyamgs_with_less_memory():
     assert abs(iterations[0] - iterations[1]) <= 1 and iterations[0] <= 12, iterations
 
 
-
 def test_the_prolongator_weight_keeps_the_disc_iterations_down():
     # 2 x 10^5 scattered disc nodes to the discretisation target: 7 iterations measured with
     # JACOBI_WEIGHT 1.8, 9 with pyamg's 4/3 (and 12 against 9 at 10^6, 21 against 10 at 10^7);
@@ -429,6 +428,7 @@ def test_the_prolongator_weight_keeps_the_disc_iterations_down():
     info = sspheat.solve_poisson(nodes, p.source, p.dirichlet, solver="amg").solve_info
     assert info.solver == "amg-sa" and info.residual <= info.target
     assert info.iterations <= 8, info
+
 
 def _grid_system():
     """The condensed system of exp_xy on a 61 x 121 grid (M-matrix signs: Ruge-Stueben)."""

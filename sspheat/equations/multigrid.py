@@ -36,14 +36,15 @@ JACOBI_WEIGHT = 1.8
 T, D the absolute row sums (pyamg's "local" weighting, whose default omega is 4/3).
 
 pyamg's 4/3 is its ``4/3 / rho(D^-1 A)`` with the spectral radius taken as 1, its value for
-a Laplacian's rows (absolute sum twice the diagonal). SSPH's rows sum to 1.4-3.7 times their
-diagonal, and rho(D^-1 A) was about 0.77 (40 power iterations, 10^6 disc nodes): 1.8 is
-4/3 / 0.74. Measured on scattered nodes of the disc, iterations to the discretisation
-target: 9 instead of 12 at 10^6 nodes, 9 instead of 15 at 4 x 10^6 (1.6: 12, 2.0: 10,
-2.2: 14), 10 instead of 21 at 10^7 (BiCGStab 20.5 s instead of 43.5 s). On the other
-problems' scattered nodes at 10^6 (L-shape, annulus, plate with a hole, insulated pipe,
-convective plate; RGF; order 4) 101 iterations instead of 140 in all, none more than one
-more; at 10^5 the two with flux conditions took more (12 and 17 instead of 11 and 12)."""
+a Laplacian's rows (absolute sum twice the diagonal). SSPH's rows have absolute sums of
+1.4-3.7 times their diagonal, and rho(D^-1 A) was about 0.77 (40 power iterations, 10^6 disc
+nodes), for which the rule would give 1.73. 1.8 is the best of the weights tried on the
+disc's scattered nodes, iterations to the discretisation target: at 10^6 nodes 12 with 4/3,
+10 with 1.6, 9 with 1.8 and 2.0, 11 with 2.2; at 4 x 10^6 15, 12, 9, 10, 14; at 10^7 10
+instead of 21 (BiCGStab 20.5 s instead of 43.5 s). On the other problems' scattered nodes at
+10^6 (L-shape, annulus, plate with a hole, insulated pipe, convective plate; RGF; order 4) 92
+iterations instead of 128 in all, none more than one more; at 10^5 the two with flux
+conditions took more (12 and 17 instead of 11 and 12)."""
 
 
 def amg_hierarchy(A):

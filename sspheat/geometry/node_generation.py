@@ -62,8 +62,13 @@ it floating point cannot place nodes distinctly (a disc of radius 1 at x = 1e15,
 coordinates step by 0.125, gave coincident nodes at spacing 0.1)."""
 PROBES = 4096
 """Random points at which the spacing is sampled before the nodes are placed."""
-POOL_CHUNK = 2 ** 18
-"""Candidates of the first pass drawn and tested at a time (4 MB of coordinates)."""
+CANDIDATE_CHUNK = 2 ** 18
+"""Candidates drawn or tested for the domain at a time (4 MB of coordinates)."""
+GAP_CORNERS_PER_NODE = 4
+"""Room for gap corners per node a gap pass looks near: a first pass found about 1.7
+(measured on the disc, the L-shape and the plate with a hole), later ones fewer. With less
+room the corners are counted and the pass scans again; the room is address space, and
+memory only where corners are written."""
 
 
 def scattered_nodes(domain, spacing, seed=0):
@@ -279,26 +284,31 @@ def _gap_candidates(domain, spacing, grid, since, rng):
     corner_spacing = spacing(corners)
     step = np.multiply(corner_spacing, JITTER * MIN_DISTANCE)
     step *= rng.random(len(corners))
-    jittered = np.multiply(away, step[:, None], out=away)
+    jittered = np.multiply(away, step[:, None], out=away)   # away's copy is not needed after
     jittered += corners
     jittered = jittered[_contains(domain, jittered)]
-    first, then = rng.permutation(len(jittered)), rng.permutation(len(corners))
-    # gathered into one array each, the order of the jittered points first
-    candidates = np.empty((len(first) + len(then), 2))
+    jittered_order = rng.permutation(len(jittered))
+    corner_order = rng.permutation(len(corners))
+    # the jittered points in their random order, then the corners in theirs, gathered into
+    # the arrays returned ("clip": the orders are in range, and take then writes into its
+    # output directly instead of through a buffer)
+    n = len(jittered)
+    candidates = np.empty((n + len(corners), 2))
     candidate_spacing = np.empty(len(candidates))
-    np.take(jittered, first, axis=0, out=candidates[:len(first)])
-    np.take(corners, then, axis=0, out=candidates[len(first):])
-    np.take(spacing(jittered), first, out=candidate_spacing[:len(first)])
-    np.take(corner_spacing, then, out=candidate_spacing[len(first):])
+    np.take(jittered, jittered_order, axis=0, out=candidates[:n], mode="clip")
+    np.take(corners, corner_order, axis=0, out=candidates[n:], mode="clip")
+    np.take(spacing(jittered), jittered_order, out=candidate_spacing[:n], mode="clip")
+    np.take(corner_spacing, corner_order, out=candidate_spacing[n:], mode="clip")
     return candidates, candidate_spacing
 
 
 def _contains(domain, points):
-    """``domain.contains(points)``, :data:`POOL_CHUNK` points at a time: its temporaries are
+    """``domain.contains(points)``, :data:`CANDIDATE_CHUNK` points at a time: its temporaries are
     several arrays of a coordinate each (five on a circle), which at 10^7 nodes are fresh
     memory from the operating system each time (docs/scale.md, "Why the times drift")."""
-    return np.concatenate([domain.contains(points[start:start + POOL_CHUNK])
-                           for start in range(0, len(points), POOL_CHUNK)] or [np.zeros(0, bool)])
+    return np.concatenate([domain.contains(points[start:start + CANDIDATE_CHUNK])
+                           for start in range(0, len(points), CANDIDATE_CHUNK)]
+                          or [np.zeros(0, dtype=bool)])
 
 
 class _Grid:
@@ -332,10 +342,7 @@ class _Grid:
                     self.origin, self.cell, ncx, ncy, dirty)
         args = (self.points[order], MIN_DISTANCE * self.spacing[order], start, dirty,
                 self.origin, self.cell, ncx, ncy)
-        # a first gap pass finds about 1.7 corners per node (measured on the disc, the L-shape
-        # and the plate with a hole), later ones fewer; a second count would scan all again.
-        # np.empty commits memory only where it is written
-        out = np.empty((4 * (self.count - since) + 16, 4))
+        out = np.empty((GAP_CORNERS_PER_NODE * (self.count - since) + 16, 4))
         found = _gap_corners(*args, out)
         if found > len(out):
             out = np.empty((found, 4))
@@ -369,7 +376,7 @@ def _first_pass_pool(domain, spacing, probes, probe_spacing, rng):
     the probes in it (or of the probe nearest to it), and keeps those inside
     the domain with probability (s_b / s)^2, so that a graded spacing costs
     draws in proportion to its nodes, not to its finest part. The points are
-    drawn and tested for the domain :data:`POOL_CHUNK` at a time.
+    drawn and tested for the domain :data:`CANDIDATE_CHUNK` at a time.
     """
     xmin, ymin, xmax, ymax = domain.bounding_box
     width, height = xmax - xmin, ymax - ymin
@@ -387,24 +394,25 @@ def _first_pass_pool(domain, spacing, probes, probe_spacing, rng):
     blocks = np.arange(nx * ny)
     corners = np.column_stack([blocks % nx, blocks // nx]) * size + [xmin, ymin]
     # the draws are one stream whatever the chunks: the points block after block, then one
-    # draw per point inside; np.empty commits no memory until written, so only the points
-    # inside take pages
+    # draw per point inside (so this loop draws and tests each chunk, where _contains only
+    # tests); np.empty commits no memory until written, so only the points inside take pages
     ends = np.cumsum(counts)
     total = int(ends[-1])
     pool, block, found = np.empty((total, 2)), np.empty(total, np.int32), 0
-    for start in range(0, total, POOL_CHUNK):
-        drawn = np.searchsorted(ends, np.arange(start, min(start + POOL_CHUNK, total)),
-                                side="right")
-        points = rng.random((len(drawn), 2)) * size + corners[drawn]
+    for start in range(0, total, CANDIDATE_CHUNK):
+        blocks_drawn = np.searchsorted(ends, np.arange(start, min(start + CANDIDATE_CHUNK, total)),
+                                       side="right")
+        points = rng.random((len(blocks_drawn), 2)) * size + corners[blocks_drawn]
         inside = domain.contains(points)
         kept = int(np.count_nonzero(inside))
-        pool[found:found + kept], block[found:found + kept] = points[inside], drawn[inside]
+        pool[found:found + kept] = points[inside]
+        block[found:found + kept] = blocks_drawn[inside]
         found += kept
     pool, block = pool[:found], block[:found]
     pool_spacing = spacing(pool)
     keep = np.empty(found, dtype=bool)
-    for start in range(0, found, POOL_CHUNK):
-        chunk = slice(start, min(start + POOL_CHUNK, found))
+    for start in range(0, found, CANDIDATE_CHUNK):
+        chunk = slice(start, min(start + CANDIDATE_CHUNK, found))
         keep[chunk] = (rng.random(chunk.stop - start)
                        < (finest[block[chunk]] / pool_spacing[chunk]) ** 2)
     order = rng.permutation(int(keep.sum()))
