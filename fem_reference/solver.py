@@ -45,6 +45,7 @@ from skfem import (Basis, ElementQuad1, ElementQuad2, ElementTriP1, ElementTriP2
 from skfem.models.poisson import laplace
 
 import sspheat
+from sspheat._random import seeded_global_generator
 from sspheat._validation import (evaluate_field, integer_at_least, one_of, relative_tolerance,
                                  warn_caller)
 from sspheat.verification.quadrature import ErrorQuadrature, check_intorder, check_problem
@@ -68,6 +69,10 @@ RTOL_FLOOR = 1e-12
 2e-14 on these systems (measured on exp_xy, P1 and P2 at 3x10^4 to 5x10^5 DOFs, for CG and
 for SuperLU alike, growing slowly with N), so tighter targets are not reliably reachable;
 P2 with 1e-12 ended at 6.2e-13 at 1.2x10^6 DOFs."""
+AMG_SEED = 0
+"""Seed of numpy's global generator while pyamg builds the hierarchy: its spectral-radius
+estimates start from random vectors, which made FEM's AMG errors differ between two runs of
+the work-precision study (P3 at 129x257: 7.001428e-09 and 6.999929e-09 %)."""
 CG_MAXITER = 200
 """Most CG iterations per solve. Measured to the default tolerances on exp_xy: P1 needs at
 most 11 (10^6 DOFs), P2 54 (4x10^6 DOFs); a solve that needs 200 is not converging."""
@@ -169,7 +174,8 @@ class _AMGConjugateGradient:
 
         if b.size == 0:   # no interior DOF: nothing to solve, and nothing for pyamg to coarsen
             return b.copy()
-        preconditioner = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
+        with seeded_global_generator(AMG_SEED):
+            preconditioner = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
         M = preconditioner.aspreconditioner()
         counter, x = [], None
         # scipy's CG stops on its recursively updated residual, which round-off can carry

@@ -90,6 +90,22 @@ def test_amg_solver_matches_direct_and_reports_iterations():
     np.testing.assert_allclose(amg.nodal_temperature, direct.nodal_temperature, rtol=1e-9)
 
 
+def test_amg_solves_give_the_same_digits_from_run_to_run():
+    # pyamg's spectral-radius estimates draw from numpy's global generator, which each solve
+    # moves on: unseeded, two runs of the work-precision study gave FEM P3 errors 2e-4 of
+    # themselves apart
+    p = problems.exp_xy()
+    first, second = (fem_reference.solve_poisson(p, 33, 65, element="P2", solver="amg")
+                     for _ in range(2))
+    assert np.array_equal(first.solution, second.solution)
+    # and the caller's generator is left where it was
+    np.random.seed(7)
+    fem_reference.solve_poisson(p, 17, 33, element="P1", solver="amg")
+    after = np.random.random(3)
+    np.random.seed(7)
+    assert np.array_equal(np.random.random(3), after)
+
+
 def test_timings_are_recorded():
     res = fem_reference.solve_poisson(problems.example3(), 9, 17)
     assert set(res.timings) == {"mesh", "basis", "assembly", "solve", "errors"}

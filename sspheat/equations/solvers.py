@@ -29,6 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
+from .._random import seeded_global_generator
 from .._validation import (field_values, warn_caller, integer_at_least, one_of, refuse_booleans,
                           relative_tolerance)
 from ._bicgstab import bicgstab
@@ -243,12 +244,8 @@ def _seeded_norm_estimate(operator):
     """``scipy.sparse.linalg.onenormest(operator)`` from fixed start vectors: it draws them
     from numpy's global generator, which made the condition column of the reports differ
     from run to run; the generator's state is restored after."""
-    state = np.random.get_state()
-    np.random.seed(CONDITION_SEED)
-    try:
+    with seeded_global_generator(CONDITION_SEED):
         return spla.onenormest(operator)
-    finally:
-        np.random.set_state(state)
 
 
 def _amg(A, rhs, rtol, maxiter):
