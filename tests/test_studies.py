@@ -367,14 +367,19 @@ def test_cpu_seconds_are_the_process_user_and_system_time_since_a_moment():
     assert cpu["user_cpu_seconds"] >= 0.2 and cpu["system_cpu_seconds"] < cpu["user_cpu_seconds"]
 
 
+def _fake_cpu_clock(monkeypatch):
+    """performance._cpu_now as a clock whose k-th reading is (k^2, 10 k^2), from k = 1."""
+    readings = iter(range(1, 10))
+    monkeypatch.setattr(performance, "_cpu_now", lambda: (lambda k: (k * k, 10 * k * k))(
+        next(readings)))
+
+
 @pytest.mark.parametrize("method, user", [("ssph-rsgf-amg", 4 - 1), ("fem-tensor-P1-amg", 9 - 4)])
 def test_a_runs_cpu_window_is_its_end_to_end(method, user, monkeypatch):
     # a clock whose k-th reading is (k^2, 10 k^2): SSPH's window runs from before its
     # NodeSet (reading 1) to after its solve (2); FEM's from after the NodeSet it is given
     # (2) to after its solve (3)
-    readings = iter(range(1, 10))
-    monkeypatch.setattr(performance, "_cpu_now", lambda: (lambda k: (k * k, 10 * k * k))(
-        next(readings)))
+    _fake_cpu_clock(monkeypatch)
     row = performance._once(problems.get_problem(performance.PROBLEM),
                             performance.Case(method, 1e3, 1))
     assert (row["user_cpu_seconds"], row["system_cpu_seconds"]) == (user, 10 * user)
@@ -385,9 +390,7 @@ def test_a_runs_cpu_window_is_its_end_to_end(method, user, monkeypatch):
 def test_ngsolve_cpu_window_is_its_end_to_end(monkeypatch):
     # its clock starts after the imports and the source's translation, stops after the check
     # of its residual (readings 1 and 2 of a clock that reads (k^2, 10 k^2))
-    readings = iter(range(1, 10))
-    monkeypatch.setattr(performance, "_cpu_now", lambda: (lambda k: (k * k, 10 * k * k))(
-        next(readings)))
+    _fake_cpu_clock(monkeypatch)
     row = performance._once(problems.get_problem(performance.PROBLEM),
                             performance.Case("ngsolve-P1", 1e3, 1))
     assert (row["user_cpu_seconds"], row["system_cpu_seconds"]) == (3, 30)
